@@ -1,0 +1,65 @@
+cmake_minimum_required(VERSION 3.25)
+project(subcull LANGUAGES CXX VERSION 0.1.0)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+option(SUBCULL_BUILD_TESTS "Build the GoogleTest suite" ON)
+# Where the shared third-party scenes live (tests skip what is missing).
+set(SUBCULL_SHARED_SCENES "${CMAKE_CURRENT_SOURCE_DIR}/../shared/scenes" CACHE PATH
+    "Folder of the shared test scenes")
+
+find_package(Threads REQUIRED)
+find_package(glm CONFIG REQUIRED)
+find_package(TinyGLTF CONFIG REQUIRED)
+find_package(tinyobjloader CONFIG REQUIRED)
+find_package(OpenEXR 3.1 CONFIG REQUIRED)
+find_package(nlohmann_json CONFIG REQUIRED)
+find_library(STB_LIBRARY stb REQUIRED)  # Debian's libstb (stb_image_write for PNG)
+find_path(STB_INCLUDE_DIR stb_image_write.h PATH_SUFFIXES stb REQUIRED)
+
+# Warnings as errors for our code only.
+set(SUBCULL_WARNINGS -Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wno-sign-conversion -Werror)
+
+# host/: the library, one static library per stage (host/<stage>/*.cpp), in data-flow
+# order; each stage links the stages it reads from. subcull_host is all of them.
+set(SUBCULL_STAGES common scene bvh trace cull io render)
+set(SUBCULL_DEPS_scene TinyGLTF::TinyGLTF tinyobjloader::tinyobjloader)
+set(SUBCULL_DEPS_bvh subcull_scene)
+set(SUBCULL_DEPS_trace subcull_bvh)
+set(SUBCULL_DEPS_cull subcull_trace)
+set(SUBCULL_DEPS_io subcull_trace OpenEXR::OpenEXR nlohmann_json::nlohmann_json ${STB_LIBRARY})
+set(SUBCULL_DEPS_render subcull_cull subcull_io)
+add_library(subcull_host INTERFACE)
+foreach(stage IN LISTS SUBCULL_STAGES)
+  file(GLOB sources CONFIGURE_DEPENDS host/${stage}/*.cpp)
+  if(sources)
+    add_library(subcull_${stage} STATIC ${sources})
+    target_compile_options(subcull_${stage} PRIVATE ${SUBCULL_WARNINGS})
+    set(scope PUBLIC)
+  else()
+    add_library(subcull_${stage} INTERFACE)
+    set(scope INTERFACE)
+  endif()
+  target_include_directories(subcull_${stage} ${scope} host shaders/shared)
+  target_compile_definitions(subcull_${stage} ${scope} GLM_FORCE_XYZW_ONLY GLM_ENABLE_EXPERIMENTAL)
+  target_link_libraries(subcull_${stage} ${scope} glm::glm Threads::Threads ${SUBCULL_DEPS_${stage}})
+  target_link_libraries(subcull_host INTERFACE subcull_${stage})
+endforeach()
+target_include_directories(subcull_io PRIVATE ${STB_INCLUDE_DIR})
+
+# app/: the subcull executable.
+file(GLOB SUBCULL_APP_SOURCES CONFIGURE_DEPENDS app/*.cpp)
+add_executable(subcull ${SUBCULL_APP_SOURCES})
+target_compile_options(subcull PRIVATE ${SUBCULL_WARNINGS})
+target_link_libraries(subcull PRIVATE subcull_host)
+
+if(SUBCULL_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()

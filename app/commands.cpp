@@ -1,0 +1,183 @@
+#include "commands.h"
+
+#include <chrono>
+#include <cstdio>
+#include <iostream>
+#include <unistd.h>
+
+#include "bvh/bvh.h"
+#include "cli.h"
+#include "common/error.h"
+#include "io/image_io.h"
+#include "io/ray_files.h"
+#include "io/stats_json.h"
+#include "render/cpu_render.h"
+#include "scene/scene.h"
+#include "trace/cpu_tracer.h"
+
+namespace subcull::app {
+
+namespace {
+
+const std::vector<OptionSpec> kBvhOptions = {
+    {"bvh-width", "N", "BVH width: 2, 4 or 8 (default 4)", ""},
+    {"leaf-size", "N", "at most N triangles per leaf, 1..16 (default 4)", ""},
+    {"threads", "N", "CPU threads (default: all)", ""},
+};
+
+std::vector<OptionSpec> with_common(std::vector<OptionSpec> specs) {
+  specs.insert(specs.end(), kBvhOptions.begin(), kBvhOptions.end());
+  specs.push_back({"help", "", "show this help", "h"});
+  return specs;
+}
+
+bool print_help(const Args& args, const std::string& usage, const std::vector<OptionSpec>& specs) {
+  if (!args.has("help")) return false;
+  std::cout << usage << "\n\noptions:\n" << format_options(specs);
+  return true;
+}
+
+BvhBuildOptions bvh_options(const Args& args) {
+  BvhBuildOptions o;
+  o.width = args.get_uint("bvh-width", 4, 2, 8);
+  if (o.width != 2 && o.width != 4 && o.width != 8)
+    throw UsageError("--bvh-width wants 2, 4 or 8");
+  o.max_leaf_size = args.get_uint("leaf-size", 4, 1, gpu::SC_MAX_LEAF_SIZE);
+  o.threads = args.get_uint("threads", 0, 0, 1024);
+  return o;
+}
+
+std::string scene_argument(const Args& args, bool required) {
+  if (args.positionals().size() > 1) throw UsageError("expected one SCENE, got several");
+  if (args.positionals().empty()) {
+    if (required) throw UsageError("missing SCENE");
+    return "default";
+  }
+  return args.positionals()[0];
+}
+
+Scene load(const std::string& path) { return load_scene(path); }
+
+}  // namespace
+
+int run_info(const std::vector<std::string>& argv) {
+  const auto specs = with_common({});
+  Args args(argv, specs);
+  if (print_help(args, "usage: subcull info [SCENE] [options]", specs)) return 0;
+  const Scene scene = load(scene_argument(args, false));
+  const WideBvh bvh = build_wide_bvh(scene, bvh_options(args));
+  const Aabb b = scene.bounds();
+  const BvhStats& s = bvh.stats;
+  std::printf("scene        %s\n", scene.source.c_str());
+  std::printf("triangles    %zu\n", scene.triangle_count());
+  std::printf("materials    %zu\n", scene.materials.size());
+  std::printf("bounds       (%g, %g, %g) .. (%g, %g, %g)\n", b.lo.x, b.lo.y, b.lo.z, b.hi.x,
+              b.hi.y, b.hi.z);
+  std::printf("camera       %s\n", scene.camera ? "from the file" : "fitted to the bounds");
+  std::printf("bvh width    %u, at most %u triangles per leaf\n", bvh.width,
+              bvh_options(args).max_leaf_size);
+  std::printf("inner nodes  %llu\n", (unsigned long long)s.inner_nodes);
+  std::printf("leaves       %llu\n", (unsigned long long)s.leaves);
+  std::printf("depth        %u\n", s.depth);
+  std::printf("SAH cost     %.3f\n", s.sah_cost);
+  std::printf("build time   %.3f s (%.2f M triangles/s)\n", s.build_seconds,
+              double(scene.triangle_count()) / s.build_seconds * 1e-6);
+  std::printf("memory       %.2f MiB (%.1f bytes per triangle)\n", double(s.bytes) / (1 << 20),
+              double(s.bytes) / double(scene.triangle_count()));
+  return 0;
+}
+
+int run_trace(const std::vector<std::string>& argv) {
+  const auto specs = with_common({
+      {"rays", "FILE", "input rays: 8 float32 each (origin, tmin, direction, tmax)", ""},
+      {"hits", "FILE", "output hits: float32 t, uint32 triangle, float32 u, v", ""},
+      {"any", "", "any hit (occlusion) instead of closest hit: t = tmax or +inf", ""},
+  });
+  Args args(argv, specs);
+  if (print_help(args, "usage: subcull trace SCENE --rays IN --hits OUT [options]", specs))
+    return 0;
+  if (!args.has("rays") || !args.has("hits")) throw UsageError("needs --rays IN and --hits OUT");
+  const std::vector<gpu::Ray> rays = read_rays(args.get("rays"));
+  const Scene scene = load(scene_argument(args, true));
+  const WideBvh bvh = build_wide_bvh(scene, bvh_options(args));
+  std::vector<gpu::Hit> hits(rays.size());
+  TraceCounters counters;
+  const auto start = std::chrono::steady_clock::now();
+  if (args.has("any")) {
+    std::vector<std::uint8_t> occluded(rays.size());
+    any_hits(bvh, rays, occluded, counters, bvh_options(args).threads);
+    for (std::size_t i = 0; i < rays.size(); ++i)
+      hits[i] = occluded[i] ? gpu::Hit{rays[i].tmax, 0u, 0.0f, 0.0f}
+                            : gpu::Hit{std::numeric_limits<float>::infinity(), gpu::SC_NO_HIT, 0, 0};
+  } else {
+    closest_hits(bvh, rays, hits, counters, bvh_options(args).threads);
+    for (gpu::Hit& h : hits)
+      if (h.prim != gpu::SC_NO_HIT) h.prim = scene.source_index[h.prim];
+  }
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  write_hits(args.get("hits"), hits);
+  std::fprintf(stderr, "traced %zu rays in %.3f s (%.2f M rays/s), %.1f box + %.1f triangle tests per ray\n",
+               rays.size(), seconds, double(rays.size()) / seconds * 1e-6,
+               double(counters.box_tests) / double(std::max<std::size_t>(1, rays.size())),
+               double(counters.tri_tests) / double(std::max<std::size_t>(1, rays.size())));
+  return 0;
+}
+
+int run_render(const std::vector<std::string>& argv) {
+  const auto specs = with_common({
+      {"output", "FILE", "linear float RGBA OpenEXR (default subcull.exr)", "o"},
+      {"png", "FILE", "also a tone-mapped sRGB PNG preview", ""},
+      {"stats", "FILE", "counters per ray kind, timings and build figures as JSON", ""},
+      {"heatmap", "FILE", "per-pixel traversal cost (box + triangle tests) as PNG", ""},
+      {"spp", "N", "samples per pixel (default 4)", ""},
+      {"size", "WxH", "image size (default 640x360)", ""},
+      {"max-depth", "N", "bounces after the camera ray (default 4)", ""},
+      {"seed", "S", "random seed (default 1)", ""},
+  });
+  Args args(argv, specs);
+  if (print_help(args, "usage: subcull render [SCENE] [-o out.exr] [options]", specs)) return 0;
+  RenderSettings st;
+  std::tie(st.width, st.height) = args.get_size("size", 640, 360);
+  st.spp = args.get_uint("spp", 4, 1, 1u << 16);
+  st.max_depth = args.get_uint("max-depth", 4, 0, 64);
+  st.seed = args.get_uint("seed", 1, 0, 0xFFFFFFFFu);
+  st.threads = bvh_options(args).threads;
+  const std::string output = args.get("output", "subcull.exr");
+
+  const Scene scene = load(scene_argument(args, false));
+  const WideBvh bvh = build_wide_bvh(scene, bvh_options(args));
+  const bool tty = isatty(STDERR_FILENO);
+  const RenderResult r = render_cpu(scene, bvh, st, [&](std::uint32_t done, std::uint32_t total) {
+    if (!tty) return;
+    const int bar = int(40.0 * done / total);
+    std::fprintf(stderr, "\r[%.*s%*s] %3u%%", bar, "========================================",
+                 40 - bar, "", 100 * done / total);
+  });
+  if (tty) std::fputc('\n', stderr);
+  write_exr(output, r.image);
+  if (args.has("png")) write_png(args.get("png"), r.image);
+  if (args.has("heatmap")) write_png(args.get("heatmap"), heatmap(r.cost, st.width, st.height));
+  std::uint64_t rays = 0;
+  for (const auto& c : r.counters) rays += c.rays;
+  if (args.has("stats")) {
+    nlohmann::json j;
+    j["scene"] = scene.source;
+    j["triangles"] = scene.triangle_count();
+    j["device"] = "cpu";
+    j["configuration"] = {{"width", st.width}, {"height", st.height}, {"spp", st.spp},
+                          {"max_depth", st.max_depth}, {"seed", st.seed},
+                          {"bvh_width", bvh.width}, {"cull", "none"}};
+    j["bvh"] = to_json(bvh.stats);
+    j["counters"] = {{"primary", to_json(r.counters[gpu::SC_RAY_KIND_PRIMARY])},
+                     {"secondary", to_json(r.counters[gpu::SC_RAY_KIND_SECONDARY])},
+                     {"shadow", to_json(r.counters[gpu::SC_RAY_KIND_SHADOW])}};
+    j["timings"] = {{"render_seconds", r.seconds},
+                    {"rays_per_second", double(rays) / r.seconds}};
+    write_json(args.get("stats"), j);
+  }
+  std::fprintf(stderr, "rendered %s: %ux%u, %u spp, %.2f s, %.2f M rays/s (CPU)\n", output.c_str(),
+               st.width, st.height, st.spp, r.seconds, double(rays) / r.seconds * 1e-6);
+  return 0;
+}
+
+}  // namespace subcull::app

@@ -1,0 +1,14 @@
+// commands.h: the subcommands of the subcull executable.
+#pragma once
+#include <string>
+#include <vector>
+
+namespace subcull::app {
+
+// Each returns the process exit code; they throw InputError / UsageError /
+// RuntimeError, which main() turns into one line and exit code 2, 2 or 1.
+int run_info(const std::vector<std::string>& argv);
+int run_trace(const std::vector<std::string>& argv);
+int run_render(const std::vector<std::string>& argv);
+
+}  // namespace subcull::app

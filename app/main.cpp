@@ -1,0 +1,66 @@
+// subcull: command-line entry point. Exit codes: 0 success, 1 runtime failure,
+// 2 bad usage or bad input.
+#include <cstdio>
+#include <iostream>
+#include <string>
+#include <vector>
+
+#include "cli.h"
+#include "commands.h"
+#include "common/error.h"
+
+namespace {
+
+constexpr const char* kUsage = R"(subcull: a path tracer with subspace culling for ray-box tests
+
+usage: subcull COMMAND [SCENE] [options]
+
+commands:
+  render [SCENE]   render SCENE (default: the built-in procedural scene) to EXR
+  info [SCENE]     print the scene's and its BVH's statistics
+  trace SCENE      closest hits for a binary ray file (see README)
+  help COMMAND     options of a command
+
+SCENE is a .gltf, .glb or .obj file, or "default" for the built-in scene.
+)";
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  using namespace subcull;
+  std::vector<std::string> args(argv + 1, argv + argc);
+  if (args.empty() || args[0] == "--help" || args[0] == "-h") {
+    std::fputs(kUsage, args.empty() ? stderr : stdout);
+    return args.empty() ? 2 : 0;
+  }
+  std::string command = args[0];
+  args.erase(args.begin());
+  if (command == "help") {
+    if (args.empty()) {
+      std::fputs(kUsage, stdout);
+      return 0;
+    }
+    command = args[0];
+    args = {"--help"};
+  }
+  try {
+    if (command == "info") return app::run_info(args);
+    if (command == "trace") return app::run_trace(args);
+    if (command == "render") return app::run_render(args);
+    std::cerr << "subcull: unknown command '" << command << "'\n\n" << kUsage;
+    return 2;
+  } catch (const app::UsageError& e) {
+    std::cerr << "subcull " << command << ": " << e.what() << " (see: subcull help " << command
+              << ")\n";
+    return 2;
+  } catch (const InputError& e) {
+    std::cerr << "subcull: error: " << e.what() << "\n";
+    return 2;
+  } catch (const std::bad_alloc&) {
+    std::cerr << "subcull: error: out of memory\n";
+    return 1;
+  } catch (const std::exception& e) {
+    std::cerr << "subcull: error: " << e.what() << "\n";
+    return 1;
+  }
+}

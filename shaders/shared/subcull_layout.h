@@ -1,0 +1,114 @@
+// subcull_layout.h: the data layout shared by the C++ host and the GLSL kernels.
+//
+// Both sides include this one file, so the node, triangle, ray, hit and counter
+// layouts cannot drift apart. Every struct is a multiple of 16 bytes and uses only
+// 4-byte scalars and vec3+scalar pairs, so std430 (GLSL) and C++ agree byte for byte.
+#ifndef SUBCULL_LAYOUT_H
+#define SUBCULL_LAYOUT_H
+
+#ifdef __cplusplus
+#include <cstdint>
+#include <glm/glm.hpp>
+namespace subcull::gpu {
+using uint = std::uint32_t;
+using vec3 = glm::vec3;
+#define SC_CONST inline constexpr
+#else
+#define SC_CONST const
+#endif
+
+// ---- Wide BVH -----------------------------------------------------------------
+// A node is a run of 2..8 consecutive child records. A reference names a node or a
+// leaf in one 32-bit word:
+//   inner: bit 31 = 0, bits 28..30 = child count - 1, bits 0..27 = first child record
+//   leaf:  bit 31 = 1, bits 27..30 = triangle count - 1, bits 0..26 = first triangle
+// Records are stored depth first, so every subtree's triangles are one contiguous
+// range of the (leaf-ordered) triangle array.
+SC_CONST uint SC_REF_LEAF_BIT = 0x80000000u;
+SC_CONST uint SC_INNER_FIRST_MASK = 0x0FFFFFFFu;
+SC_CONST uint SC_INNER_COUNT_SHIFT = 28u;
+SC_CONST uint SC_LEAF_FIRST_MASK = 0x07FFFFFFu;
+SC_CONST uint SC_LEAF_COUNT_SHIFT = 27u;
+SC_CONST uint SC_MAX_WIDTH = 8u;
+SC_CONST uint SC_MAX_LEAF_SIZE = 16u;
+
+// One child box of a node. meta: bits 0..7 = codebook index of the child's object
+// mask (255 = all ones), bits 8..31 reserved for culling flags.
+struct BvhChild {
+  vec3 lo;
+  uint ref;
+  vec3 hi;
+  uint meta;
+};
+
+// A triangle in leaf order. prim is the index of the triangle in the loaded scene.
+struct Triangle {
+  vec3 v0;
+  uint prim;
+  vec3 v1;
+  uint material;
+  vec3 v2;
+  uint pad;
+};
+
+// The binary ray and hit records of `subcull trace` (and of the GPU ray buffers).
+struct Ray {
+  vec3 origin;
+  float tmin;
+  vec3 dir;
+  float tmax;
+};
+
+SC_CONST uint SC_NO_HIT = 0xFFFFFFFFu;
+
+struct Hit {
+  float t;    // +infinity on a miss
+  uint prim;  // triangle index in the scene's load order, SC_NO_HIT on a miss
+  float u;
+  float v;
+};
+
+// ---- Counters -------------------------------------------------------------------
+// Per ray kind, SC_COUNTER_COUNT 64-bit counters in this order.
+SC_CONST uint SC_COUNTER_RAYS = 0u;
+SC_CONST uint SC_COUNTER_NODES_VISITED = 1u;
+SC_CONST uint SC_COUNTER_BOX_TESTS = 2u;
+SC_CONST uint SC_COUNTER_BOX_HITS = 3u;
+SC_CONST uint SC_COUNTER_CHILDREN_CULLED = 4u;
+SC_CONST uint SC_COUNTER_TRI_TESTS = 5u;
+SC_CONST uint SC_COUNTER_TRI_HITS = 6u;
+SC_CONST uint SC_COUNTER_COUNT = 7u;
+
+SC_CONST uint SC_RAY_KIND_PRIMARY = 0u;
+SC_CONST uint SC_RAY_KIND_SECONDARY = 1u;
+SC_CONST uint SC_RAY_KIND_SHADOW = 2u;
+SC_CONST uint SC_RAY_KIND_COUNT = 3u;
+
+#ifdef __cplusplus
+static_assert(sizeof(BvhChild) == 32);
+static_assert(sizeof(Triangle) == 48);
+static_assert(sizeof(Ray) == 32);
+static_assert(sizeof(Hit) == 16);
+
+inline constexpr bool is_leaf(uint ref) { return (ref & SC_REF_LEAF_BIT) != 0u; }
+inline constexpr uint inner_first(uint ref) { return ref & SC_INNER_FIRST_MASK; }
+inline constexpr uint inner_count(uint ref) { return (ref >> SC_INNER_COUNT_SHIFT) + 1u; }
+inline constexpr uint leaf_first(uint ref) { return ref & SC_LEAF_FIRST_MASK; }
+inline constexpr uint leaf_count(uint ref) { return ((ref >> SC_LEAF_COUNT_SHIFT) & 0xFu) + 1u; }
+inline constexpr uint make_inner_ref(uint first, uint count) {
+  return first | ((count - 1u) << SC_INNER_COUNT_SHIFT);
+}
+inline constexpr uint make_leaf_ref(uint first, uint count) {
+  return SC_REF_LEAF_BIT | first | ((count - 1u) << SC_LEAF_COUNT_SHIFT);
+}
+}  // namespace subcull::gpu
+#undef SC_CONST
+#else
+bool is_leaf(uint ref) { return (ref & SC_REF_LEAF_BIT) != 0u; }
+uint inner_first(uint ref) { return ref & SC_INNER_FIRST_MASK; }
+uint inner_count(uint ref) { return (ref >> SC_INNER_COUNT_SHIFT) + 1u; }
+uint leaf_first(uint ref) { return ref & SC_LEAF_FIRST_MASK; }
+uint leaf_count(uint ref) { return ((ref >> SC_LEAF_COUNT_SHIFT) & 0xFu) + 1u; }
+#endif
+
+#endif  // SUBCULL_LAYOUT_H

@@ -1,0 +1,21 @@
+# One GoogleTest executable per stage (tests/<stage>/*.cpp), so a stage's tests build
+# and run on their own: `ninja subcull_tests_bvh && ctest -R bvh`.
+find_package(GTest CONFIG REQUIRED)
+include(GoogleTest)
+
+foreach(stage IN ITEMS scene bvh trace cull io render app)
+  file(GLOB sources CONFIGURE_DEPENDS ${stage}/*.cpp)
+  if(NOT sources)
+    continue()
+  endif()
+  add_executable(subcull_tests_${stage} ${sources})
+  target_compile_options(subcull_tests_${stage} PRIVATE ${SUBCULL_WARNINGS})
+  target_include_directories(subcull_tests_${stage} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  target_link_libraries(subcull_tests_${stage} PRIVATE subcull_host GTest::gtest_main)
+  target_compile_definitions(subcull_tests_${stage} PRIVATE
+    SUBCULL_SHARED_SCENES="${SUBCULL_SHARED_SCENES}"
+    SUBCULL_APP_PATH="$<TARGET_FILE:subcull>")
+  add_dependencies(subcull_tests_${stage} subcull)
+  gtest_discover_tests(subcull_tests_${stage} TEST_PREFIX "${stage}." DISCOVERY_TIMEOUT 60
+                       PROPERTIES TIMEOUT 900)
+endforeach()
