@@ -24,17 +24,19 @@ find_library(STB_LIBRARY stb REQUIRED)  # Debian's libstb (stb_image_write for P
 find_path(STB_INCLUDE_DIR stb_image_write.h PATH_SUFFIXES stb REQUIRED)
 
 # Warnings as errors for our code only.
-set(SUBCULL_WARNINGS -Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wno-sign-conversion -Werror)
+# -Wno-restrict: GCC 12 reports false positives inside std::string at -O3 (GCC bug 105651).
+set(SUBCULL_WARNINGS -Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wno-sign-conversion -Wno-restrict -Werror)
 
 # host/: the library, one static library per stage (host/<stage>/*.cpp), in data-flow
 # order; each stage links the stages it reads from. subcull_host is all of them.
-set(SUBCULL_STAGES common scene bvh trace cull io render)
-set(SUBCULL_DEPS_scene TinyGLTF::TinyGLTF tinyobjloader::tinyobjloader)
+set(SUBCULL_STAGES common scene bvh trace cull io render stats)
+set(SUBCULL_DEPS_scene TinyGLTF::TinyGLTF tinyobjloader::tinyobjloader nlohmann_json::nlohmann_json)
 set(SUBCULL_DEPS_bvh subcull_scene)
 set(SUBCULL_DEPS_trace subcull_bvh)
 set(SUBCULL_DEPS_cull subcull_trace)
 set(SUBCULL_DEPS_io subcull_trace OpenEXR::OpenEXR nlohmann_json::nlohmann_json ${STB_LIBRARY})
 set(SUBCULL_DEPS_render subcull_cull subcull_io)
+set(SUBCULL_DEPS_stats subcull_render)
 add_library(subcull_host INTERFACE)
 foreach(stage IN LISTS SUBCULL_STAGES)
   file(GLOB sources CONFIGURE_DEPENDS host/${stage}/*.cpp)

@@ -13,6 +13,7 @@
 #include "io/stats_json.h"
 #include "render/cpu_render.h"
 #include "scene/scene.h"
+#include "stats/stats.h"
 #include "trace/cpu_tracer.h"
 
 namespace subcull::app {
@@ -177,6 +178,62 @@ int run_render(const std::vector<std::string>& argv) {
   }
   std::fprintf(stderr, "rendered %s: %ux%u, %u spp, %.2f s, %.2f M rays/s (CPU)\n", output.c_str(),
                st.width, st.height, st.spp, r.seconds, double(rays) / r.seconds * 1e-6);
+  return 0;
+}
+
+int run_stats(const std::vector<std::string>& argv) {
+  const auto specs = with_common({
+      {"size", "WxH", "primary rays: one per pixel of this image (default 448x448)", ""},
+      {"res", "LIST", "mask resolutions R, comma separated (default 4,6)", ""},
+      {"seed", "S", "seed of the diffuse bounce directions (default 1)", ""},
+      {"json", "FILE", "write scene, configurations, counters, build times and memory", ""},
+      {"markdown", "FILE", "write the table as Markdown", ""},
+  });
+  Args args(argv, specs);
+  if (print_help(args, "usage: subcull stats [SCENE] [options]\n\n"
+                       "Traces primary rays of the scene camera plus one diffuse bounce on the CPU,\n"
+                       "without culling and with each culling configuration over the same BVH, and\n"
+                       "prints the intersections of each relative to the baseline.", specs))
+    return 0;
+  const auto [w, h] = args.get_size("size", 448, 448);
+  std::vector<int> resolutions;
+  {
+    std::string list = args.get("res", "4,6");
+    std::size_t pos = 0;
+    while (pos <= list.size()) {
+      const std::size_t comma = std::min(list.find(',', pos), list.size());
+      const std::string item = list.substr(pos, comma - pos);
+      if (item.empty() || item.find_first_not_of("0123456789") != std::string::npos ||
+          std::stoi(item) < 2 || std::stoi(item) > kMaxGridRes)
+        throw UsageError("--res wants resolutions in 2.." + std::to_string(kMaxGridRes) +
+                         " separated by commas, got '" + list + "'");
+      resolutions.push_back(std::stoi(item));
+      pos = comma + 1;
+    }
+  }
+  const std::uint32_t seed = args.get_uint("seed", 1, 0, 0xFFFFFFFFu);
+  const BvhBuildOptions bo = bvh_options(args);
+  const Scene scene = load(scene_argument(args, false));
+  const WideBvh bvh = build_wide_bvh(scene, bo);
+  const StatsRays rays = make_stats_rays(scene, bvh, w, h, seed, bo.threads);
+  std::vector<CullConfig> configs;
+  for (int r : resolutions)
+    for (const CullConfig& c : default_configs(r)) configs.push_back(c);
+  const StatsReport report = run_stats(scene, bvh, rays, configs, bo.threads);
+  const std::string table = format_table(report);
+  std::fputs(table.c_str(), stdout);
+  if (args.has("markdown")) {
+    std::FILE* f = std::fopen(args.get("markdown").c_str(), "w");
+    if (!f || std::fputs(table.c_str(), f) < 0) throw RuntimeError(args.get("markdown") + ": cannot write");
+    std::fclose(f);
+  }
+  if (args.has("json")) write_json(args.get("json"), to_json(report));
+  std::uint64_t mismatches = 0;
+  for (const ConfigStats& c : report.configs) mismatches += c.mismatches;
+  if (mismatches) {
+    std::fprintf(stderr, "subcull: error: culling changed %llu hits\n", (unsigned long long)mismatches);
+    return 1;
+  }
   return 0;
 }
 

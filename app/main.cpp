@@ -19,6 +19,7 @@ commands:
   render [SCENE]   render SCENE (default: the built-in procedural scene) to EXR
   info [SCENE]     print the scene's and its BVH's statistics
   trace SCENE      closest hits for a binary ray file (see README)
+  stats [SCENE]    relative intersections of the culling configurations (CPU)
   help COMMAND     options of a command
 
 SCENE is a .gltf, .glb or .obj file, or "default" for the built-in scene.
@@ -47,6 +48,7 @@ int main(int argc, char** argv) {
     if (command == "info") return app::run_info(args);
     if (command == "trace") return app::run_trace(args);
     if (command == "render") return app::run_render(args);
+    if (command == "stats") return app::run_stats(args);
     std::cerr << "subcull: unknown command '" << command << "'\n\n" << kUsage;
     return 2;
   } catch (const app::UsageError& e) {

@@ -1,0 +1,555 @@
+// binary_bvh.cpp: binned-SAH binary BVH build, parallel over subtrees.
+//
+// Primitives are PrimRefs (bounds + index) partitioned in place, so binning and
+// partitioning read memory sequentially; boxes are four 16-byte-aligned lanes, so the
+// compiler turns each box update into one SSE min and one max.
+//
+// Parallelism: the top of the tree is built on the calling thread, each large node
+// binned and partitioned by the whole thread team (chunks of the node's range; the
+// partition is a stable out-of-place one). Below a size threshold, subtrees become
+// tasks that the team builds independently into their own node arrays, appended in
+// a fixed order. Every split depends only on the set of primitives in a node, never
+// on their order, and leaves are sorted by primitive index at the end, so the tree
+// does not depend on the number of threads.
+#include "bvh/binary_bvh.h"
+
+#include <algorithm>
+#include <atomic>
+#include <bit>
+#include <cassert>
+#include <condition_variable>
+#include <cstring>
+#include <functional>
+#include <limits>
+#include <mutex>
+#include <thread>
+
+#include "bvh/bvh.h"
+
+namespace subcull {
+namespace {
+
+constexpr float kInf = std::numeric_limits<float>::infinity();
+
+struct alignas(16) Float4 {
+  float v[4];
+};
+
+inline Float4 min4(Float4 a, const Float4& b) {
+  for (int k = 0; k < 4; ++k) a.v[k] = std::min(a.v[k], b.v[k]);
+  return a;
+}
+inline Float4 max4(Float4 a, const Float4& b) {
+  for (int k = 0; k < 4; ++k) a.v[k] = std::max(a.v[k], b.v[k]);
+  return a;
+}
+inline Float4 add4(Float4 a, const Float4& b) {
+  for (int k = 0; k < 4; ++k) a.v[k] += b.v[k];
+  return a;
+}
+
+// A box in lanes 0..2; lane 3 is carried along and never read.
+struct Box4 {
+  Float4 lo{{kInf, kInf, kInf, kInf}};
+  Float4 hi{{-kInf, -kInf, -kInf, -kInf}};
+
+  void grow(const Box4& b) {
+    lo = min4(lo, b.lo);
+    hi = max4(hi, b.hi);
+  }
+  void grow(const Float4& p) {
+    lo = min4(lo, p);
+    hi = max4(hi, p);
+  }
+  Aabb aabb() const { return {{lo.v[0], lo.v[1], lo.v[2]}, {hi.v[0], hi.v[1], hi.v[2]}}; }
+  float half_area() const { return aabb().half_area(); }
+};
+
+// A primitive's bounds, with its index in lane 3 of lo as the bits of a positive
+// normal float (index + 2^23), so the SIMD lanes never hold a NaN or a denormal.
+// Centroids are used doubled, lo + hi: this scales the binning exactly.
+struct PrimRef {
+  static constexpr std::uint32_t kIndexBias = 0x00800000u;
+  Box4 box;
+
+  PrimRef() = default;
+  PrimRef(const Aabb& b, std::uint32_t prim)
+      : box{{{b.lo.x, b.lo.y, b.lo.z, std::bit_cast<float>(prim + kIndexBias)}}, {{b.hi.x, b.hi.y, b.hi.z, 0.0f}}} {}
+
+  std::uint32_t prim() const { return std::bit_cast<std::uint32_t>(box.lo.v[3]) - kIndexBias; }
+  Float4 centroid2() const { return add4(box.lo, box.hi); }
+  float centroid2(int axis) const { return box.lo.v[axis] + box.hi.v[axis]; }
+};
+
+struct Bin {
+  Box4 box;
+  std::uint32_t count = 0;
+};
+
+// A node whose bounds, first and count are set but whose split is not decided yet.
+struct WorkItem {
+  std::uint32_t node = 0;
+  Box4 centroid_bounds;  // of the doubled centroids
+  std::uint32_t depth = 0;
+};
+
+// Maps doubled centroids to bins along the axes of a node's centroid bounds.
+struct BinMapping {
+  float lo[3] = {0, 0, 0};
+  float scale[3] = {0, 0, 0};  // bins / extent; 0 on an axis that cannot be binned
+  std::uint32_t last = 0;
+
+  std::uint32_t operator()(int axis, float c) const {
+    // c >= lo, so the product is >= 0 and finite; c == hi maps to `bins`: clamp.
+    return std::min(last, static_cast<std::uint32_t>((c - lo[axis]) * scale[axis]));
+  }
+};
+
+// A fixed team of threads that runs one job at a time: run(job) calls job(t) for
+// every t < size(), t = 0 on the calling thread, and returns when all are done.
+class ThreadTeam {
+ public:
+  explicit ThreadTeam(std::uint32_t size) {
+    for (std::uint32_t t = 1; t < size; ++t) threads_.emplace_back([this, t] { work(t); });
+  }
+  ~ThreadTeam() {
+    {
+      std::lock_guard lock(mutex_);
+      stop_ = true;
+    }
+    wake_.notify_all();
+    for (std::thread& t : threads_) t.join();
+  }
+  ThreadTeam(const ThreadTeam&) = delete;
+  ThreadTeam& operator=(const ThreadTeam&) = delete;
+
+  std::uint32_t size() const { return static_cast<std::uint32_t>(threads_.size()) + 1; }
+
+  void run(const std::function<void(std::uint32_t)>& job) {
+    {
+      std::lock_guard lock(mutex_);
+      job_ = &job;
+      pending_ = static_cast<std::uint32_t>(threads_.size());
+      ++generation_;
+    }
+    wake_.notify_all();
+    job(0);
+    std::unique_lock lock(mutex_);
+    done_.wait(lock, [this] { return pending_ == 0; });
+  }
+
+ private:
+  void work(std::uint32_t t) {
+    std::uint64_t seen = 0;
+    for (;;) {
+      const std::function<void(std::uint32_t)>* job;
+      {
+        std::unique_lock lock(mutex_);
+        wake_.wait(lock, [&] { return stop_ || generation_ != seen; });
+        if (stop_) return;
+        seen = generation_;
+        job = job_;
+      }
+      (*job)(t);
+      std::lock_guard lock(mutex_);
+      if (--pending_ == 0) done_.notify_one();
+    }
+  }
+
+  std::mutex mutex_;
+  std::condition_variable wake_, done_;
+  const std::function<void(std::uint32_t)>* job_ = nullptr;
+  std::uint64_t generation_ = 0;
+  std::uint32_t pending_ = 0;
+  bool stop_ = false;
+  std::vector<std::thread> threads_;
+};
+
+// Nodes at least this large are binned and partitioned by the whole team.
+constexpr std::uint32_t kTeamNodeMin = 4096;
+
+class Builder {
+ public:
+  Builder(std::span<PrimRef> refs, const BinaryBuildConfig& config)
+      : refs_(refs), config_(config), bins_(3 * config.bins), nonempty_(config.bins), right_cost_(config.bins) {}
+
+  // Lets large nodes use the team; scratch has the size of refs.
+  void use_team(ThreadTeam& team, std::span<PrimRef> scratch) {
+    team_ = &team;
+    scratch_ = scratch;
+    team_bins_.assign(team.size() * bins_.size(), Bin{});
+    chunk_counts_.assign(team.size() * bins_.size(), 0);
+    chunk_bounds_.resize(team.size());
+  }
+
+  // Builds the subtree of nodes[root.node]. Nodes with at most defer_max primitives
+  // are not split but appended to *deferred (when deferred is not null).
+  void build(std::vector<BinaryNode>& nodes, const WorkItem& root, std::vector<WorkItem>* deferred,
+             std::uint32_t defer_max) {
+    stack_.clear();
+    stack_.push_back(root);
+    while (!stack_.empty()) {
+      const WorkItem item = stack_.back();
+      stack_.pop_back();
+      const BinaryNode node = nodes[item.node];
+      if (node.count <= 1) continue;  // a single primitive is always a leaf
+      if (deferred != nullptr && node.count <= defer_max) {
+        deferred->push_back(item);
+        continue;
+      }
+      Child children[2];
+      if (!split(node, item, children)) continue;  // stays a leaf
+      const auto left = static_cast<std::uint32_t>(nodes.size());
+      nodes[item.node].left = left;
+      for (const Child& c : children) nodes.push_back(c.node);
+      // Right first, so the left subtree is built (and numbered) first.
+      stack_.push_back({left + 1, children[1].centroid_bounds, item.depth + 1});
+      stack_.push_back({left, children[0].centroid_bounds, item.depth + 1});
+    }
+  }
+
+ private:
+  struct Child {
+    BinaryNode node;
+    Box4 centroid_bounds;
+  };
+  struct Split {
+    std::uint32_t axis = 0;
+    std::uint32_t bin = 0;  // the left side holds bins [0, bin)
+    float cost = kInf;      // A_l n_l + A_r n_r
+  };
+
+  // Decides the node: returns false for a leaf, or partitions its primitives and
+  // fills both children.
+  bool split(const BinaryNode& node, const WorkItem& item, Child (&children)[2]) {
+    const bool may_be_leaf = node.count <= config_.max_leaf_size;
+    if (item.depth < kMaxSahDepth) {
+      BinMapping mapping;
+      Split best;
+      if (find_binned_split(node, item.centroid_bounds, mapping, best)) {
+        const float area = node.bounds.half_area();
+        const float split_cost = config_.traversal_cost * area + config_.triangle_cost * best.cost;
+        const float leaf_cost = config_.triangle_cost * area * static_cast<float>(node.count);
+        if (may_be_leaf && !(split_cost < leaf_cost)) return false;
+        partition_binned(node, mapping, best, children);
+        return true;
+      }
+    }
+    if (may_be_leaf) return false;
+    median_split(node, item.centroid_bounds, children);
+    return true;
+  }
+
+  // Bins the node's centroids along every axis with a nonzero extent and sweeps for
+  // the split of least A_l n_l + A_r n_r. False when no split has both sides nonempty.
+  bool find_binned_split(const BinaryNode& node, const Box4& cb, BinMapping& mapping, Split& best) {
+    const std::uint32_t bins = config_.bins;
+    mapping.last = bins - 1;
+    bool any_axis = false;
+    for (int a = 0; a < 3; ++a) {
+      const float extent = cb.hi.v[a] - cb.lo.v[a];
+      const float scale = static_cast<float>(bins) / extent;
+      mapping.lo[a] = cb.lo.v[a];
+      // A tiny extent can make the scale infinite, and 0 * inf is NaN.
+      if (extent > 0.0f && scale < kInf) {
+        mapping.scale[a] = scale;
+        any_axis = true;
+      }
+    }
+    if (!any_axis) return false;
+
+    // The bins are empty here: the sweep below empties the ones it reads.
+    Bin* bx = bins_.data();
+    std::uint64_t used[3] = {0, 0, 0};
+    if (uses_team(node)) {
+      team_->run([&](std::uint32_t t) {
+        const Range r = chunk(node, t);
+        std::uint64_t chunk_used[3] = {0, 0, 0};
+        bin_range(refs_.data() + r.first, refs_.data() + r.first + r.count, mapping,
+                  team_bins_.data() + t * bins_.size(), chunk_used);
+      });
+      // Merge, keeping each chunk's counts for the partition.
+      for (std::uint32_t t = 0; t < team_->size(); ++t)
+        for (std::size_t i = 0; i < bins_.size(); ++i) {
+          Bin& b = team_bins_[t * bins_.size() + i];
+          bins_[i].box.grow(b.box);
+          bins_[i].count += b.count;
+          if (b.count != 0) used[i / bins] |= std::uint64_t{1} << (i % bins);
+          chunk_counts_[t * bins_.size() + i] = b.count;
+          b = Bin{};
+        }
+    } else {
+      bin_range(refs_.data() + node.first, refs_.data() + node.first + node.count, mapping, bx, used);
+    }
+
+    // Sweep each axis over its nonempty bins only: every split between the same two
+    // nonempty bins costs the same, and the first of them (bin index + 1) is taken.
+    bool found = false;
+    for (std::uint32_t a = 0; a < 3; ++a) {
+      Bin* axis_bins = bx + a * bins;
+      std::uint32_t m = 0;
+      for (std::uint64_t left = used[a]; left != 0; left &= left - 1) {
+        const auto i = static_cast<std::uint32_t>(std::countr_zero(left));
+        nonempty_[m++] = {axis_bins[i], i};
+        axis_bins[i] = Bin{};
+      }
+      if (mapping.scale[a] == 0.0f || m < 2) continue;
+      // right_cost_[k]: A n of the nonempty bins k..m-1.
+      Box4 acc;
+      std::uint32_t n = 0;
+      for (std::uint32_t k = m - 1; k > 0; --k) {
+        acc.grow(nonempty_[k].bin.box);
+        n += nonempty_[k].bin.count;
+        right_cost_[k] = acc.half_area() * static_cast<float>(n);
+      }
+      acc = Box4{};
+      n = 0;
+      for (std::uint32_t k = 0; k + 1 < m; ++k) {
+        acc.grow(nonempty_[k].bin.box);
+        n += nonempty_[k].bin.count;
+        const float cost = acc.half_area() * static_cast<float>(n) + right_cost_[k + 1];
+        if (cost < best.cost) {
+          best = {a, nonempty_[k].index + 1, cost};
+          found = true;
+        }
+      }
+    }
+    return found;
+  }
+
+  // Adds [begin, end) to the bins (3 x config.bins) and marks the bins used.
+  void bin_range(const PrimRef* begin, const PrimRef* end, const BinMapping& mapping, Bin* bins,
+                 std::uint64_t (&used)[3]) const {
+    Bin* bx = bins;
+    Bin* by = bx + config_.bins;
+    Bin* bz = by + config_.bins;
+    std::uint64_t ux = 0, uy = 0, uz = 0;
+    for (const PrimRef* r = begin; r != end; ++r) {
+      const Float4 c = r->centroid2();
+      const std::uint32_t ix = mapping(0, c.v[0]), iy = mapping(1, c.v[1]), iz = mapping(2, c.v[2]);
+      bx[ix].box.grow(r->box);
+      ++bx[ix].count;
+      by[iy].box.grow(r->box);
+      ++by[iy].count;
+      bz[iz].box.grow(r->box);
+      ++bz[iz].count;
+      ux |= std::uint64_t{1} << ix;
+      uy |= std::uint64_t{1} << iy;
+      uz |= std::uint64_t{1} << iz;
+    }
+    used[0] |= ux;
+    used[1] |= uy;
+    used[2] |= uz;
+  }
+
+  struct Range {
+    std::uint32_t first, count;
+  };
+  bool uses_team(const BinaryNode& node) const { return team_ != nullptr && node.count >= kTeamNodeMin; }
+  // Chunk t of the team's split of the node's range.
+  Range chunk(const BinaryNode& node, std::uint32_t t) const {
+    const std::uint64_t n = node.count, size = team_->size();
+    const auto begin = static_cast<std::uint32_t>(n * t / size), end = static_cast<std::uint32_t>(n * (t + 1) / size);
+    return {node.first + begin, end - begin};
+  }
+
+  // Partitions by bin < split.bin, gathering the children's bounds on the way. Both
+  // sides are nonempty: the split was chosen between two nonempty bins.
+  void partition_binned(const BinaryNode& node, const BinMapping& mapping, const Split& split,
+                        Child (&children)[2]) {
+    if (uses_team(node)) {
+      partition_binned_team(node, mapping, split, children);
+      return;
+    }
+    // Branch-free Lomuto partition: [begin, mid) goes left, [mid, r) right; every
+    // element is swapped with the first right one and mid advances past a left one.
+    PrimRef* begin = refs_.data() + node.first;
+    PrimRef* end = begin + node.count;
+    PrimRef* mid = begin;
+    Box4 bounds[2], cbounds[2];
+    const int a = static_cast<int>(split.axis);
+    for (PrimRef* r = begin; r != end; ++r) {
+      const PrimRef p = *r;
+      const std::uint32_t left = mapping(a, p.centroid2(a)) < split.bin ? 1u : 0u;
+      bounds[1 - left].grow(p.box);
+      cbounds[1 - left].grow(p.centroid2());
+      *r = *mid;
+      *mid = p;
+      mid += left;
+    }
+    const auto left_count = static_cast<std::uint32_t>(mid - begin);
+    assert(left_count > 0 && left_count < node.count);
+    set_children(node, left_count, bounds, cbounds, children);
+  }
+
+  // The team's partition: chunk t writes its left and right primitives, in order, to
+  // the scratch array after those of the chunks before it, then copies a chunk back.
+  void partition_binned_team(const BinaryNode& node, const BinMapping& mapping, const Split& split,
+                             Child (&children)[2]) {
+    const std::uint32_t size = team_->size();
+    std::uint32_t left_count = 0;
+    for (std::uint32_t t = 0; t < size; ++t) {
+      chunk_bounds_[t].left_first = left_count;
+      for (std::uint32_t i = 0; i < split.bin; ++i)
+        left_count += chunk_counts_[t * bins_.size() + split.axis * config_.bins + i];
+    }
+    assert(left_count > 0 && left_count < node.count);
+    const int a = static_cast<int>(split.axis);
+    team_->run([&](std::uint32_t t) {
+      const Range r = chunk(node, t);
+      ChunkBounds& out = chunk_bounds_[t];
+      const std::uint32_t left_first = out.left_first;
+      out = ChunkBounds{};
+      out.left_first = left_first;
+      PrimRef* left = scratch_.data() + node.first + out.left_first;
+      PrimRef* right = scratch_.data() + node.first + left_count + (r.first - node.first - out.left_first);
+      for (const PrimRef* p = refs_.data() + r.first; p != refs_.data() + r.first + r.count; ++p) {
+        const int side = mapping(a, p->centroid2(a)) < split.bin ? 0 : 1;
+        out.bounds[side].grow(p->box);
+        out.cbounds[side].grow(p->centroid2());
+        *(side == 0 ? left++ : right++) = *p;
+      }
+    });
+    team_->run([&](std::uint32_t t) {
+      const Range r = chunk(node, t);
+      std::memcpy(refs_.data() + r.first, scratch_.data() + r.first, r.count * sizeof(PrimRef));
+    });
+    Box4 bounds[2], cbounds[2];
+    for (std::uint32_t t = 0; t < size; ++t)
+      for (int side = 0; side < 2; ++side) {
+        bounds[side].grow(chunk_bounds_[t].bounds[side]);
+        cbounds[side].grow(chunk_bounds_[t].cbounds[side]);
+      }
+    set_children(node, left_count, bounds, cbounds, children);
+  }
+
+  // Object median on the axis of largest centroid extent; ties by primitive index, so
+  // coincident centroids still split into halves deterministically.
+  void median_split(const BinaryNode& node, const Box4& cb, Child (&children)[2]) {
+    const glm::vec3 extent = cb.aabb().extent();
+    int axis = 0;
+    if (extent.y > extent[axis]) axis = 1;
+    if (extent.z > extent[axis]) axis = 2;
+    PrimRef* begin = refs_.data() + node.first;
+    const std::uint32_t half = node.count / 2;
+    std::nth_element(begin, begin + half, begin + node.count, [axis](const PrimRef& a, const PrimRef& b) {
+      const float ca = a.centroid2(axis), cb_ = b.centroid2(axis);
+      return ca < cb_ || (ca == cb_ && a.prim() < b.prim());
+    });
+    Box4 bounds[2], cbounds[2];
+    for (std::uint32_t i = 0; i < node.count; ++i) {
+      const int side = i < half ? 0 : 1;
+      bounds[side].grow(begin[i].box);
+      cbounds[side].grow(begin[i].centroid2());
+    }
+    set_children(node, half, bounds, cbounds, children);
+  }
+
+  static void set_children(const BinaryNode& node, std::uint32_t left_count, const Box4 (&bounds)[2],
+                           const Box4 (&cbounds)[2], Child (&children)[2]) {
+    children[0] = {{bounds[0].aabb(), node.first, left_count, 0}, cbounds[0]};
+    children[1] = {{bounds[1].aabb(), node.first + left_count, node.count - left_count, 0}, cbounds[1]};
+  }
+
+  struct IndexedBin {
+    Bin bin;
+    std::uint32_t index = 0;
+  };
+
+  struct ChunkBounds {
+    std::uint32_t left_first = 0;  // of the chunk's left primitives, in the left child
+    Box4 bounds[2], cbounds[2];
+  };
+
+  std::span<PrimRef> refs_;
+  BinaryBuildConfig config_;
+  std::vector<Bin> bins_;             // 3 axes x config.bins, empty between nodes
+  std::vector<IndexedBin> nonempty_;  // one axis' nonempty bins, in order
+  std::vector<float> right_cost_;     // per nonempty bin
+  std::vector<WorkItem> stack_;
+  // Team use (large nodes of the top of the tree) only.
+  ThreadTeam* team_ = nullptr;
+  std::span<PrimRef> scratch_;
+  std::vector<Bin> team_bins_;               // per thread, like bins_
+  std::vector<std::uint32_t> chunk_counts_;  // per thread, the counts of its bins
+  std::vector<ChunkBounds> chunk_bounds_;    // per thread
+};
+
+// Builds the deferred subtrees on `threads` threads, largest first, each into its own
+// node array (with its root at 0), then appends them in task order: local node
+// i > 0 becomes base + i - 1.
+void build_deferred(BinaryBvh& bvh, std::span<PrimRef> refs, const std::vector<WorkItem>& tasks,
+                    const BinaryBuildConfig& config, ThreadTeam& team) {
+  std::vector<std::uint32_t> order(tasks.size());
+  for (std::uint32_t i = 0; i < order.size(); ++i) order[i] = i;
+  std::stable_sort(order.begin(), order.end(), [&](std::uint32_t a, std::uint32_t b) {
+    return bvh.nodes[tasks[a].node].count > bvh.nodes[tasks[b].node].count;
+  });
+  std::vector<std::vector<BinaryNode>> subtrees(tasks.size());
+  std::atomic<std::size_t> next{0};
+  team.run([&](std::uint32_t) {
+    Builder builder(refs, config);
+    for (std::size_t k; (k = next.fetch_add(1)) < order.size();) {
+      const WorkItem& task = tasks[order[k]];
+      std::vector<BinaryNode>& local = subtrees[order[k]];
+      local.reserve(2 * static_cast<std::size_t>(bvh.nodes[task.node].count) - 1);
+      local.push_back(bvh.nodes[task.node]);
+      builder.build(local, {0, task.centroid_bounds, task.depth}, nullptr, 0);
+    }
+  });
+
+  for (std::size_t k = 0; k < tasks.size(); ++k) {
+    const std::vector<BinaryNode>& local = subtrees[k];
+    if (local[0].is_leaf()) continue;
+    const auto base = static_cast<std::uint32_t>(bvh.nodes.size());
+    auto remap = [base](std::uint32_t left) { return left == 0 ? 0 : left - 1 + base; };
+    bvh.nodes[tasks[k].node].left = remap(local[0].left);
+    for (std::size_t i = 1; i < local.size(); ++i) {
+      BinaryNode node = local[i];
+      node.left = remap(node.left);
+      bvh.nodes.push_back(node);
+    }
+  }
+}
+
+}  // namespace
+
+BinaryBvh build_binary_bvh(std::span<const Aabb> prim_bounds, const BinaryBuildConfig& config) {
+  assert(!prim_bounds.empty());
+  const auto n = static_cast<std::uint32_t>(prim_bounds.size());
+  std::vector<PrimRef> refs(n);
+  WorkItem root;
+  Box4 bounds;
+  for (std::uint32_t i = 0; i < n; ++i) {
+    refs[i] = PrimRef(prim_bounds[i], i);
+    bounds.grow(refs[i].box);
+    root.centroid_bounds.grow(refs[i].centroid2());
+  }
+  BinaryBvh bvh;
+  bvh.nodes.reserve(2 * static_cast<std::size_t>(n) - 1);
+  bvh.nodes.push_back({bounds.aabb(), 0, n, 0});
+
+  // Serial build of the top; subtrees below the threshold go to the workers. A few
+  // tasks per thread balance the uneven subtree sizes of SAH splits.
+  const std::uint32_t threads = std::max(1u, config.threads);
+  const std::uint32_t defer_max = std::max(n / (16 * threads), 1024u);
+  Builder top(refs, config);
+  if (threads == 1 || n <= defer_max) {
+    top.build(bvh.nodes, root, nullptr, 0);
+  } else {
+    ThreadTeam team(threads);
+    std::vector<PrimRef> scratch(n);
+    top.use_team(team, scratch);
+    std::vector<WorkItem> tasks;
+    top.build(bvh.nodes, root, &tasks, defer_max);
+    build_deferred(bvh, refs, tasks, config, team);
+  }
+  bvh.prims.resize(n);
+  for (std::uint32_t i = 0; i < n; ++i) bvh.prims[i] = refs[i].prim();
+  // Leaves in primitive order: the partitions' orders differ, their sets do not.
+  for (const BinaryNode& node : bvh.nodes)
+    if (node.is_leaf()) std::sort(bvh.prims.begin() + node.first, bvh.prims.begin() + node.first + node.count);
+  return bvh;
+}
+
+}  // namespace subcull

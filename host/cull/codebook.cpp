@@ -1,0 +1,194 @@
+#include "cull/codebook.h"
+
+#include <algorithm>
+#include <unordered_map>
+
+#include "common/error.h"
+#include "common/parallel.h"
+
+namespace subcull {
+
+namespace {
+
+struct Item {
+  VoxelMask mask;
+  double weight = 0.0;  // summed over the children with this mask
+  std::uint64_t count = 0;
+  double value = 0.0;   // optimized: cull probability of the mask itself
+};
+
+std::vector<Item> distinct_masks(const CodebookInput& in, bool leaf) {
+  std::unordered_map<VoxelMask, std::size_t, VoxelMaskHash> index;
+  std::vector<Item> items;
+  for (std::size_t i = 0; i < in.masks.size(); ++i) {
+    if (bool(in.leaf[i]) != leaf) continue;
+    auto [it, fresh] = index.try_emplace(in.masks[i], items.size());
+    if (fresh) items.push_back({in.masks[i], 0.0, 0, 0.0});
+    items[it->second].weight += double(in.weights[i]);
+    items[it->second].count += 1;
+  }
+  return items;
+}
+
+// First superset in table order (the last entry is all set, a superset of all).
+int first_superset(const std::vector<VoxelMask>& table, const VoxelMask& mask) {
+  for (int k = 0; k + 1 < int(table.size()); ++k)
+    if (mask.subset_of(table[k])) return k;
+  return int(table.size()) - 1;
+}
+
+// Duplicates and all-set removed, ordered by `before`, padded with all-set to 255
+// entries, all-set appended at 255.
+template <typename Before>
+std::vector<VoxelMask> finalize(std::vector<VoxelMask> patterns, int res, Before before) {
+  const VoxelMask full = VoxelMask::all_set(res);
+  std::erase(patterns, full);
+  std::sort(patterns.begin(), patterns.end(), [](const VoxelMask& a, const VoxelMask& b) { return a.words < b.words; });
+  patterns.erase(std::unique(patterns.begin(), patterns.end()), patterns.end());
+  std::stable_sort(patterns.begin(), patterns.end(), before);
+  if (patterns.size() > kCodebookSize - 1) patterns.resize(kCodebookSize - 1);
+  patterns.resize(kCodebookSize - 1, full);
+  patterns.push_back(full);
+  return patterns;
+}
+
+std::vector<VoxelMask> frequency_table(std::vector<Item> items, int res) {
+  std::sort(items.begin(), items.end(), [](const Item& a, const Item& b) {
+    return a.count != b.count ? a.count > b.count : a.mask.words < b.mask.words;
+  });
+  const VoxelMask full = VoxelMask::all_set(res);
+  std::vector<VoxelMask> patterns;
+  for (const Item& it : items) {
+    if (patterns.size() == kCodebookSize - 1) break;
+    if (!(it.mask == full)) patterns.push_back(it.mask);
+  }
+  return finalize(std::move(patterns), res, [](const VoxelMask& a, const VoxelMask& b) {
+    return a.count() < b.count();
+  });
+}
+
+std::vector<VoxelMask> optimized_table(std::vector<Item> items, int res, const CodebookInput& in,
+                                       std::uint32_t threads) {
+  auto value = [&](const VoxelMask& p) { return cull_probability(p, in.rays, in.ray_weights); };
+  parallel_for(items.size(), 256, threads, [&](std::size_t b, std::size_t e, std::uint32_t) {
+    for (std::size_t i = b; i < e; ++i) items[i].value = value(items[i].mask);
+  });
+  // Masks no ray can cull through are worth nothing; the rest by weighted value.
+  std::erase_if(items, [](const Item& it) { return it.value <= 0.0; });
+  auto worth = [](const Item& it) { return it.weight * it.value; };
+  std::sort(items.begin(), items.end(), [&](const Item& a, const Item& b) {
+    return worth(a) != worth(b) ? worth(a) > worth(b) : a.mask.words < b.mask.words;
+  });
+  // The refinement looks at the masks that matter most; the rest are encoded after.
+  constexpr std::size_t kMaxItems = 1 << 14;
+  if (items.size() > kMaxItems) items.resize(kMaxItems);
+
+  struct Pattern {
+    VoxelMask mask;
+    double value;
+  };
+  auto order = [&](std::vector<VoxelMask> masks) {
+    std::vector<Pattern> ps;
+    for (const VoxelMask& m : masks) ps.push_back({m, value(m)});
+    std::sort(ps.begin(), ps.end(), [](const Pattern& a, const Pattern& b) {
+      return a.value != b.value ? a.value > b.value : a.mask.words < b.mask.words;
+    });
+    std::vector<VoxelMask> table;
+    for (const Pattern& p : ps) table.push_back(p.mask);
+    return table;
+  };
+  std::vector<VoxelMask> seeds;
+  for (std::size_t i = 0; i < items.size() && seeds.size() < kCodebookSize - 1; ++i)
+    seeds.push_back(items[i].mask);
+  std::vector<VoxelMask> patterns = order(std::move(seeds));
+
+  std::vector<int> assigned(items.size());
+  std::vector<double> loss(items.size());
+  for (int round = 0; round < 12; ++round) {
+    std::vector<double> pattern_value(patterns.size());
+    for (std::size_t k = 0; k < patterns.size(); ++k) pattern_value[k] = value(patterns[k]);
+    parallel_for(items.size(), 512, threads, [&](std::size_t b, std::size_t e, std::uint32_t) {
+      for (std::size_t i = b; i < e; ++i) {
+        int best = int(patterns.size());  // none: the all-set fallback
+        for (std::size_t k = 0; k < patterns.size(); ++k)
+          if (items[i].mask.subset_of(patterns[k])) {
+            best = int(k);  // patterns are in descending value: the first is best
+            break;
+          }
+        assigned[i] = best;
+        loss[i] = items[i].weight * (items[i].value - (best < int(patterns.size()) ? pattern_value[best] : 0.0));
+      }
+    });
+    // Shrink each pattern to the union of the masks that chose it.
+    std::vector<VoxelMask> unions(patterns.size());
+    std::vector<std::uint8_t> used(patterns.size(), 0);
+    for (std::size_t i = 0; i < items.size(); ++i)
+      if (assigned[i] < int(patterns.size())) unions[assigned[i]] |= items[i].mask, used[assigned[i]] = 1;
+    std::vector<VoxelMask> next;
+    for (std::size_t k = 0; k < patterns.size(); ++k)
+      if (used[k]) next.push_back(unions[k]);
+    // Reseed the free slots with the masks that lose the most now.
+    std::vector<std::size_t> by_loss(items.size());
+    for (std::size_t i = 0; i < by_loss.size(); ++i) by_loss[i] = i;
+    std::sort(by_loss.begin(), by_loss.end(), [&](std::size_t a, std::size_t b) {
+      return loss[a] != loss[b] ? loss[a] > loss[b] : a < b;
+    });
+    for (std::size_t i : by_loss) {
+      if (next.size() >= kCodebookSize - 1 || loss[i] <= 0.0) break;
+      next.push_back(items[i].mask);
+    }
+    std::vector<VoxelMask> refined = order(std::move(next));
+    if (refined == patterns) break;
+    patterns = std::move(refined);
+  }
+  // Keep the value order (finalize's sort is stable and the key keeps it).
+  std::vector<double> v(patterns.size());
+  for (std::size_t k = 0; k < patterns.size(); ++k) v[k] = value(patterns[k]);
+  std::unordered_map<VoxelMask, double, VoxelMaskHash> value_of;
+  for (std::size_t k = 0; k < patterns.size(); ++k) value_of[patterns[k]] = v[k];
+  return finalize(std::move(patterns), res, [&](const VoxelMask& a, const VoxelMask& b) {
+    return value_of[a] > value_of[b];
+  });
+}
+
+}  // namespace
+
+double cull_probability(const VoxelMask& pattern, std::span<const VoxelMask> rays,
+                        std::span<const double> ray_weights) {
+  double p = 0.0;
+  for (std::size_t r = 0; r < rays.size(); ++r)
+    if (!rays[r].intersects(pattern)) p += ray_weights[r];
+  return p;
+}
+
+std::uint8_t Codebook::encode(const VoxelMask& mask, bool leaf) const {
+  return std::uint8_t(first_superset(tables[leaf], mask));
+}
+
+Codebook build_codebook(const CodebookInput& input, int res, CodebookKind kind,
+                        std::uint32_t threads) {
+  if (input.masks.size() != input.weights.size() || input.masks.size() != input.leaf.size())
+    throw InputError("codebook: masks, weights and leaf flags differ in length");
+  if (kind == CodebookKind::optimized && (input.rays.empty() || input.rays.size() != input.ray_weights.size()))
+    throw InputError("codebook: the optimized builder needs weighted ray masks");
+  Codebook book;
+  book.res = res;
+  for (int leaf = 0; leaf < 2; ++leaf) {
+    std::vector<Item> items = distinct_masks(input, leaf != 0);
+    book.tables[leaf] = kind == CodebookKind::frequency
+                            ? frequency_table(std::move(items), res)
+                            : optimized_table(std::move(items), res, input, threads);
+  }
+  return book;
+}
+
+std::vector<std::uint8_t> encode_masks(const Codebook& codebook, const CodebookInput& input,
+                                       std::uint32_t threads) {
+  std::vector<std::uint8_t> codes(input.masks.size());
+  parallel_for(codes.size(), 1024, threads, [&](std::size_t b, std::size_t e, std::uint32_t) {
+    for (std::size_t i = b; i < e; ++i) codes[i] = codebook.encode(input.masks[i], input.leaf[i] != 0);
+  });
+  return codes;
+}
+
+}  // namespace subcull

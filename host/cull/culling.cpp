@@ -1,0 +1,143 @@
+#include "cull/culling.h"
+
+#include <chrono>
+#include <cmath>
+
+#include "common/parallel.h"
+
+namespace subcull {
+
+namespace {
+
+double seconds_since(std::chrono::steady_clock::time_point start) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+}
+
+}  // namespace
+
+std::string CullConfig::name() const {
+  if (ray_mask == RayMaskMode::none) return "baseline";
+  std::string s = "R" + std::to_string(res) + " ";
+  if (build == MaskBuild::exact) {
+    s += "exact";
+  } else {
+    s += "approx";
+    s += std::to_string(approx_depth);
+  }
+  s += !compressed ? " raw" : codebook == CodebookKind::frequency ? " cb-freq" : " cb-opt";
+  s += ray_mask == RayMaskMode::dda ? " dda" : " lut";
+  if (ray_mask == RayMaskMode::lut && face_res && face_res != res) {
+    s += "/F";
+    s += std::to_string(face_res);
+  }
+  return s;
+}
+
+std::size_t CullData::mask_bytes() const {
+  const std::size_t row = ((std::size_t(config.res) * config.res * config.res + 31) / 32) * 4;
+  const std::size_t masks_part = config.compressed ? codes.size() + 2 * kCodebookSize * row
+                                                   : masks.size() * row;
+  return masks_part + (config.ray_mask == RayMaskMode::lut ? lut.packed_bytes() : 0);
+}
+
+CullData build_cull_data(const WideBvh& bvh, const CullConfig& config, std::uint32_t threads) {
+  CullData cull;
+  cull.config = config;
+  cull.all_set = VoxelMask::all_set(config.res);
+  if (config.ray_mask == RayMaskMode::none) return cull;
+
+  auto start = std::chrono::steady_clock::now();
+  cull.masks = build_object_masks(bvh, {config.res, config.build, config.approx_depth,
+                                       config.tolerance, threads});
+  cull.mask_seconds = seconds_since(start);
+
+  if (config.ray_mask == RayMaskMode::lut) {
+    start = std::chrono::steady_clock::now();
+    cull.lut = build_ray_mask_lut({config.res, config.face_res});
+    cull.lut_seconds = seconds_since(start);
+  }
+  if (config.compressed) {
+    start = std::chrono::steady_clock::now();
+    const std::size_t n = bvh.children.size();
+    std::vector<float> weights(n);
+    std::vector<std::uint8_t> leaf(n);
+    for (std::size_t i = 0; i < n; ++i) {
+      Aabb box{bvh.children[i].lo, bvh.children[i].hi};
+      weights[i] = box.half_area();
+      leaf[i] = gpu::is_leaf(bvh.children[i].ref) ? 1 : 0;
+    }
+    // The optimized codebook weighs patterns by the rays they cull: the table's rows
+    // (also for the DDA, whose ray masks are subsets of them).
+    const RayMaskLut sample_lut =
+        config.ray_mask == RayMaskMode::lut ? RayMaskLut{} : build_ray_mask_lut({config.res, config.face_res});
+    const WeightedRows rows = sample_row_weights(config.ray_mask == RayMaskMode::lut ? cull.lut : sample_lut);
+    const CodebookInput input{cull.masks, weights, leaf, rows.rows, rows.weights};
+    cull.codebook = build_codebook(input, config.res, config.codebook, threads);
+    cull.codes = encode_masks(cull.codebook, input, threads);
+    cull.codebook_seconds = seconds_since(start);
+  }
+  return cull;
+}
+
+bool RayCuller::ray_mask(const gpu::BvhChild& box, float t_entry, float /*t_exit*/,
+                         VoxelMask& out) const {
+  if (!maskable(box.lo, box.hi)) return false;
+  const int res = cull_.config.res;
+
+  // Which slab planes bound the box interval: the entry axis has the largest near
+  // distance, the exit axis the smallest far distance (NaN slabs never win).
+  float box_entry = -std::numeric_limits<float>::infinity();
+  float box_exit = std::numeric_limits<float>::infinity();
+  int entry_axis = 0, exit_axis = 0;
+  for (int a = 0; a < 3; ++a) {
+    const float near_plane = slab_.near_is_hi[a] ? box.hi[a] : box.lo[a];
+    const float far_plane = slab_.near_is_hi[a] ? box.lo[a] : box.hi[a];
+    const float tn = (near_plane - ray_.origin[a]) * slab_.inv_dir[a];
+    const float tf = (far_plane - ray_.origin[a]) * slab_.inv_dir[a];
+    if (tn > box_entry) box_entry = tn, entry_axis = a;
+    if (tf < box_exit) box_exit = tf, exit_axis = a;
+  }
+  // The segment runs to the box exit, not to the current tmax: a float hit distance
+  // can be far off for a sliver triangle, so a closer bound could exclude the point
+  // where the ray truly meets it. It starts at the entry face, or inside the box when
+  // the ray starts there (t_entry = tmin > box_entry): every reported hit is truly
+  // beyond tmin, which the triangle test's error bound guarantees.
+  const bool start_inner = t_entry > box_entry;
+  // The guard: a voxel the float math may wrongly leave out lies within the error of
+  // the triangle, so the object mask has it while the error is below its tolerance.
+  const float error = segment_error(ray_, box, box_exit) * float(res);  // voxel units
+  if (!(double(error) < cull_.config.tolerance)) return false;
+
+  if (cull_.config.ray_mask == RayMaskMode::dda) {
+    const glm::dvec3 o(ray_.origin), d(ray_.dir);
+    out = dda_ray_mask(box.lo, box.hi, res, o + double(t_entry) * d, o + double(box_exit) * d,
+                       double(error));
+    return true;
+  }
+
+  const RayMaskLut& lut = cull_.lut;
+  const glm::vec3 inv_extent = 1.0f / (box.hi - box.lo);
+  auto normalized = [&](float t) { return (ray_.origin + t * ray_.dir - box.lo) * inv_extent; };
+  const int exit_cell = face_cell(lut.face_res, exit_axis * 2 + 1 - slab_.near_is_hi[exit_axis],
+                                  normalized(box_exit));
+  const std::size_t fc = std::size_t(lut.face_cells());
+  if (start_inner) {
+    out = lut.inner_face[inner_cell(lut.face_res, normalized(t_entry)) * fc + exit_cell];
+  } else {
+    const int entry_face = entry_axis * 2 + slab_.near_is_hi[entry_axis];
+    out = lut.face_face[face_cell(lut.face_res, entry_face, normalized(t_entry)) * fc + exit_cell];
+  }
+  return true;
+}
+
+bool RayCuller::operator()(std::uint32_t record, float t_entry, float t_exit) const {
+  if (cull_.config.ray_mask == RayMaskMode::none) return true;
+  const gpu::BvhChild& child = bvh_.children[record];
+  const bool leaf = gpu::is_leaf(child.ref);
+  if (cull_.child_all_set(record)) return true;  // nothing to cull: skip the lookup
+  VoxelMask ray;
+  if (!ray_mask(child, t_entry, t_exit, ray)) return true;
+  return ray.intersects(cull_.child_mask(record, leaf));
+}
+
+}  // namespace subcull

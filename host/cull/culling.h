@@ -1,0 +1,96 @@
+// culling.h: subspace culling on the CPU: build everything a traversal needs, and the
+// per-child test the traversal calls after each box hit.
+//
+// Entry points: build_cull_data() once per BVH and configuration; RayCuller as the
+// ChildFilter of closest_hit_filtered() / any_hit_filtered() (trace/traversal.h).
+#pragma once
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "bvh/bvh.h"
+#include "cull/codebook.h"
+#include "cull/object_masks.h"
+#include "cull/ray_mask.h"
+#include "cull/voxel_mask.h"
+#include "trace/traversal.h"
+
+namespace subcull {
+
+enum class RayMaskMode { none, lut, dda };
+
+struct CullConfig {
+  RayMaskMode ray_mask = RayMaskMode::lut;
+  int res = 4;                                   // R
+  MaskBuild build = MaskBuild::exact;
+  int approx_depth = 1;
+  bool compressed = true;                        // 1-byte codebook index per child
+  CodebookKind codebook = CodebookKind::optimized;
+  int face_res = 0;                              // LUT face cells per edge, 0: R
+  double tolerance = 1.0 / 32.0;                 // object-mask growth, voxel units
+
+  // A short name, e.g. "R4 exact cb-opt lut".
+  std::string name() const;
+};
+
+struct CullData {
+  CullConfig config;
+  std::vector<VoxelMask> masks;     // object mask per child record (uncompressed)
+  Codebook codebook;                // when compressed
+  std::vector<std::uint8_t> codes;  // codebook index per child record
+  RayMaskLut lut;                   // when ray_mask == lut
+  double mask_seconds = 0.0, codebook_seconds = 0.0, lut_seconds = 0.0;
+
+  // The mask the traversal sees: the codebook pattern when compressed.
+  const VoxelMask& child_mask(std::uint32_t record, bool leaf) const {
+    return config.compressed ? codebook.pattern(codes[record], leaf) : masks[record];
+  }
+  bool child_all_set(std::uint32_t record) const {
+    return config.compressed ? codes[record] == kAllSetIndex : masks[record] == all_set;
+  }
+  VoxelMask all_set;
+  // Bytes of mask data on the device: codes (1 per child) + codebook, or the raw
+  // masks; plus the LUT.
+  std::size_t mask_bytes() const;
+};
+
+CullData build_cull_data(const WideBvh& bvh, const CullConfig& config, std::uint32_t threads = 0);
+
+// Float error bound, in box-normalized units, of the segment ends and triangle hits
+// on this child; a ray mask is used only while it is below the object masks'
+// tolerance. Errors of o + t d grow with t |d|, not with the box, hence the check
+// per ray and box.
+inline float segment_error(const gpu::Ray& ray, const gpu::BvhChild& box, float t_exit) {
+  // Points o + t d carry about 3 ulps of t |d| (the slab distance and the product)
+  // plus 2 of their own magnitude; the watertight test decides a hit with about 4
+  // ulps of the vertices' distance from the origin. Doubled for safety.
+  constexpr float kUlp = 5.96e-8f;
+  const glm::vec3 ad = glm::abs(ray.dir);
+  const glm::vec3 ab = glm::max(glm::abs(box.lo), glm::abs(box.hi));
+  const float distance = std::abs(t_exit) * std::max({ad.x, ad.y, ad.z});
+  const float error = kUlp * (14.0f * distance + 4.0f * std::max({ab.x, ab.y, ab.z}));
+  const glm::vec3 e = box.hi - box.lo;
+  return error / std::min({e.x, e.y, e.z});
+}
+
+// The ChildFilter for one ray: false when the child's mask and the ray's mask share
+// no voxel.
+class RayCuller {
+ public:
+  RayCuller(const WideBvh& bvh, const CullData& cull, const gpu::Ray& ray)
+      : bvh_(bvh), cull_(cull), ray_(ray), slab_(ray) {}
+
+  bool operator()(std::uint32_t record, float t_entry, float t_exit) const;
+
+  // The ray mask of the segment [t_entry, t_exit] on a child box; false when this
+  // ray/box pair is not culled (flat box, float error above the mask tolerance).
+  bool ray_mask(const gpu::BvhChild& box, float t_entry, float t_exit, VoxelMask& out) const;
+
+ private:
+  const WideBvh& bvh_;
+  const CullData& cull_;
+  const gpu::Ray& ray_;
+  SlabRay slab_;
+};
+
+}  // namespace subcull

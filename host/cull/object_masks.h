@@ -1,0 +1,51 @@
+// object_masks.h: per child box, the R x R x R voxels its subtree's triangles occupy.
+//
+// Exact: every triangle of the subtree against the child's grid (closed voxels, a
+// tiny outward tolerance). Approximated (the paper's hierarchical build): leaf
+// children exact; an inner child takes the set voxels of its descendants `depth`
+// levels down (or of leaves met before), each mapped onto every voxel of the
+// child's grid that it comes within the tolerance of. Both err toward "set": every
+// voxel within the tolerance of a subtree triangle is set.
+#pragma once
+#include <cstdint>
+#include <vector>
+
+#include <glm/glm.hpp>
+
+#include "bvh/bvh.h"
+#include "cull/voxel_mask.h"
+
+namespace subcull {
+
+enum class MaskBuild { exact, approx };
+
+struct ObjectMaskOptions {
+  int res = 4;                 // R, 2..kMaxGridRes
+  MaskBuild build = MaskBuild::exact;
+  int approx_depth = 1;        // levels below an inner child whose masks are mapped
+  // Voxels are grown by this much (voxel units) on every side: a voxel within it of a
+  // triangle is set. It must exceed the traversal's float error (see culling.h).
+  double tolerance = 1.0 / 32.0;
+  std::uint32_t threads = 0;   // 0: all hardware threads
+};
+
+// A box can carry a mask only with a positive extent on every axis; other children
+// get the all-set mask (never culled).
+bool maskable(const glm::vec3& lo, const glm::vec3& hi);
+
+// One mask per child record: result[i] belongs to bvh.children[i].
+std::vector<VoxelMask> build_object_masks(const WideBvh& bvh, const ObjectMaskOptions& options);
+
+// ORs into `mask` the voxels of the res^3 grid over [lo, hi] that the triangle
+// overlaps once grown by `tolerance` voxels (exact separating-axis test in double).
+void add_triangle(VoxelMask& mask, const glm::vec3& lo, const glm::vec3& hi, int res,
+                  double tolerance, const glm::vec3& v0, const glm::vec3& v1,
+                  const glm::vec3& v2);
+
+// ORs into `mask` (grid over [lo, hi]) every voxel that, grown by `tolerance` voxels,
+// touches a set voxel of `inner` (grid over [inner_lo, inner_hi], same res).
+void add_mapped_mask(VoxelMask& mask, const glm::vec3& lo, const glm::vec3& hi, int res,
+                     double tolerance, const VoxelMask& inner, const glm::vec3& inner_lo,
+                     const glm::vec3& inner_hi);
+
+}  // namespace subcull

@@ -1,0 +1,208 @@
+// load_scene.cpp: dispatch by file extension, the sanitize step every loader shares,
+// Scene::bounds() and fit_camera().
+#include <algorithm>
+#include <cctype>
+#include <cmath>
+#include <iostream>
+#include <limits>
+#include <system_error>
+
+#include "scene/scene_internal.h"
+
+namespace subcull {
+namespace scene_detail {
+
+void fail(const std::filesystem::path& file, const std::string& problem) {
+  // Collapse every run of line breaks (and the spaces around them) into "; ".
+  std::string line;
+  bool pending_break = false;
+  for (char c : problem) {
+    if (c == '\n' || c == '\r') {
+      pending_break = true;
+      continue;
+    }
+    if (pending_break) {
+      if (c == ' ' || c == '\t') continue;
+      while (!line.empty() && (line.back() == ' ' || line.back() == '\t')) line.pop_back();
+      if (!line.empty()) line += "; ";
+      pending_break = false;
+    }
+    line += c;
+  }
+  while (!line.empty() && std::isspace(static_cast<unsigned char>(line.back()))) line.pop_back();
+  // Third-party texts can quote whole data URIs; keep the line readable.
+  constexpr std::size_t kMaxLength = 300;
+  if (line.size() > kMaxLength) line = line.substr(0, kMaxLength) + "...";
+  throw InputError(display_name(file) + ": " + line);
+}
+
+void warn(const LoadOptions& options, const std::filesystem::path& file,
+          const std::string& message) {
+  const std::string line = display_name(file) + ": " + message;
+  if (options.warn) {
+    options.warn(line);
+  } else {
+    std::cerr << "warning: " << line << "\n";
+  }
+}
+
+std::uint32_t DefaultMaterial::id(Scene& scene) {
+  if (!id_) {
+    id_ = static_cast<std::uint32_t>(scene.materials.size());
+    scene.materials.push_back(Material{});
+  }
+  return *id_;
+}
+
+namespace {
+
+bool finite(const glm::vec3& v) {
+  return std::isfinite(v.x) && std::isfinite(v.y) && std::isfinite(v.z);
+}
+
+// Non-finite material values (a hostile file) fall back to the defaults; colors and
+// emission are kept non-negative.
+void sanitize_material(Material& m) {
+  const Material defaults;
+  for (int i = 0; i < 3; ++i) {
+    if (!std::isfinite(m.base_color[i])) m.base_color[i] = defaults.base_color[i];
+    if (!std::isfinite(m.emission[i])) m.emission[i] = defaults.emission[i];
+  }
+  m.base_color = glm::clamp(m.base_color, 0.0f, 1.0f);
+  m.emission = glm::max(m.emission, glm::vec3(0.0f));
+  if (!std::isfinite(m.metallic)) m.metallic = defaults.metallic;
+  if (!std::isfinite(m.roughness)) m.roughness = defaults.roughness;
+  m.metallic = std::clamp(m.metallic, 0.0f, 1.0f);
+  m.roughness = std::clamp(m.roughness, 0.0f, 1.0f);
+}
+
+std::string lowercase(std::string s) {
+  for (char& c : s) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return s;
+}
+
+}  // namespace
+
+void sanitize(Scene& scene, const std::filesystem::path& file, const LoadOptions& options) {
+  const std::size_t count = scene.triangles.size();
+  if (count == 0) fail(file, "no triangles (empty scene)");
+  if (count > std::numeric_limits<std::uint32_t>::max()) fail(file, "too many triangles");
+  if (scene.material_ids.size() != count) fail(file, "internal error: material ids out of step");
+
+  std::size_t non_finite = 0;
+  std::size_t degenerate = 0;
+  std::size_t kept = 0;
+  scene.source_index.clear();
+  scene.source_index.reserve(count);
+  for (std::size_t i = 0; i < count; ++i) {
+    const glm::uvec3 t = scene.triangles[i];
+    // The loaders check indices against their own vertex counts; this guards the
+    // flat arrays themselves.
+    if (t.x >= scene.positions.size() || t.y >= scene.positions.size() ||
+        t.z >= scene.positions.size()) {
+      fail(file, "vertex index out of range");
+    }
+    if (scene.material_ids[i] >= scene.materials.size()) {
+      fail(file, "material index out of range");
+    }
+    const glm::vec3 a = scene.positions[t.x];
+    const glm::vec3 b = scene.positions[t.y];
+    const glm::vec3 c = scene.positions[t.z];
+    if (!finite(a) || !finite(b) || !finite(c)) {
+      ++non_finite;
+      continue;
+    }
+    // Zero area as the tracer sees it, in float: also catches edges that overflow.
+    const glm::vec3 n = glm::cross(b - a, c - a);
+    if (!finite(n) || (n.x == 0.0f && n.y == 0.0f && n.z == 0.0f)) {
+      ++degenerate;
+      continue;
+    }
+    scene.triangles[kept] = t;
+    scene.material_ids[kept] = scene.material_ids[i];
+    scene.source_index.push_back(static_cast<std::uint32_t>(i));
+    ++kept;
+  }
+  scene.triangles.resize(kept);
+  scene.material_ids.resize(kept);
+  scene.dropped_triangles = non_finite + degenerate;
+
+  if (non_finite > 0) {
+    warn(options, file,
+         "dropped " + std::to_string(non_finite) + " triangles with non-finite vertices");
+  }
+  if (degenerate > 0) {
+    warn(options, file, "dropped " + std::to_string(degenerate) + " degenerate triangles");
+  }
+  if (kept == 0) fail(file, "no valid triangles");
+
+  for (Material& m : scene.materials) sanitize_material(m);
+  if (!finite(scene.environment)) scene.environment = glm::vec3(0.0f);
+}
+
+}  // namespace scene_detail
+
+Aabb Scene::bounds() const {
+  Aabb box;
+  for (const glm::uvec3& t : triangles) {
+    for (int k = 0; k < 3; ++k) {
+      const std::uint32_t v = t[k];
+      if (v < positions.size()) box.grow(positions[v]);
+    }
+  }
+  return box;
+}
+
+Scene load_scene(const std::filesystem::path& path, const LoadOptions& options) {
+  using namespace scene_detail;
+  if (path == "default") return make_default_scene();
+
+  std::error_code ec;
+  const auto status = std::filesystem::status(path, ec);
+  if (ec || !std::filesystem::exists(status)) fail(path, "no such file");
+  if (!std::filesystem::is_regular_file(status)) fail(path, "not a regular file");
+
+  const std::string ext = lowercase(path.extension().string());
+  Scene scene;
+  if (ext == ".gltf") {
+    scene = load_gltf(path, /*binary=*/false, options);
+  } else if (ext == ".glb") {
+    scene = load_gltf(path, /*binary=*/true, options);
+  } else if (ext == ".obj") {
+    scene = load_obj(path, options);
+  } else {
+    fail(path, "unknown scene file extension '" + ext + "' (expected .gltf, .glb or .obj)");
+  }
+  scene.source = path.string();
+  sanitize(scene, path, options);
+  return scene;
+}
+
+Camera fit_camera(const Aabb& bounds, float aspect) {
+  Camera camera;
+  camera.yfov = 0.8f;
+  const glm::vec3 extent = bounds.extent();
+  if (bounds.empty() || !std::isfinite(extent.x) || !std::isfinite(extent.y) ||
+      !std::isfinite(extent.z)) {
+    return camera;
+  }
+  if (!(aspect > 0.0f) || !std::isfinite(aspect)) aspect = 1.0f;
+
+  const glm::vec3 center = bounds.center();
+  float radius = 0.5f * glm::length(extent);
+  if (!(radius > 0.0f)) radius = 1.0f;  // a single point: any distance will do
+
+  // The bounding sphere must fit the narrower of the vertical and horizontal fovs.
+  const float half_v = 0.5f * camera.yfov;
+  const float half_h = std::atan(std::tan(half_v) * aspect);
+  const float half = std::min(half_v, half_h);
+  const float distance = radius / std::sin(half);
+
+  const glm::vec3 direction = glm::normalize(glm::vec3(0.0f, 0.25f, 1.0f));  // front, above
+  camera.position = center + direction * distance;
+  camera.target = center;
+  camera.up = glm::vec3(0.0f, 1.0f, 0.0f);
+  return camera;
+}
+
+}  // namespace subcull

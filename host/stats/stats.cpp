@@ -1,0 +1,180 @@
+#include "stats/stats.h"
+
+#include <chrono>
+#include <cstdio>
+#include <sstream>
+
+#include "common/parallel.h"
+#include "io/stats_json.h"
+#include "render/camera_rays.h"
+#include "render/cpu_render.h"
+#include "render/sampling.h"
+
+namespace subcull {
+
+StatsRays make_stats_rays(const Scene& scene, const WideBvh& bvh, std::uint32_t width,
+                          std::uint32_t height, std::uint32_t seed, std::uint32_t threads) {
+  StatsRays rays;
+  const CameraFrame frame(scene_camera(scene, float(width) / float(height)), width, height);
+  rays.primary.resize(std::size_t(width) * height);
+  for (std::uint32_t y = 0; y < height; ++y)
+    for (std::uint32_t x = 0; x < width; ++x)
+      rays.primary[std::size_t(y) * width + x] = frame.ray(float(x) + 0.5f, float(y) + 0.5f, width, height);
+
+  std::vector<gpu::Hit> hits(rays.primary.size());
+  TraceCounters unused;
+  closest_hits(bvh, rays.primary, hits, unused, threads);
+  for (std::size_t i = 0; i < hits.size(); ++i) {
+    if (hits[i].prim == gpu::SC_NO_HIT) continue;
+    const glm::uvec3 tri = scene.triangles[hits[i].prim];
+    const glm::vec3 p0 = scene.positions[tri.x], p1 = scene.positions[tri.y], p2 = scene.positions[tri.z];
+    glm::vec3 n = glm::normalize(glm::cross(p1 - p0, p2 - p0));
+    if (glm::dot(n, rays.primary[i].dir) > 0.0f) n = -n;
+    const glm::vec3 p = (1.0f - hits[i].u - hits[i].v) * p0 + hits[i].u * p1 + hits[i].v * p2;
+    Rng rng(seed, std::uint32_t(i), 0);
+    const float u1 = rng.next(), u2 = rng.next();
+    rays.diffuse.push_back({offset_ray_origin(p, n), 0.0f, sample_cosine_hemisphere(n, u1, u2),
+                            std::numeric_limits<float>::infinity()});
+  }
+  return rays;
+}
+
+std::vector<CullConfig> default_configs(int res) {
+  std::vector<CullConfig> configs;
+  auto add = [&](RayMaskMode ray, MaskBuild build, bool compressed, CodebookKind book) {
+    CullConfig c;
+    c.res = res;
+    c.ray_mask = ray;
+    c.build = build;
+    c.compressed = compressed;
+    c.codebook = book;
+    configs.push_back(c);
+  };
+  add(RayMaskMode::dda, MaskBuild::exact, false, CodebookKind::optimized);
+  add(RayMaskMode::lut, MaskBuild::exact, false, CodebookKind::optimized);
+  add(RayMaskMode::lut, MaskBuild::approx, false, CodebookKind::optimized);
+  add(RayMaskMode::lut, MaskBuild::exact, true, CodebookKind::frequency);
+  add(RayMaskMode::lut, MaskBuild::exact, true, CodebookKind::optimized);
+  add(RayMaskMode::lut, MaskBuild::approx, true, CodebookKind::optimized);
+  return configs;
+}
+
+namespace {
+
+double seconds_since(std::chrono::steady_clock::time_point start) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+}
+
+// Traces both ray sets with one configuration; hits in ray order.
+ConfigStats trace_config(const WideBvh& bvh, const StatsRays& rays, const CullData& cull,
+                         std::vector<gpu::Hit>& hits, std::uint32_t threads) {
+  ConfigStats st;
+  st.config = cull.config;
+  const std::size_t np = rays.primary.size(), n = np + rays.diffuse.size();
+  hits.resize(n);
+  const std::uint32_t nthreads = resolve_threads(threads);
+  std::vector<TraceCounters> primary(nthreads), diffuse(nthreads);
+  const auto start = std::chrono::steady_clock::now();
+  parallel_for(n, 1024, threads, [&](std::size_t b, std::size_t e, std::uint32_t t) {
+    for (std::size_t i = b; i < e; ++i) {
+      const gpu::Ray& ray = i < np ? rays.primary[i] : rays.diffuse[i - np];
+      TraceCounters& c = i < np ? primary[t] : diffuse[t];
+      hits[i] = closest_hit_filtered(bvh, ray, c, RayCuller(bvh, cull, ray));
+    }
+  });
+  st.trace_seconds = seconds_since(start);
+  for (std::uint32_t t = 0; t < nthreads; ++t) st.primary += primary[t], st.diffuse += diffuse[t];
+  st.mask_seconds = cull.mask_seconds;
+  st.codebook_seconds = cull.codebook_seconds;
+  st.lut_seconds = cull.lut_seconds;
+  st.build_seconds = cull.mask_seconds + cull.codebook_seconds + cull.lut_seconds;
+  st.mask_bytes = cull.mask_bytes();
+  return st;
+}
+
+}  // namespace
+
+StatsReport run_stats(const Scene& scene, const WideBvh& bvh, const StatsRays& rays,
+                      const std::vector<CullConfig>& configs, std::uint32_t threads) {
+  StatsReport report;
+  report.scene = scene.source;
+  report.triangles = scene.triangle_count();
+  report.bvh = bvh.stats;
+  report.primary_rays = rays.primary.size();
+  report.diffuse_rays = rays.diffuse.size();
+
+  CullConfig none;
+  none.ray_mask = RayMaskMode::none;
+  std::vector<gpu::Hit> base_hits, hits;
+  report.baseline = trace_config(bvh, rays, build_cull_data(bvh, none, threads), base_hits, threads);
+  for (const CullConfig& config : configs) {
+    const CullData cull = build_cull_data(bvh, config, threads);
+    ConfigStats st = trace_config(bvh, rays, cull, hits, threads);
+    for (std::size_t i = 0; i < hits.size(); ++i)
+      if (hits[i].t != base_hits[i].t || hits[i].prim != base_hits[i].prim) ++st.mismatches;
+    report.configs.push_back(st);
+  }
+  return report;
+}
+
+nlohmann::json to_json(const StatsReport& r) {
+  auto config_json = [](const ConfigStats& c) {
+    return nlohmann::json{{"name", c.config.name()},
+                          {"res", c.config.res},
+                          {"ray_mask", c.config.ray_mask == RayMaskMode::none  ? "none"
+                                       : c.config.ray_mask == RayMaskMode::lut ? "lut"
+                                                                               : "dda"},
+                          {"object_mask", c.config.build == MaskBuild::exact ? "exact" : "approx"},
+                          {"approx_depth", c.config.approx_depth},
+                          {"compressed", c.config.compressed},
+                          {"codebook", c.config.codebook == CodebookKind::frequency ? "frequency" : "optimized"},
+                          {"primary", to_json(c.primary)},
+                          {"diffuse", to_json(c.diffuse)},
+                          {"total", to_json(c.total())},
+                          {"trace_seconds", c.trace_seconds},
+                          {"mask_seconds", c.mask_seconds},
+                          {"codebook_seconds", c.codebook_seconds},
+                          {"lut_seconds", c.lut_seconds},
+                          {"mask_bytes", c.mask_bytes},
+                          {"hit_mismatches", c.mismatches}};
+  };
+  nlohmann::json j{{"scene", r.scene},
+                   {"triangles", r.triangles},
+                   {"bvh", to_json(r.bvh)},
+                   {"primary_rays", r.primary_rays},
+                   {"diffuse_rays", r.diffuse_rays},
+                   {"baseline", config_json(r.baseline)}};
+  j["configurations"] = nlohmann::json::array();
+  for (const ConfigStats& c : r.configs) j["configurations"].push_back(config_json(c));
+  return j;
+}
+
+std::string format_table(const StatsReport& r) {
+  std::ostringstream out;
+  const TraceCounters base = r.baseline.total();
+  const double rays = double(std::max<std::uint64_t>(1, base.rays));
+  char line[512];
+  std::snprintf(line, sizeof line,
+                "%s: %zu triangles, %zu primary + %zu diffuse rays; baseline %.1f box + %.1f "
+                "triangle tests per ray\n\n",
+                r.scene.c_str(), r.triangles, r.primary_rays, r.diffuse_rays,
+                double(base.box_tests) / rays, double(base.tri_tests) / rays);
+  out << line;
+  out << "| configuration | relative intersections | relative box tests | relative triangle tests | "
+         "children culled / box hits | mask build / BVH build | mask bytes | hit mismatches |\n";
+  out << "|---|---|---|---|---|---|---|---|\n";
+  for (const ConfigStats& c : r.configs) {
+    const TraceCounters t = c.total();
+    std::snprintf(line, sizeof line, "| %s | %.1f%% | %.1f%% | %.1f%% | %.1f%% | %.0f%% | %zu | %llu |\n",
+                  c.config.name().c_str(), 100.0 * double(t.intersections()) / double(base.intersections()),
+                  100.0 * double(t.box_tests) / double(base.box_tests),
+                  100.0 * double(t.tri_tests) / double(base.tri_tests),
+                  100.0 * double(t.children_culled) / double(std::max<std::uint64_t>(1, t.box_hits)),
+                  100.0 * (c.mask_seconds + c.codebook_seconds) / r.bvh.build_seconds, c.mask_bytes,
+                  (unsigned long long)c.mismatches);
+    out << line;
+  }
+  return out.str();
+}
+
+}  // namespace subcull

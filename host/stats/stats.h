@@ -1,0 +1,69 @@
+// stats.h: the paper's "relative intersections" experiment on the CPU.
+//
+// A deterministic ray set (primary rays of the scene camera at pixel centres, plus
+// one cosine-weighted diffuse bounce from every primary hit) is traced once without
+// culling and once per configuration over the same BVH; every configuration's hits
+// are compared with the baseline's and its counters reported relative to it.
+// Entry point: run_stats().
+#pragma once
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "bvh/bvh.h"
+#include <nlohmann/json.hpp>
+
+#include "cull/culling.h"
+#include "scene/scene.h"
+#include "trace/cpu_tracer.h"
+
+namespace subcull {
+
+struct StatsRays {
+  std::vector<gpu::Ray> primary;  // width x height, row-major from the top-left
+  std::vector<gpu::Ray> diffuse;  // one per primary hit
+};
+
+// Primary rays through pixel centres of a width x height image of the scene camera;
+// diffuse rays leave each primary hit (offset off the surface) in a cosine-weighted
+// direction drawn from (seed, pixel).
+StatsRays make_stats_rays(const Scene& scene, const WideBvh& bvh, std::uint32_t width,
+                          std::uint32_t height, std::uint32_t seed, std::uint32_t threads = 0);
+
+struct ConfigStats {
+  CullConfig config;
+  TraceCounters primary, diffuse;
+  double trace_seconds = 0.0;   // both ray sets, all threads
+  double build_seconds = 0.0;   // masks + codebook + LUT
+  double mask_seconds = 0.0, codebook_seconds = 0.0, lut_seconds = 0.0;
+  std::size_t mask_bytes = 0;
+  std::uint64_t mismatches = 0;  // hits that differ from the baseline (t or triangle)
+
+  TraceCounters total() const {
+    TraceCounters t = primary;
+    t += diffuse;
+    return t;
+  }
+};
+
+struct StatsReport {
+  std::string scene;
+  std::size_t triangles = 0;
+  BvhStats bvh;
+  std::size_t primary_rays = 0, diffuse_rays = 0;
+  ConfigStats baseline;
+  std::vector<ConfigStats> configs;
+};
+
+// The configurations `subcull stats` runs by default for one R.
+std::vector<CullConfig> default_configs(int res);
+
+StatsReport run_stats(const Scene& scene, const WideBvh& bvh, const StatsRays& rays,
+                      const std::vector<CullConfig>& configs, std::uint32_t threads = 0);
+
+nlohmann::json to_json(const StatsReport& report);
+
+// The relative-intersections table as Markdown.
+std::string format_table(const StatsReport& report);
+
+}  // namespace subcull

@@ -1,0 +1,83 @@
+// obj_loader_test.cpp: OBJ faces, triangulation, .mtl materials and recoverable problems.
+#include "scene_test_util.h"
+
+namespace subcull::test {
+namespace {
+
+const std::string kSquare = "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\n";
+
+TEST(ObjLoader, TriangulatesPolygonsInFileOrder) {
+  const fs::path file = temp_dir("obj_basic") / "mesh.obj";
+  write_file(file, kSquare + "v 2 0 0\nf 1 2 3 4\r\nf -4 5 3\nf 1/1 2/1 3/1\nvt 0 0\n");
+  // (vt after its use is malformed: the last face refers to a texture coordinate not read yet.)
+  expect_input_error(file, "texture coordinate");
+
+  write_file(file, kSquare + "v 2 0 0\nvt 0 0\nvn 0 0 1\nf 1 2 3 4\r\nf -4/1 5//1 3/1/1\n");
+  const Scene scene = load_scene(file);
+  ASSERT_EQ(scene.triangle_count(), 3u);
+  const std::vector<glm::vec3> vertices = {{0, 0, 0}, {1, 0, 0}, {1, 1, 0}, {0, 1, 0}, {2, 0, 0}};
+  const auto ids = triangle_vertex_ids(scene, vertices);
+  // The quad becomes two triangles covering it; the third face is (v2, v5, v3).
+  std::set<int> quad_corners;
+  for (int t = 0; t < 2; ++t) {
+    for (int id : ids[std::size_t(t)]) quad_corners.insert(id);
+  }
+  EXPECT_EQ(quad_corners, (std::set<int>{0, 1, 2, 3}));
+  EXPECT_EQ(ids[2], (std::array<int, 3>{1, 4, 2}));
+  EXPECT_EQ(scene.source_index, (std::vector<std::uint32_t>{0, 1, 2}));
+}
+
+TEST(ObjLoader, KdAndKeFromMtlPerFace) {
+  const fs::path dir = temp_dir("obj_materials");
+  write_file(dir / "looks.mtl",
+             std::string("newmtl red\nKd 1 0 0\n\nnewmtl glow\nKd 0.5 0.25 0.125\nKe 2 3 4\n"));
+  write_file(dir / "lit.obj", "mtllib looks.mtl\n" + kSquare +
+                                  "f 1 2 3\n"           // before any usemtl: default
+                                  "usemtl glow\nf 1 3 4\n"
+                                  "usemtl red\nf 2 3 4\n"
+                                  "usemtl glow\nf 1 2 4\n");
+  WarningLog log;
+  const Scene scene = load_scene(dir / "lit.obj", log.options());
+  EXPECT_TRUE(log.lines.empty());
+  ASSERT_EQ(scene.triangle_count(), 4u);
+  auto material = [&](std::size_t t) { return scene.materials.at(scene.material_ids.at(t)); };
+  EXPECT_EQ(material(0).base_color, Material{}.base_color);
+  EXPECT_EQ(material(1).base_color, glm::vec3(0.5f, 0.25f, 0.125f));
+  EXPECT_EQ(material(1).emission, glm::vec3(2, 3, 4));
+  EXPECT_EQ(material(2).base_color, glm::vec3(1, 0, 0));
+  EXPECT_EQ(material(2).emission, glm::vec3(0, 0, 0));
+  EXPECT_EQ(scene.material_ids[1], scene.material_ids[3]);
+}
+
+TEST(ObjLoader, MissingMtlWarnsAndLoads) {
+  const fs::path file = temp_dir("obj_missing_mtl") / "m.obj";
+  write_file(file, "mtllib nowhere.mtl\n" + kSquare + "usemtl gone\nf 1 2 3\n");
+  WarningLog log;
+  const Scene scene = load_scene(file, log.options());
+  EXPECT_EQ(scene.triangle_count(), 1u);
+  ASSERT_EQ(log.lines.size(), 1u);
+  EXPECT_NE(log.lines[0].find("m.obj: 1 of 1 material libraries (.mtl) missing"), std::string::npos)
+      << log.lines[0];
+  EXPECT_EQ(scene.materials.at(scene.material_ids[0]).base_color, Material{}.base_color);
+}
+
+TEST(ObjLoader, NonFiniteAndDegenerateFacesAreDropped) {
+  const fs::path file = temp_dir("obj_nan") / "n.obj";
+  write_file(file, kSquare + "v nan 0 0\nv 0 inf 0\nv 2 2 0\n" +
+                       "f 1 2 3\n"   // 0: fine
+                       "f 1 5 3\n"   // 1: NaN
+                       "f 6 2 3\n"   // 2: Inf
+                       "f 1 1 3\n"   // 3: repeated vertex
+                       "f 1 3 7\n"   // 4: collinear
+                       "f 1 3 4\n");  // 5: fine
+  WarningLog log;
+  const Scene scene = load_scene(file, log.options());
+  EXPECT_EQ(scene.source_index, (std::vector<std::uint32_t>{0, 5}));
+  EXPECT_EQ(scene.dropped_triangles, 4u);
+  EXPECT_EQ(log.count("dropped 2 triangles with non-finite vertices"), 1u);
+  EXPECT_EQ(log.count("dropped 2 degenerate triangles"), 1u);
+  EXPECT_EQ(log.lines.size(), 2u);
+}
+
+}  // namespace
+}  // namespace subcull::test
