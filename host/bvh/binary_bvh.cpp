@@ -21,7 +21,10 @@
 #include <cstring>
 #include <functional>
 #include <limits>
+#include <memory>
 #include <mutex>
+#include <optional>
+#include <span>
 #include <thread>
 
 #include "bvh/bvh.h"
@@ -48,6 +51,22 @@ inline Float4 add4(Float4 a, const Float4& b) {
   return a;
 }
 
+// A primitive's bounds, with its index in lane 3 of lo as the bits of a positive
+// normal float (index + 2^23), so the SIMD lanes never hold a NaN or a denormal.
+// Centroids are used doubled, lo + hi: this scales the binning exactly. Trivially
+// constructible, so its large arrays are not zeroed first.
+struct PrimRef {
+  static constexpr std::uint32_t kIndexBias = 0x00800000u;
+  Float4 lo, hi;
+
+  static PrimRef make(const Aabb& b, std::uint32_t prim) {
+    return {{{b.lo.x, b.lo.y, b.lo.z, std::bit_cast<float>(prim + kIndexBias)}}, {{b.hi.x, b.hi.y, b.hi.z, 0.0f}}};
+  }
+  std::uint32_t prim() const { return std::bit_cast<std::uint32_t>(lo.v[3]) - kIndexBias; }
+  Float4 centroid2() const { return add4(lo, hi); }
+  float centroid2(int axis) const { return lo.v[axis] + hi.v[axis]; }
+};
+
 // A box in lanes 0..2; lane 3 is carried along and never read.
 struct Box4 {
   Float4 lo{{kInf, kInf, kInf, kInf}};
@@ -57,28 +76,16 @@ struct Box4 {
     lo = min4(lo, b.lo);
     hi = max4(hi, b.hi);
   }
+  void grow(const PrimRef& r) {
+    lo = min4(lo, r.lo);
+    hi = max4(hi, r.hi);
+  }
   void grow(const Float4& p) {
     lo = min4(lo, p);
     hi = max4(hi, p);
   }
   Aabb aabb() const { return {{lo.v[0], lo.v[1], lo.v[2]}, {hi.v[0], hi.v[1], hi.v[2]}}; }
   float half_area() const { return aabb().half_area(); }
-};
-
-// A primitive's bounds, with its index in lane 3 of lo as the bits of a positive
-// normal float (index + 2^23), so the SIMD lanes never hold a NaN or a denormal.
-// Centroids are used doubled, lo + hi: this scales the binning exactly.
-struct PrimRef {
-  static constexpr std::uint32_t kIndexBias = 0x00800000u;
-  Box4 box;
-
-  PrimRef() = default;
-  PrimRef(const Aabb& b, std::uint32_t prim)
-      : box{{{b.lo.x, b.lo.y, b.lo.z, std::bit_cast<float>(prim + kIndexBias)}}, {{b.hi.x, b.hi.y, b.hi.z, 0.0f}}} {}
-
-  std::uint32_t prim() const { return std::bit_cast<std::uint32_t>(box.lo.v[3]) - kIndexBias; }
-  Float4 centroid2() const { return add4(box.lo, box.hi); }
-  float centroid2(int axis) const { return box.lo.v[axis] + box.hi.v[axis]; }
 };
 
 struct Bin {
@@ -104,6 +111,17 @@ struct BinMapping {
     return std::min(last, static_cast<std::uint32_t>((c - lo[axis]) * scale[axis]));
   }
 };
+
+struct Range {
+  std::uint32_t first, count;
+};
+
+// Part t of `parts` nearly equal parts of [first, first + count).
+Range part(std::uint32_t first, std::uint32_t count, std::uint32_t t, std::uint32_t parts) {
+  const auto begin = static_cast<std::uint32_t>(std::uint64_t{count} * t / parts);
+  const auto end = static_cast<std::uint32_t>(std::uint64_t{count} * (t + 1) / parts);
+  return {first + begin, end - begin};
+}
 
 // A fixed team of threads that runs one job at a time: run(job) calls job(t) for
 // every t < size(), t = 0 on the calling thread, and returns when all are done.
@@ -327,11 +345,11 @@ class Builder {
     for (const PrimRef* r = begin; r != end; ++r) {
       const Float4 c = r->centroid2();
       const std::uint32_t ix = mapping(0, c.v[0]), iy = mapping(1, c.v[1]), iz = mapping(2, c.v[2]);
-      bx[ix].box.grow(r->box);
+      bx[ix].box.grow(*r);
       ++bx[ix].count;
-      by[iy].box.grow(r->box);
+      by[iy].box.grow(*r);
       ++by[iy].count;
-      bz[iz].box.grow(r->box);
+      bz[iz].box.grow(*r);
       ++bz[iz].count;
       ux |= std::uint64_t{1} << ix;
       uy |= std::uint64_t{1} << iy;
@@ -342,16 +360,9 @@ class Builder {
     used[2] |= uz;
   }
 
-  struct Range {
-    std::uint32_t first, count;
-  };
   bool uses_team(const BinaryNode& node) const { return team_ != nullptr && node.count >= kTeamNodeMin; }
   // Chunk t of the team's split of the node's range.
-  Range chunk(const BinaryNode& node, std::uint32_t t) const {
-    const std::uint64_t n = node.count, size = team_->size();
-    const auto begin = static_cast<std::uint32_t>(n * t / size), end = static_cast<std::uint32_t>(n * (t + 1) / size);
-    return {node.first + begin, end - begin};
-  }
+  Range chunk(const BinaryNode& node, std::uint32_t t) const { return part(node.first, node.count, t, team_->size()); }
 
   // Partitions by bin < split.bin, gathering the children's bounds on the way. Both
   // sides are nonempty: the split was chosen between two nonempty bins.
@@ -371,7 +382,7 @@ class Builder {
     for (PrimRef* r = begin; r != end; ++r) {
       const PrimRef p = *r;
       const std::uint32_t left = mapping(a, p.centroid2(a)) < split.bin ? 1u : 0u;
-      bounds[1 - left].grow(p.box);
+      bounds[1 - left].grow(p);
       cbounds[1 - left].grow(p.centroid2());
       *r = *mid;
       *mid = p;
@@ -405,7 +416,7 @@ class Builder {
       PrimRef* right = scratch_.data() + node.first + left_count + (r.first - node.first - out.left_first);
       for (const PrimRef* p = refs_.data() + r.first; p != refs_.data() + r.first + r.count; ++p) {
         const int side = mapping(a, p->centroid2(a)) < split.bin ? 0 : 1;
-        out.bounds[side].grow(p->box);
+        out.bounds[side].grow(*p);
         out.cbounds[side].grow(p->centroid2());
         *(side == 0 ? left++ : right++) = *p;
       }
@@ -439,7 +450,7 @@ class Builder {
     Box4 bounds[2], cbounds[2];
     for (std::uint32_t i = 0; i < node.count; ++i) {
       const int side = i < half ? 0 : 1;
-      bounds[side].grow(begin[i].box);
+      bounds[side].grow(begin[i]);
       cbounds[side].grow(begin[i].centroid2());
     }
     set_children(node, half, bounds, cbounds, children);
@@ -514,41 +525,63 @@ void build_deferred(BinaryBvh& bvh, std::span<PrimRef> refs, const std::vector<W
 
 }  // namespace
 
-BinaryBvh build_binary_bvh(std::span<const Aabb> prim_bounds, const BinaryBuildConfig& config) {
-  assert(!prim_bounds.empty());
-  const auto n = static_cast<std::uint32_t>(prim_bounds.size());
-  std::vector<PrimRef> refs(n);
-  WorkItem root;
-  Box4 bounds;
-  for (std::uint32_t i = 0; i < n; ++i) {
-    refs[i] = PrimRef(prim_bounds[i], i);
-    bounds.grow(refs[i].box);
-    root.centroid_bounds.grow(refs[i].centroid2());
-  }
-  BinaryBvh bvh;
-  bvh.nodes.reserve(2 * static_cast<std::size_t>(n) - 1);
-  bvh.nodes.push_back({bounds.aabb(), 0, n, 0});
-
-  // Serial build of the top; subtrees below the threshold go to the workers. A few
-  // tasks per thread balance the uneven subtree sizes of SAH splits.
+BinaryBvh build_binary_bvh(std::uint32_t count, const PrimBounds& bounds_of, const BinaryBuildConfig& config) {
+  assert(count > 0);
+  const std::uint32_t n = count;
+  // The top of the tree is built by the team, subtrees below defer_max become tasks;
+  // a few tasks per thread balance the uneven subtree sizes of SAH splits.
   const std::uint32_t threads = std::max(1u, config.threads);
   const std::uint32_t defer_max = std::max(n / (16 * threads), 1024u);
+  std::optional<ThreadTeam> team;
+  if (threads > 1 && n > defer_max) team.emplace(threads);
+  const std::uint32_t parts = team ? team->size() : 1;
+  auto for_parts = [&](std::uint32_t size, const std::function<void(Range, std::uint32_t)>& body) {
+    if (!team) return body({0, size}, 0);
+    team->run([&](std::uint32_t t) { body(part(0, size, t, parts), t); });
+  };
+
+  const auto refs_storage = std::make_unique_for_overwrite<PrimRef[]>(n);
+  const std::span<PrimRef> refs(refs_storage.get(), n);
+  std::vector<Box4> bounds(parts), centroid_bounds(parts);
+  for_parts(n, [&](Range r, std::uint32_t t) {
+    for (std::uint32_t i = r.first; i < r.first + r.count; ++i) {
+      refs[i] = PrimRef::make(bounds_of(i), i);
+      bounds[t].grow(refs[i]);
+      centroid_bounds[t].grow(refs[i].centroid2());
+    }
+  });
+  WorkItem root;
+  for (std::uint32_t t = 1; t < parts; ++t) {
+    bounds[0].grow(bounds[t]);
+    centroid_bounds[0].grow(centroid_bounds[t]);
+  }
+  root.centroid_bounds = centroid_bounds[0];
+  BinaryBvh bvh;
+  bvh.nodes.reserve(2 * static_cast<std::size_t>(n) - 1);
+  bvh.nodes.push_back({bounds[0].aabb(), 0, n, 0});
+
   Builder top(refs, config);
-  if (threads == 1 || n <= defer_max) {
+  if (!team) {
     top.build(bvh.nodes, root, nullptr, 0);
   } else {
-    ThreadTeam team(threads);
-    std::vector<PrimRef> scratch(n);
-    top.use_team(team, scratch);
+    const auto scratch = std::make_unique_for_overwrite<PrimRef[]>(n);
+    top.use_team(*team, std::span<PrimRef>(scratch.get(), n));
     std::vector<WorkItem> tasks;
     top.build(bvh.nodes, root, &tasks, defer_max);
-    build_deferred(bvh, refs, tasks, config, team);
+    build_deferred(bvh, refs, tasks, config, *team);
   }
-  bvh.prims.resize(n);
-  for (std::uint32_t i = 0; i < n; ++i) bvh.prims[i] = refs[i].prim();
+
   // Leaves in primitive order: the partitions' orders differ, their sets do not.
-  for (const BinaryNode& node : bvh.nodes)
-    if (node.is_leaf()) std::sort(bvh.prims.begin() + node.first, bvh.prims.begin() + node.first + node.count);
+  bvh.prims.resize(n);
+  for_parts(n, [&](Range r, std::uint32_t) {
+    for (std::uint32_t i = r.first; i < r.first + r.count; ++i) bvh.prims[i] = refs[i].prim();
+  });
+  for_parts(static_cast<std::uint32_t>(bvh.nodes.size()), [&](Range r, std::uint32_t) {
+    for (std::uint32_t i = r.first; i < r.first + r.count; ++i) {
+      const BinaryNode& node = bvh.nodes[i];
+      if (node.is_leaf()) std::sort(bvh.prims.begin() + node.first, bvh.prims.begin() + node.first + node.count);
+    }
+  });
   return bvh;
 }
 

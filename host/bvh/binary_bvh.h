@@ -4,7 +4,7 @@
 // Entry point: build_binary_bvh().
 #pragma once
 #include <cstdint>
-#include <span>
+#include <functional>
 #include <vector>
 
 #include <glm/glm.hpp>
@@ -40,15 +40,18 @@ struct BinaryBuildConfig {
   std::uint32_t threads = 1;  // >= 1
 };
 
-// Builds over primitives given by their bounds (at least one, all finite); a
-// primitive's centroid is the centre of its bounds. The result does not depend on
-// config.threads.
+// The bounds of primitive i (called once per primitive, from several threads).
+using PrimBounds = std::function<Aabb(std::uint32_t)>;
+
+// Builds over `count` >= 1 primitives given by their bounds (finite, with finite
+// extents and lo + hi); a primitive's centroid is the centre of its bounds. The
+// result does not depend on config.threads.
 //
 // Per node: a leaf when count <= max_leaf_size and no binned split is cheaper than the
 // leaf (SAH: traversal_cost * A + triangle_cost * (A_l n_l + A_r n_r) against
 // triangle_cost * A n); otherwise the best binned split, or an object-median split on
 // the axis of largest centroid extent when binning finds no split (all centroids
 // coincide) or the node lies deeper than kMaxSahDepth.
-BinaryBvh build_binary_bvh(std::span<const Aabb> prim_bounds, const BinaryBuildConfig& config);
+BinaryBvh build_binary_bvh(std::uint32_t count, const PrimBounds& bounds_of, const BinaryBuildConfig& config);
 
 }  // namespace subcull

@@ -17,18 +17,20 @@
 #include "bvh/bvh.h"
 
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <string>
-#include <thread>
 
 #include "bvh/binary_bvh.h"
 #include "common/error.h"
+#include "common/parallel.h"
 
 namespace subcull {
 namespace {
 
 constexpr std::uint32_t kMetaAllOnes = 255;  // codebook index of the all-ones mask
+constexpr std::size_t kChunk = 1 << 14;      // triangles per parallel_for chunk
 
 void validate(const Scene& scene, const BvhBuildOptions& options) {
   const std::string where = scene.source.empty() ? "BVH build" : scene.source;
@@ -54,26 +56,43 @@ void validate(const Scene& scene, const BvhBuildOptions& options) {
 
 bool finite3(const glm::vec3& v) { return std::isfinite(v.x) && std::isfinite(v.y) && std::isfinite(v.z); }
 
-// Per-triangle bounds, validating the indices and positions.
-std::vector<Aabb> triangle_bounds(const Scene& scene) {
-  const std::size_t n = scene.triangles.size();
+Aabb triangle_bounds(const Scene& scene, std::size_t i) {
+  const glm::uvec3 t = scene.triangles[i];
+  Aabb b;
+  b.grow(scene.positions[t.x]);
+  b.grow(scene.positions[t.y]);
+  b.grow(scene.positions[t.z]);
+  return b;
+}
+
+// Checks the vertex indices and that every triangle's bounds are usable by the
+// builder: finite, with finite extents and doubled centroids (lo + hi). In parallel;
+// the error is raised on the calling thread.
+void validate_triangles(const Scene& scene, std::uint32_t threads) {
   const auto vertex_count = static_cast<std::uint32_t>(scene.positions.size());
-  std::vector<Aabb> bounds(n);
-  bool finite = true;
-  for (std::size_t i = 0; i < n; ++i) {
-    const glm::uvec3 t = scene.triangles[i];
-    if (t.x >= vertex_count || t.y >= vertex_count || t.z >= vertex_count)
-      throw InputError(scene.source + ": triangle " + std::to_string(i) + " has a vertex index out of range");
-    Aabb b;
-    b.grow(scene.positions[t.x]);
-    b.grow(scene.positions[t.y]);
-    b.grow(scene.positions[t.z]);
-    bounds[i] = b;
-    // The builder also needs finite extents and doubled centroids (lo + hi).
-    finite = finite && finite3(b.lo) && finite3(b.hi) && finite3(b.hi - b.lo) && finite3(b.lo + b.hi);
+  auto in_range = [vertex_count](const glm::uvec3& t) {
+    return t.x < vertex_count && t.y < vertex_count && t.z < vertex_count;
+  };
+  std::atomic<bool> bad_index{false}, non_finite{false};
+  parallel_for(scene.triangles.size(), kChunk, threads, [&](std::size_t begin, std::size_t end, std::uint32_t) {
+    bool indices_ok = true, finite = true;
+    for (std::size_t i = begin; i < end; ++i) {
+      if (!in_range(scene.triangles[i])) {
+        indices_ok = false;
+        continue;
+      }
+      const Aabb b = triangle_bounds(scene, i);
+      finite = finite && finite3(b.lo) && finite3(b.hi) && finite3(b.hi - b.lo) && finite3(b.lo + b.hi);
+    }
+    if (!indices_ok) bad_index = true;
+    if (!finite) non_finite = true;
+  });
+  if (bad_index) {
+    std::size_t i = 0;
+    while (in_range(scene.triangles[i])) ++i;
+    throw InputError(scene.source + ": triangle " + std::to_string(i) + " has a vertex index out of range");
   }
-  if (!finite) throw InputError(scene.source + ": the scene has non-finite or huge vertex positions");
-  return bounds;
+  if (non_finite) throw InputError(scene.source + ": the scene has non-finite or huge vertex positions");
 }
 
 // Writes the wide nodes depth first and gathers the statistics.
@@ -161,15 +180,17 @@ class Flattener {
 WideBvh build_wide_bvh(const Scene& scene, const BvhBuildOptions& options) {
   validate(scene, options);
   const auto start = std::chrono::steady_clock::now();
-  const std::vector<Aabb> bounds = triangle_bounds(scene);
+  const std::uint32_t threads = resolve_threads(options.threads);
+  validate_triangles(scene, threads);
 
   BinaryBuildConfig config;
   config.bins = options.bins;
   config.max_leaf_size = options.max_leaf_size;
   config.traversal_cost = options.traversal_cost;
   config.triangle_cost = options.triangle_cost;
-  config.threads = options.threads != 0 ? options.threads : std::max(1u, std::thread::hardware_concurrency());
-  const BinaryBvh binary = build_binary_bvh(bounds, config);
+  config.threads = threads;
+  const BinaryBvh binary = build_binary_bvh(static_cast<std::uint32_t>(scene.triangles.size()),
+                                            [&scene](std::uint32_t i) { return triangle_bounds(scene, i); }, config);
 
   WideBvh bvh;
   bvh.width = options.width;
@@ -193,12 +214,14 @@ WideBvh build_wide_bvh(const Scene& scene, const BvhBuildOptions& options) {
 
   // Triangles in leaf order.
   bvh.triangles.resize(binary.prims.size());
-  for (std::size_t i = 0; i < binary.prims.size(); ++i) {
-    const std::uint32_t prim = binary.prims[i];
-    const glm::uvec3 t = scene.triangles[prim];
-    const std::uint32_t material = scene.material_ids.empty() ? 0u : scene.material_ids[prim];
-    bvh.triangles[i] = {scene.positions[t.x], prim, scene.positions[t.y], material, scene.positions[t.z], 0u};
-  }
+  parallel_for(binary.prims.size(), kChunk, threads, [&](std::size_t begin, std::size_t end, std::uint32_t) {
+    for (std::size_t i = begin; i < end; ++i) {
+      const std::uint32_t prim = binary.prims[i];
+      const glm::uvec3 t = scene.triangles[prim];
+      const std::uint32_t material = scene.material_ids.empty() ? 0u : scene.material_ids[prim];
+      bvh.triangles[i] = {scene.positions[t.x], prim, scene.positions[t.y], material, scene.positions[t.z], 0u};
+    }
+  });
 
   bvh.stats.bytes = bvh.children.size() * sizeof(gpu::BvhChild) + bvh.triangles.size() * sizeof(gpu::Triangle);
   bvh.stats.build_seconds =

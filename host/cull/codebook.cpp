@@ -17,11 +17,11 @@ struct Item {
   double value = 0.0;   // optimized: cull probability of the mask itself
 };
 
-std::vector<Item> distinct_masks(const CodebookInput& in, bool leaf) {
+std::vector<Item> distinct_masks(const CodebookInput& in, int context) {
   std::unordered_map<VoxelMask, std::size_t, VoxelMaskHash> index;
   std::vector<Item> items;
   for (std::size_t i = 0; i < in.masks.size(); ++i) {
-    if (bool(in.leaf[i]) != leaf) continue;
+    if (in.context[i] != context) continue;
     auto [it, fresh] = index.try_emplace(in.masks[i], items.size());
     if (fresh) items.push_back({in.masks[i], 0.0, 0, 0.0});
     items[it->second].weight += double(in.weights[i]);
@@ -80,7 +80,7 @@ std::vector<VoxelMask> optimized_table(std::vector<Item> items, int res, const C
     return worth(a) != worth(b) ? worth(a) > worth(b) : a.mask.words < b.mask.words;
   });
   // The refinement looks at the masks that matter most; the rest are encoded after.
-  constexpr std::size_t kMaxItems = 1 << 14;
+  constexpr std::size_t kMaxItems = 1 << 12;
   if (items.size() > kMaxItems) items.resize(kMaxItems);
 
   struct Pattern {
@@ -161,21 +161,21 @@ double cull_probability(const VoxelMask& pattern, std::span<const VoxelMask> ray
   return p;
 }
 
-std::uint8_t Codebook::encode(const VoxelMask& mask, bool leaf) const {
-  return std::uint8_t(first_superset(tables[leaf], mask));
+std::uint8_t Codebook::encode(const VoxelMask& mask, int context) const {
+  return std::uint8_t(first_superset(tables[context], mask));
 }
 
 Codebook build_codebook(const CodebookInput& input, int res, CodebookKind kind,
                         std::uint32_t threads) {
-  if (input.masks.size() != input.weights.size() || input.masks.size() != input.leaf.size())
-    throw InputError("codebook: masks, weights and leaf flags differ in length");
+  if (input.masks.size() != input.weights.size() || input.masks.size() != input.context.size())
+    throw InputError("codebook: masks, weights and contexts differ in length");
   if (kind == CodebookKind::optimized && (input.rays.empty() || input.rays.size() != input.ray_weights.size()))
     throw InputError("codebook: the optimized builder needs weighted ray masks");
   Codebook book;
   book.res = res;
-  for (int leaf = 0; leaf < 2; ++leaf) {
-    std::vector<Item> items = distinct_masks(input, leaf != 0);
-    book.tables[leaf] = kind == CodebookKind::frequency
+  for (int context = 0; context < kMaskContexts; ++context) {
+    std::vector<Item> items = distinct_masks(input, context);
+    book.tables[context] = kind == CodebookKind::frequency
                             ? frequency_table(std::move(items), res)
                             : optimized_table(std::move(items), res, input, threads);
   }
@@ -186,7 +186,7 @@ std::vector<std::uint8_t> encode_masks(const Codebook& codebook, const CodebookI
                                        std::uint32_t threads) {
   std::vector<std::uint8_t> codes(input.masks.size());
   parallel_for(codes.size(), 1024, threads, [&](std::size_t b, std::size_t e, std::uint32_t) {
-    for (std::size_t i = b; i < e; ++i) codes[i] = codebook.encode(input.masks[i], input.leaf[i] != 0);
+    for (std::size_t i = b; i < e; ++i) codes[i] = codebook.encode(input.masks[i], input.context[i]);
   });
   return codes;
 }

@@ -2,17 +2,18 @@
 //
 // A child stores the index of a pattern that is a superset of its object mask (so
 // the stored mask is conservative): the first superset in table order. Index 255 is
-// always the all-set pattern. There are two tables, one for leaf children and one for
-// inner children: the traversal knows which a child is from its reference, so this
-// costs no bit, and the two populations differ (leaves: thin and sparse; inner:
-// dense and varied).
+// always the all-set pattern. There is one table per context: leaf or inner child,
+// times the child box's longest axis. The traversal knows both from the child's
+// reference and box, so contexts cost no bit, and they separate populations whose
+// masks differ (leaves thin and sparse, inner children dense; strands along x leave
+// other voxels empty than strands along z): six tables of 256 hold more patterns.
 //
 // Builders:
 // - frequency (the paper): the 255 most frequent masks of each table, ordered by bit
 //   count, so a child gets the smallest superset.
 // - optimized: maximizes the expected culling, sum over children of
-//   weight(child) * P(a random ray's row misses the pattern), weight = the child
-//   box's surface area (the chance a ray reaches it), P from the ray-mask table's
+//   weight(child) * P(a random ray's row misses the pattern), weight = what culling
+//   the child saves (see child_weights() in culling.cpp), P from the ray-mask table's
 //   rows weighted by how often random rays use them. Patterns are ordered by that
 //   probability, so a child gets the superset that culls most. Built like k-means for
 //   supersets: seed with the masks worth most, assign every mask to its best
@@ -25,6 +26,7 @@
 #include <vector>
 
 #include "cull/voxel_mask.h"
+#include "subcull_layout.h"
 
 namespace subcull {
 
@@ -32,20 +34,30 @@ enum class CodebookKind { frequency, optimized };
 
 inline constexpr int kCodebookSize = 256;
 inline constexpr std::uint8_t kAllSetIndex = 255;
+inline constexpr int kMaskContexts = 12;
+
+// The table a child's code indexes: 6 * leaf + the order of the box's extents (one
+// of the 6 permutations of the axes, ties broken toward x, then y).
+inline int mask_context(const gpu::BvhChild& child) {
+  const glm::vec3 e = child.hi - child.lo;
+  const int order = (e.x >= e.y ? 1 : 0) + (e.y >= e.z ? 2 : 0) + (e.x >= e.z ? 4 : 0);
+  // Of the 8 bit combinations, 3 and 4 are impossible; compact the rest to 0..5.
+  static constexpr int compact[8] = {0, 1, 2, 0, 0, 3, 4, 5};
+  return (gpu::is_leaf(child.ref) ? 6 : 0) + compact[order];
+}
 
 struct Codebook {
   int res = 4;
-  // [0]: inner children, [1]: leaf children; [255] is all set.
-  std::array<std::vector<VoxelMask>, 2> tables;
+  std::array<std::vector<VoxelMask>, kMaskContexts> tables;  // [255] is all set
 
-  std::uint8_t encode(const VoxelMask& mask, bool leaf) const;
-  const VoxelMask& pattern(std::uint8_t index, bool leaf) const { return tables[leaf][index]; }
+  std::uint8_t encode(const VoxelMask& mask, int context) const;
+  const VoxelMask& pattern(std::uint8_t index, int context) const { return tables[context][index]; }
 };
 
 struct CodebookInput {
-  std::span<const VoxelMask> masks;    // one per child record
-  std::span<const float> weights;      // one per child record (e.g. surface area)
-  std::span<const std::uint8_t> leaf;  // one per child record: 1 for a leaf child
+  std::span<const VoxelMask> masks;       // one per child record
+  std::span<const float> weights;         // one per child record (e.g. surface area)
+  std::span<const std::uint8_t> context;  // one per child record: mask_context()
   // For the optimized builder: ray masks and how likely each is (sample_row_weights).
   std::span<const VoxelMask> rays;
   std::span<const double> ray_weights;

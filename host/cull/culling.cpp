@@ -13,6 +13,26 @@ double seconds_since(std::chrono::steady_clock::time_point start) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
 }
 
+// What culling each child saves, in expected tests over uniformly distributed rays:
+// the surface-area-weighted work of its subtree (box tests of every node below it,
+// triangle tests of every leaf), i.e. area(child) times its SAH cost.
+float subtree_work(const WideBvh& bvh, std::uint32_t record, std::vector<float>& work) {
+  const gpu::BvhChild& c = bvh.children[record];
+  const float area = Aabb{c.lo, c.hi}.half_area();
+  if (gpu::is_leaf(c.ref)) return work[record] = area * float(gpu::leaf_count(c.ref));
+  float w = area * float(gpu::inner_count(c.ref));
+  for (std::uint32_t k = gpu::inner_first(c.ref); k < gpu::inner_first(c.ref) + gpu::inner_count(c.ref); ++k)
+    w += subtree_work(bvh, k, work);
+  return work[record] = w;
+}
+
+std::vector<float> child_weights(const WideBvh& bvh) {
+  std::vector<float> work(bvh.children.size(), 0.0f);
+  for (std::uint32_t k = gpu::inner_first(bvh.root); k < gpu::inner_first(bvh.root) + gpu::inner_count(bvh.root); ++k)
+    subtree_work(bvh, k, work);
+  return work;
+}
+
 }  // namespace
 
 std::string CullConfig::name() const {
@@ -35,7 +55,7 @@ std::string CullConfig::name() const {
 
 std::size_t CullData::mask_bytes() const {
   const std::size_t row = ((std::size_t(config.res) * config.res * config.res + 31) / 32) * 4;
-  const std::size_t masks_part = config.compressed ? codes.size() + 2 * kCodebookSize * row
+  const std::size_t masks_part = config.compressed ? codes.size() + kMaskContexts * kCodebookSize * row
                                                    : masks.size() * row;
   return masks_part + (config.ray_mask == RayMaskMode::lut ? lut.packed_bytes() : 0);
 }
@@ -59,19 +79,15 @@ CullData build_cull_data(const WideBvh& bvh, const CullConfig& config, std::uint
   if (config.compressed) {
     start = std::chrono::steady_clock::now();
     const std::size_t n = bvh.children.size();
-    std::vector<float> weights(n);
-    std::vector<std::uint8_t> leaf(n);
-    for (std::size_t i = 0; i < n; ++i) {
-      Aabb box{bvh.children[i].lo, bvh.children[i].hi};
-      weights[i] = box.half_area();
-      leaf[i] = gpu::is_leaf(bvh.children[i].ref) ? 1 : 0;
-    }
+    const std::vector<float> weights = child_weights(bvh);
+    std::vector<std::uint8_t> context(n);
+    for (std::size_t i = 0; i < n; ++i) context[i] = std::uint8_t(mask_context(bvh.children[i]));
     // The optimized codebook weighs patterns by the rays they cull: the table's rows
     // (also for the DDA, whose ray masks are subsets of them).
     const RayMaskLut sample_lut =
         config.ray_mask == RayMaskMode::lut ? RayMaskLut{} : build_ray_mask_lut({config.res, config.face_res});
     const WeightedRows rows = sample_row_weights(config.ray_mask == RayMaskMode::lut ? cull.lut : sample_lut);
-    const CodebookInput input{cull.masks, weights, leaf, rows.rows, rows.weights};
+    const CodebookInput input{cull.masks, weights, context, rows.rows, rows.weights};
     cull.codebook = build_codebook(input, config.res, config.codebook, threads);
     cull.codes = encode_masks(cull.codebook, input, threads);
     cull.codebook_seconds = seconds_since(start);
@@ -133,11 +149,10 @@ bool RayCuller::ray_mask(const gpu::BvhChild& box, float t_entry, float /*t_exit
 bool RayCuller::operator()(std::uint32_t record, float t_entry, float t_exit) const {
   if (cull_.config.ray_mask == RayMaskMode::none) return true;
   const gpu::BvhChild& child = bvh_.children[record];
-  const bool leaf = gpu::is_leaf(child.ref);
   if (cull_.child_all_set(record)) return true;  // nothing to cull: skip the lookup
   VoxelMask ray;
   if (!ray_mask(child, t_entry, t_exit, ray)) return true;
-  return ray.intersects(cull_.child_mask(record, leaf));
+  return ray.intersects(cull_.child_mask(record, child));
 }
 
 }  // namespace subcull

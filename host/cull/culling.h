@@ -42,8 +42,8 @@ struct CullData {
   double mask_seconds = 0.0, codebook_seconds = 0.0, lut_seconds = 0.0;
 
   // The mask the traversal sees: the codebook pattern when compressed.
-  const VoxelMask& child_mask(std::uint32_t record, bool leaf) const {
-    return config.compressed ? codebook.pattern(codes[record], leaf) : masks[record];
+  const VoxelMask& child_mask(std::uint32_t record, const gpu::BvhChild& child) const {
+    return config.compressed ? codebook.pattern(codes[record], mask_context(child)) : masks[record];
   }
   bool child_all_set(std::uint32_t record) const {
     return config.compressed ? codes[record] == kAllSetIndex : masks[record] == all_set;

@@ -175,6 +175,11 @@ Scene load_scene(const std::filesystem::path& path, const LoadOptions& options) 
   }
   scene.source = path.string();
   sanitize(scene, path, options);
+  // A file with no light of its own gets a white sky, so it renders as something.
+  const bool emits = std::any_of(scene.materials.begin(), scene.materials.end(), [](const Material& m) {
+    return m.emission.x > 0.0f || m.emission.y > 0.0f || m.emission.z > 0.0f;
+  });
+  if (!emits && scene.environment == glm::vec3(0.0f)) scene.environment = glm::vec3(1.0f);
   return scene;
 }
 
@@ -188,18 +193,25 @@ Camera fit_camera(const Aabb& bounds, float aspect) {
   }
   if (!(aspect > 0.0f) || !std::isfinite(aspect)) aspect = 1.0f;
 
+  // Looking at the centre from the front, slightly above, just far enough that all
+  // eight corners of the bounds project inside the frame (tighter than a bounding
+  // sphere, so the object fills the view).
   const glm::vec3 center = bounds.center();
-  float radius = 0.5f * glm::length(extent);
-  if (!(radius > 0.0f)) radius = 1.0f;  // a single point: any distance will do
-
-  // The bounding sphere must fit the narrower of the vertical and horizontal fovs.
-  const float half_v = 0.5f * camera.yfov;
-  const float half_h = std::atan(std::tan(half_v) * aspect);
-  const float half = std::min(half_v, half_h);
-  const float distance = radius / std::sin(half);
-
-  const glm::vec3 direction = glm::normalize(glm::vec3(0.0f, 0.25f, 1.0f));  // front, above
-  camera.position = center + direction * distance;
+  const glm::vec3 direction = glm::normalize(glm::vec3(0.0f, 0.25f, 1.0f));  // centre -> eye
+  const glm::vec3 right = glm::normalize(glm::cross(glm::vec3(0.0f, 1.0f, 0.0f), direction));
+  const glm::vec3 up = glm::cross(direction, right);
+  const float tan_v = std::tan(0.5f * camera.yfov), tan_h = tan_v * aspect;
+  float distance = 0.0f;
+  for (int corner = 0; corner < 8; ++corner) {
+    const glm::vec3 c((corner & 1) ? bounds.hi.x : bounds.lo.x, (corner & 2) ? bounds.hi.y : bounds.lo.y,
+                      (corner & 4) ? bounds.hi.z : bounds.lo.z);
+    const glm::vec3 r = c - center;
+    const float depth = glm::dot(r, direction);  // towards the eye
+    distance = std::max({distance, depth + std::abs(glm::dot(r, right)) / tan_h,
+                         depth + std::abs(glm::dot(r, up)) / tan_v});
+  }
+  if (!(distance > 0.0f)) distance = 1.0f;  // a single point: any distance will do
+  camera.position = center + direction * (distance * 1.05f);
   camera.target = center;
   camera.up = glm::vec3(0.0f, 1.0f, 0.0f);
   return camera;

@@ -1,12 +1,10 @@
 // cpu_tracer.cpp: closest and any hit, one ray or a batch over threads.
 #include "trace/cpu_tracer.h"
 
-#include <algorithm>
-#include <atomic>
 #include <stdexcept>
-#include <thread>
 #include <vector>
 
+#include "common/parallel.h"
 #include "trace/traversal.h"
 
 namespace subcull {
@@ -32,27 +30,15 @@ bool any_hit(const WideBvh& bvh, const gpu::Ray& ray, TraceCounters& counters) {
 
 namespace {
 
-// Runs trace(i, counters) for every i < count on `threads` threads (0: all), in
-// chunks handed out in order; adds every thread's counters to `total`.
+// Runs trace(i, counters) for every i < count on `threads` threads (0: all) in chunks,
+// each thread into its own counters, then adds them all to `total`.
 template <typename Trace>
 void parallel_trace(std::size_t count, std::uint32_t threads, TraceCounters& total, const Trace& trace) {
   constexpr std::size_t kChunk = 256;
-  const std::size_t chunks = (count + kChunk - 1) / kChunk;
-  if (threads == 0) threads = std::max(1u, std::thread::hardware_concurrency());
-  const std::size_t workers = std::min<std::size_t>(threads, chunks);
-
-  std::atomic<std::size_t> next{0};
-  std::vector<TraceCounters> partial(std::max<std::size_t>(workers, 1));
-  auto worker = [&](std::size_t w) {
-    for (std::size_t c; (c = next.fetch_add(1)) < chunks;) {
-      const std::size_t end = std::min(count, (c + 1) * kChunk);
-      for (std::size_t i = c * kChunk; i < end; ++i) trace(i, partial[w]);
-    }
-  };
-  std::vector<std::thread> pool;
-  for (std::size_t w = 1; w < workers; ++w) pool.emplace_back(worker, w);
-  worker(0);
-  for (std::thread& t : pool) t.join();
+  std::vector<TraceCounters> partial(resolve_threads(threads));
+  parallel_for(count, kChunk, threads, [&](std::size_t begin, std::size_t end, std::uint32_t t) {
+    for (std::size_t i = begin; i < end; ++i) trace(i, partial[t]);
+  });
   for (const TraceCounters& p : partial) total += p;
 }
 

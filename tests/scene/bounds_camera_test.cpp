@@ -16,22 +16,39 @@ TEST(SceneBounds, CoversOnlyVerticesUsedByTriangles) {
   EXPECT_TRUE(Scene{}.bounds().empty());
 }
 
-TEST(FitCamera, FramesTheBoundingSphereFromFrontAbove) {
+// Projects the eight corners with the camera's own pinhole model and returns the
+// largest |x| / tan_h and |y| / tan_v: 1 means a corner touches the frame border.
+float frame_fill(const Camera& cam, const Aabb& box, float aspect) {
+  const glm::vec3 f = glm::normalize(cam.target - cam.position);
+  const glm::vec3 r = glm::normalize(glm::cross(f, cam.up));
+  const glm::vec3 u = glm::cross(r, f);
+  const float tan_v = std::tan(0.5f * cam.yfov), tan_h = tan_v * aspect;
+  float fill = 0.0f;
+  for (int c = 0; c < 8; ++c) {
+    const glm::vec3 p((c & 1) ? box.hi.x : box.lo.x, (c & 2) ? box.hi.y : box.lo.y,
+                      (c & 4) ? box.hi.z : box.lo.z);
+    const glm::vec3 d = p - cam.position;
+    const float z = glm::dot(d, f);
+    EXPECT_GT(z, 0.0f) << "corner behind the camera";
+    fill = std::max({fill, std::abs(glm::dot(d, r)) / z / tan_h, std::abs(glm::dot(d, u)) / z / tan_v});
+  }
+  return fill;
+}
+
+TEST(FitCamera, FramesAllCornersTightlyFromFrontAbove) {
   Aabb box;
   box.grow(glm::vec3(1, 2, 3));
-  box.grow(glm::vec3(3, 4, 5));  // center (2,3,4), radius sqrt(3)
-  const float radius = std::sqrt(3.0f);
-  const Camera wide = fit_camera(box, 16.0f / 9.0f);
-  EXPECT_EQ(wide.target, glm::vec3(2, 3, 4));
-  EXPECT_GT(wide.position.z, 4.0f);  // front (+Z)
-  EXPECT_GT(wide.position.y, 3.0f);  // above
-  EXPECT_FLOAT_EQ(wide.yfov, 0.8f);
-  // Wide image: the vertical fov limits, the sphere just fits it.
-  EXPECT_NEAR(glm::length(wide.position - wide.target), radius / std::sin(0.4f), 1e-4f);
-  // Tall image: the horizontal fov is narrower, so the camera backs off.
-  const Camera tall = fit_camera(box, 0.5f);
-  const float half_h = std::atan(std::tan(0.4f) * 0.5f);
-  EXPECT_NEAR(glm::length(tall.position - tall.target), radius / std::sin(half_h), 1e-4f);
+  box.grow(glm::vec3(3, 8, 5));
+  for (float aspect : {16.0f / 9.0f, 1.0f, 0.5f}) {
+    const Camera cam = fit_camera(box, aspect);
+    EXPECT_EQ(cam.target, box.center());
+    EXPECT_GT(cam.position.z, box.hi.z);  // front (+Z), outside the box
+    EXPECT_GT(cam.position.y, box.center().y);  // above
+    EXPECT_FLOAT_EQ(cam.yfov, 0.8f);
+    const float fill = frame_fill(cam, box, aspect);
+    EXPECT_LE(fill, 1.0f) << "aspect " << aspect;  // every corner in the frame
+    EXPECT_GT(fill, 0.9f) << "aspect " << aspect;  // and not much room left
+  }
 }
 
 }  // namespace
