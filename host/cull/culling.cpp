@@ -2,6 +2,9 @@
 
 #include <chrono>
 #include <cmath>
+#include <map>
+#include <memory>
+#include <mutex>
 
 #include "common/parallel.h"
 
@@ -24,6 +27,16 @@ float subtree_work(const WideBvh& bvh, std::uint32_t record, std::vector<float>&
   for (std::uint32_t k = gpu::inner_first(c.ref); k < gpu::inner_first(c.ref) + gpu::inner_count(c.ref); ++k)
     w += subtree_work(bvh, k, work);
   return work[record] = w;
+}
+
+// The tables depend only on (R, F): built once per process.
+std::shared_ptr<const RayMaskLut> cached_lut(int res, int face_res) {
+  static std::mutex mutex;
+  static std::map<std::pair<int, int>, std::shared_ptr<const RayMaskLut>> cache;
+  std::lock_guard lock(mutex);
+  auto& slot = cache[{res, face_res}];
+  if (!slot) slot = std::make_shared<const RayMaskLut>(build_ray_mask_lut({res, face_res}));
+  return slot;
 }
 
 std::vector<float> child_weights(const WideBvh& bvh) {
@@ -73,7 +86,7 @@ CullData build_cull_data(const WideBvh& bvh, const CullConfig& config, std::uint
 
   if (config.ray_mask == RayMaskMode::lut) {
     start = std::chrono::steady_clock::now();
-    cull.lut = build_ray_mask_lut({config.res, config.face_res});
+    cull.lut = *cached_lut(config.res, config.face_res);
     cull.lut_seconds = seconds_since(start);
   }
   if (config.compressed) {
@@ -84,9 +97,7 @@ CullData build_cull_data(const WideBvh& bvh, const CullConfig& config, std::uint
     for (std::size_t i = 0; i < n; ++i) context[i] = std::uint8_t(mask_context(bvh.children[i]));
     // The optimized codebook weighs patterns by the rays they cull: the table's rows
     // (also for the DDA, whose ray masks are subsets of them).
-    const RayMaskLut sample_lut =
-        config.ray_mask == RayMaskMode::lut ? RayMaskLut{} : build_ray_mask_lut({config.res, config.face_res});
-    const WeightedRows rows = sample_row_weights(config.ray_mask == RayMaskMode::lut ? cull.lut : sample_lut);
+    const WeightedRows rows = sample_row_weights(*cached_lut(config.res, config.face_res));
     const CodebookInput input{cull.masks, weights, context, rows.rows, rows.weights};
     cull.codebook = build_codebook(input, config.res, config.codebook, threads);
     cull.codes = encode_masks(cull.codebook, input, threads);

@@ -28,14 +28,14 @@ struct KeepAllChildren {
 
 // Per-ray constants of the slab test.
 //
-// Zero direction components: inv_dir is +inf for +0 and -0 alike (so the near plane
-// is always lo there). A box slab then gives +-inf, or NaN when the origin lies exactly
-// on the slab plane (0 * inf); the min/max updates below are written as comparisons
-// that are false for NaN, so a NaN slab leaves the interval unchanged: a ray inside or
-// on a slab it runs parallel to is unconstrained by it, one outside gets an empty
-// interval from the +-inf bound. The far distance is scaled up by 1 + 2 gamma(3)
-// (pbrt's conservative slab test) so rounding cannot lose a box a triangle inside it
-// is hit through.
+// Zero direction components: inv_dir = 1/d is +inf or -inf (for -0), and the near
+// plane is chosen by the sign of inv_dir, so (near - o) * inv_dir is -inf or +inf,
+// or NaN when the origin lies exactly on the plane (0 * inf). The interval updates
+// below are comparisons that are false for NaN, so a NaN slab leaves the interval
+// unchanged: a ray inside or on a slab it runs parallel to is not constrained by it,
+// one outside it gets an empty interval from the infinite bound. The far distance is
+// scaled up by 1 + 2 gamma(3) (pbrt's conservative slab test) so rounding cannot
+// lose a box that the ray passes through.
 struct SlabRay {
   glm::vec3 origin;
   glm::vec3 inv_dir;
@@ -43,8 +43,7 @@ struct SlabRay {
 
   explicit SlabRay(const gpu::Ray& ray) : origin(ray.origin) {
     for (int a = 0; a < 3; ++a) {
-      const float d = ray.dir[a];
-      inv_dir[a] = d == 0.0f ? std::numeric_limits<float>::infinity() : 1.0f / d;
+      inv_dir[a] = 1.0f / ray.dir[a];
       near_is_hi[a] = inv_dir[a] < 0.0f ? 1 : 0;
     }
   }

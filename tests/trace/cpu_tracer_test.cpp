@@ -82,15 +82,15 @@ std::vector<gpu::Ray> make_rays(const Scene& scene, std::uint32_t count, std::ui
         rays.push_back(make_ray(o, target() - o));
         break;
       }
-      case 3: {  // one zero component: the origin shares that coordinate with the target
+      case 3: {  // one zero component (+0 or -0): the origin shares that coordinate with the target
         glm::vec3 d = direction();
-        d[axis(rng)] = 0.0f;
+        d[axis(rng)] = i % 12 < 6 ? 0.0f : -0.0f;
         if (d == glm::vec3(0.0f)) d.x = 1.0f;
         rays.push_back(make_ray(target() - radius * d, d));
         break;
       }
-      case 4: {  // axis-aligned, either sign
-        glm::vec3 d(0.0f);
+      case 4: {  // axis-aligned, either sign, the other components +0 or -0
+        glm::vec3 d(i % 12 < 6 ? 0.0f : -0.0f);
         d[axis(rng)] = unit(rng) < 0.0f ? -1.0f : 1.0f;
         rays.push_back(make_ray(target() - radius * d, d));
         break;
@@ -334,6 +334,34 @@ TEST(Counters, SaneAndBatchEqualsSingleRays) {
   EXPECT_EQ(twice.tri_tests, 2 * single.tri_tests);
 }
 
+// Nearest child first, and skipping entries beyond the closest hit: a ray through a
+// row of 64 parallel triangles tests only the first one.
+TEST(Traversal, VisitsNearestFirstAndStopsBehindTheHit) {
+  Scene scene;
+  for (int k = 1; k <= 64; ++k) {
+    const float x = static_cast<float>(k);
+    test::add_triangle(scene, {x, -1, -1}, {x, 1, -1}, {x, 0, 1});
+  }
+  for (const auto& [width, leaf] : kSomeConfigs) {
+    SCOPED_TRACE("width " + std::to_string(width) + " leaf " + std::to_string(leaf));
+    const WideBvh bvh = build_wide_bvh(scene, options_for(width, leaf));
+    for (const float sign : {1.0f, -1.0f}) {
+      const gpu::Ray ray = make_ray({sign > 0 ? 0.0f : 65.0f, 0.0f, 0.0f}, {sign, 0.0f, 0.0f});
+      TraceCounters c;
+      const gpu::Hit hit = closest_hit(bvh, ray, c);
+      EXPECT_EQ(hit.prim, sign > 0 ? 0u : 63u);
+      EXPECT_EQ(hit.t, 1.0f);
+      EXPECT_LE(c.tri_tests, leaf);  // only the first leaf (in any order inside it)
+      EXPECT_GE(c.tri_hits, 1u);
+      EXPECT_LE(c.nodes_visited, bvh.stats.depth);  // one root-to-leaf path
+      TraceCounters a;
+      EXPECT_TRUE(any_hit(bvh, ray, a));
+      EXPECT_EQ(a.tri_hits, 1u);
+      EXPECT_LE(a.tri_tests, leaf);
+    }
+  }
+}
+
 TEST(CullingHook, RejectingEverythingCullsEveryHitChild) {
   const Scene scene = test::random_triangles(2000, 41);
   const WideBvh bvh = build_wide_bvh(scene);
@@ -452,7 +480,8 @@ TEST(Watertight, FlatGridVerticesAndEdges) {
     const glm::vec3 o = p + glm::vec3(unit(rng) * 5.0f, unit(rng) * 5.0f, side * height(rng));
     rays.push_back(make_ray(o, p - o));
     rays.push_back(make_ray(p + glm::vec3(0, 0, side * height(rng)), {0, 0, -side}));
-    const glm::vec3 tilted(0.0f, unit(rng), -side);  // zero x component
+    rays.push_back(make_ray(p + glm::vec3(0, 0, side * height(rng)), {-0.0f, -0.0f, -side}));
+    const glm::vec3 tilted(unit(rng) < 0.0f ? 0.0f : -0.0f, unit(rng), -side);  // zero x component
     rays.push_back(make_ray(p - 2.0f * tilted, tilted));
   };
   for (std::uint32_t y = 1; y + 1 < n; ++y)

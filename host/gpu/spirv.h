@@ -1,0 +1,15 @@
+// spirv.h: the SPIR-V modules compiled from shaders/ at build time and embedded in
+// the library (cmake/shaders.cmake generates their definitions), so the executable
+// needs no shader files at run time.
+#pragma once
+#include <cstdint>
+#include <span>
+
+namespace subcull::gpu::spirv {
+
+// shaders/trace.comp with SC_FAST=1: doubles, 64-bit atomics, fp32 NaN preservation.
+std::span<const std::uint32_t> trace_fast();
+// shaders/trace.comp with SC_FAST=0: for devices without those features.
+std::span<const std::uint32_t> trace_portable();
+
+}  // namespace subcull::gpu::spirv

@@ -1,0 +1,128 @@
+// Culling on real scenes: every configuration returns the baseline's hits for every
+// ray of the stats ray set, and the counters behave as the technique says.
+#include <gtest/gtest.h>
+
+#include "cull/culling.h"
+#include "scene/scene.h"
+#include "stats/stats.h"
+#include "test_support.h"
+#include "trace/traversal.h"
+
+namespace subcull {
+namespace {
+
+struct Prepared {
+  Scene scene;
+  WideBvh bvh;
+  StatsRays rays;
+};
+
+Prepared prepare(const std::filesystem::path& path, std::uint32_t size) {
+  Prepared p;
+  p.scene = load_scene(path, {[](const std::string&) {}});
+  p.bvh = build_wide_bvh(p.scene);
+  p.rays = make_stats_rays(p.scene, p.bvh, size, size, 1);
+  return p;
+}
+
+std::vector<CullConfig> all_configs() {
+  std::vector<CullConfig> configs = default_configs(4);
+  for (const CullConfig& c : default_configs(6)) configs.push_back(c);
+  return configs;
+}
+
+void expect_same_hits_everywhere(const std::filesystem::path& path, bool expect_gain) {
+  const Prepared p = prepare(path, 96);
+  ASSERT_GT(p.rays.diffuse.size(), 500u) << "too few primary hits to test bounces";
+  const StatsReport report = run_stats(p.scene, p.bvh, p.rays, all_configs());
+  const TraceCounters base = report.baseline.total();
+  EXPECT_EQ(base.children_culled, 0u);
+  for (const ConfigStats& c : report.configs) {
+    const TraceCounters t = c.total();
+    EXPECT_EQ(c.mismatches, 0u) << c.config.name();
+    EXPECT_EQ(t.rays, base.rays) << c.config.name();
+    EXPECT_LE(t.children_culled, t.box_hits) << c.config.name();
+    // Culling only removes work.
+    EXPECT_LE(t.box_tests, base.box_tests) << c.config.name();
+    EXPECT_LE(t.tri_tests, base.tri_tests) << c.config.name();
+    if (expect_gain) {
+      EXPECT_LT(t.intersections(), base.intersections()) << c.config.name();
+      EXPECT_GT(t.children_culled, 0u) << c.config.name();
+    }
+  }
+}
+
+TEST(CullingScenes, HairKeepsEveryHitAndCullsWork) {
+  SUBCULL_REQUIRE_SHARED_SCENE(path, "hair_tressfx_testhair1/testhair1_ribbons.glb");
+  expect_same_hits_everywhere(path, true);
+}
+
+TEST(CullingScenes, FoliageKeepsEveryHit) {
+  SUBCULL_REQUIRE_SHARED_SCENE(path, "tree_sketchfab_smallpine/scene.gltf");
+  expect_same_hits_everywhere(path, true);
+}
+
+TEST(CullingScenes, ScanKeepsEveryHit) {
+  SUBCULL_REQUIRE_SHARED_SCENE(path, "scan_stanford_bunny/stanford-bunny.obj");
+  expect_same_hits_everywhere(path, false);
+}
+
+TEST(CullingScenes, InteriorKeepsEveryHit) {
+  SUBCULL_REQUIRE_SHARED_SCENE(path, "arch_openarena_oacmpdm1_crypt/oacmpdm1.glb");
+  expect_same_hits_everywhere(path, false);
+}
+
+TEST(CullingScenes, DefaultSceneKeepsEveryHitAndCullsWork) {
+  const Scene scene = make_default_scene();
+  const WideBvh bvh = build_wide_bvh(scene);
+  const StatsRays rays = make_stats_rays(scene, bvh, 96, 96, 3);
+  const StatsReport report = run_stats(scene, bvh, rays, default_configs(4));
+  for (const ConfigStats& c : report.configs) {
+    EXPECT_EQ(c.mismatches, 0u) << c.config.name();
+    EXPECT_LT(c.total().intersections(), report.baseline.total().intersections()) << c.config.name();
+  }
+}
+
+// The filter is offered exactly the children whose box the ray hits, so every culled
+// child was a box hit; with culling off the culled count is zero and every other
+// counter equals the unfiltered traversal's.
+TEST(CullingCounters, CulledChildrenWereBoxHitsAndOffMatchesBaseline) {
+  SUBCULL_REQUIRE_SHARED_SCENE(path, "hair_tressfx_testhair1/testhair1_ribbons.glb");
+  const Prepared p = prepare(path, 64);
+  CullConfig on;
+  const CullData cull = build_cull_data(p.bvh, on);
+  CullConfig off_config;
+  off_config.ray_mask = RayMaskMode::none;
+  const CullData off = build_cull_data(p.bvh, off_config);
+
+  std::uint64_t offered = 0, culled = 0;
+  TraceCounters with_culling, without, baseline;
+  for (const gpu::Ray& ray : p.rays.primary) {
+    const RayCuller culler(p.bvh, cull, ray);
+    const SlabRay slab(ray);
+    auto checking = [&](std::uint32_t record, float t_entry, float t_exit) {
+      float e0, e1;
+      EXPECT_TRUE(intersect_box(slab, p.bvh.children[record], ray.tmin, t_exit, e0, e1));
+      EXPECT_EQ(e0, t_entry);
+      ++offered;
+      const bool keep = culler(record, t_entry, t_exit);
+      culled += keep ? 0 : 1;
+      return keep;
+    };
+    const gpu::Hit a = closest_hit_filtered(p.bvh, ray, with_culling, checking);
+    const gpu::Hit b = closest_hit_filtered(p.bvh, ray, without, RayCuller(p.bvh, off, ray));
+    const gpu::Hit c = closest_hit(p.bvh, ray, baseline);
+    EXPECT_EQ(a.t, c.t);
+    EXPECT_EQ(a.prim, c.prim);
+    EXPECT_EQ(b.t, c.t);
+    EXPECT_EQ(b.prim, c.prim);
+  }
+  EXPECT_EQ(offered, with_culling.box_hits);
+  EXPECT_EQ(culled, with_culling.children_culled);
+  EXPECT_GT(culled, 0u);
+  EXPECT_EQ(without.children_culled, 0u);
+  EXPECT_EQ(without, baseline);
+}
+
+}  // namespace
+}  // namespace subcull
