@@ -69,18 +69,32 @@ std::vector<VoxelMask> frequency_table(std::vector<Item> items, int res) {
 
 std::vector<VoxelMask> optimized_table(std::vector<Item> items, int res, const CodebookInput& in,
                                        std::uint32_t threads) {
-  auto value = [&](const VoxelMask& p) { return cull_probability(p, in.rays, in.ray_weights); };
-  parallel_for(items.size(), 256, threads, [&](std::size_t b, std::size_t e, std::uint32_t) {
-    for (std::size_t i = b; i < e; ++i) items[i].value = value(items[i].mask);
+  // Values are memoized: patterns recur from round to round.
+  std::unordered_map<VoxelMask, double, VoxelMaskHash> memo;
+  auto value = [&](const VoxelMask& p) {
+    auto [it, fresh] = memo.try_emplace(p, 0.0);
+    if (fresh) it->second = cull_probability(p, in.rays, in.ray_weights);
+    return it->second;
+  };
+  // The refinement looks at the masks that matter most (the rest are encoded after):
+  // a cheap preselection by weighted empty voxels, then by weighted culling value.
+  const int full_bits = res * res * res;
+  constexpr std::size_t kPreselect = 1 << 11, kMaxItems = 1 << 10;
+  auto empty_worth = [full_bits](const Item& it) { return it.weight * double(full_bits - it.mask.count()); };
+  std::sort(items.begin(), items.end(), [&](const Item& a, const Item& b) {
+    return empty_worth(a) != empty_worth(b) ? empty_worth(a) > empty_worth(b) : a.mask.words < b.mask.words;
   });
+  if (items.size() > kPreselect) items.resize(kPreselect);
+  parallel_for(items.size(), 64, threads, [&](std::size_t b, std::size_t e, std::uint32_t) {
+    for (std::size_t i = b; i < e; ++i) items[i].value = cull_probability(items[i].mask, in.rays, in.ray_weights);
+  });
+  for (const Item& it : items) memo.emplace(it.mask, it.value);
   // Masks no ray can cull through are worth nothing; the rest by weighted value.
   std::erase_if(items, [](const Item& it) { return it.value <= 0.0; });
   auto worth = [](const Item& it) { return it.weight * it.value; };
   std::sort(items.begin(), items.end(), [&](const Item& a, const Item& b) {
     return worth(a) != worth(b) ? worth(a) > worth(b) : a.mask.words < b.mask.words;
   });
-  // The refinement looks at the masks that matter most; the rest are encoded after.
-  constexpr std::size_t kMaxItems = 1 << 12;
   if (items.size() > kMaxItems) items.resize(kMaxItems);
 
   struct Pattern {
@@ -104,7 +118,7 @@ std::vector<VoxelMask> optimized_table(std::vector<Item> items, int res, const C
 
   std::vector<int> assigned(items.size());
   std::vector<double> loss(items.size());
-  for (int round = 0; round < 12; ++round) {
+  for (int round = 0; round < 8; ++round) {
     std::vector<double> pattern_value(patterns.size());
     for (std::size_t k = 0; k < patterns.size(); ++k) pattern_value[k] = value(patterns[k]);
     parallel_for(items.size(), 512, threads, [&](std::size_t b, std::size_t e, std::uint32_t) {
@@ -155,9 +169,16 @@ std::vector<VoxelMask> optimized_table(std::vector<Item> items, int res, const C
 
 double cull_probability(const VoxelMask& pattern, std::span<const VoxelMask> rays,
                         std::span<const double> ray_weights) {
+  // Only the words that hold bits matter (one for R = 4): this loop is the builder's
+  // hot spot.
+  int words = kMaskWords;
+  while (words > 1 && pattern.words[words - 1] == 0) --words;
   double p = 0.0;
-  for (std::size_t r = 0; r < rays.size(); ++r)
-    if (!rays[r].intersects(pattern)) p += ray_weights[r];
+  for (std::size_t r = 0; r < rays.size(); ++r) {
+    std::uint64_t meet = 0;
+    for (int w = 0; w < words; ++w) meet |= rays[r].words[w] & pattern.words[w];
+    if (!meet) p += ray_weights[r];
+  }
   return p;
 }
 

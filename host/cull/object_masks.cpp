@@ -87,27 +87,41 @@ void add_mapped_mask(VoxelMask& mask, const glm::vec3& lo, const glm::vec3& hi, 
                      double tolerance, const VoxelMask& inner, const glm::vec3& inner_lo,
                      const glm::vec3& inner_hi) {
   const double grow = tolerance + kRounding;
-  // Per axis, the range of outer voxels that inner voxel i (closed) touches.
-  int range_lo[3][kMaxGridRes], range_hi[3][kMaxGridRes];
+  // Per axis, the run of outer voxels that inner voxel i (closed, grown) touches, as
+  // a bit set. The mapping is separable: dilate the inner mask along x, then y, then z.
+  std::uint8_t span[3][kMaxGridRes];
   const GridFrame grid(lo, hi, res);
   for (int a = 0; a < 3; ++a) {
     const double base = (double(inner_lo[a]) - grid.lo[a]) * grid.scale[a];
     const double step = (double(inner_hi[a]) - double(inner_lo[a])) / res * grid.scale[a];
     for (int i = 0; i < res; ++i) {
       const double g0 = base + step * i, g1 = base + step * (i + 1);
-      range_lo[a][i] = std::max(0, int(std::ceil(g0 - grow)) - 1);
-      range_hi[a][i] = std::min(res - 1, int(std::floor(g1 + grow)));
+      const int first = std::max(0, int(std::ceil(g0 - grow)) - 1);
+      const int last = std::min(res - 1, int(std::floor(g1 + grow)));
+      span[a][i] = first > last ? 0 : std::uint8_t(((1u << (last + 1)) - 1u) & ~((1u << first) - 1u));
     }
   }
+  // rows[z][y]: outer x bits; planes[z][oy]; out[oz][oy].
+  std::uint8_t rows[kMaxGridRes][kMaxGridRes] = {}, planes[kMaxGridRes][kMaxGridRes] = {},
+               out[kMaxGridRes][kMaxGridRes] = {};
   for (int z = 0; z < res; ++z)
     for (int y = 0; y < res; ++y)
-      for (int x = 0; x < res; ++x) {
-        if (!inner.test(voxel_index(res, x, y, z))) continue;
-        for (int oz = range_lo[2][z]; oz <= range_hi[2][z]; ++oz)
-          for (int oy = range_lo[1][y]; oy <= range_hi[1][y]; ++oy)
-            for (int ox = range_lo[0][x]; ox <= range_hi[0][x]; ++ox)
-              mask.set(voxel_index(res, ox, oy, oz));
-      }
+      for (int x = 0; x < res; ++x)
+        if (inner.test(voxel_index(res, x, y, z))) rows[z][y] |= span[0][x];
+  for (int z = 0; z < res; ++z)
+    for (int y = 0; y < res; ++y)
+      if (rows[z][y])
+        for (int oy = 0; oy < res; ++oy)
+          if (span[1][y] >> oy & 1u) planes[z][oy] |= rows[z][y];
+  for (int z = 0; z < res; ++z)
+    for (int oy = 0; oy < res; ++oy)
+      if (planes[z][oy])
+        for (int oz = 0; oz < res; ++oz)
+          if (span[2][z] >> oz & 1u) out[oz][oy] |= planes[z][oy];
+  for (int oz = 0; oz < res; ++oz)
+    for (int oy = 0; oy < res; ++oy)
+      for (int ox = 0; ox < res; ++ox)
+        if (out[oz][oy] >> ox & 1u) mask.set(voxel_index(res, ox, oy, oz));
 }
 
 namespace {

@@ -60,7 +60,7 @@ struct WeightedRows {
   std::vector<VoxelMask> rows;
   std::vector<double> weights;  // sums to 1
 };
-WeightedRows sample_row_weights(const RayMaskLut& lut, int samples = 1 << 13);
+WeightedRows sample_row_weights(const RayMaskLut& lut, int samples = 1 << 12);
 
 // The face cell of a point on (or near) face `face` = axis * 2 + side (side 1: the
 // hi face); u is the point in box-normalized coordinates [0, 1]^3.

@@ -129,6 +129,7 @@ void Buffer::upload(const void* data, VkDeviceSize bytes, VkDeviceSize offset) {
   if (bytes == 0) return;
   if (offset + bytes > size_) throw RuntimeError("upload beyond the end of buffer '" + name_ + "'");
   if (mapped_) {
+    ctx_->finish_pending();  // work that timed out may still use this buffer
     std::memcpy(static_cast<char*>(mapped_) + offset, data, bytes);
     return;
   }
@@ -153,6 +154,7 @@ void Buffer::download(void* data, VkDeviceSize bytes, VkDeviceSize offset) const
   if (bytes == 0) return;
   if (offset + bytes > size_) throw RuntimeError("download beyond the end of buffer '" + name_ + "'");
   if (mapped_) {
+    ctx_->finish_pending();
     std::memcpy(data, static_cast<const char*>(mapped_) + offset, bytes);
     return;
   }

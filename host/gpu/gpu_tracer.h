@@ -84,6 +84,7 @@ class GpuTracer {
   std::uint32_t res_ = 4, face_res_ = 4, stack_size_ = 64;
   float tolerance_ = 0.0f;
   std::uint32_t root_ = 0;
+  glm::vec3 warm_origin_{0.0f};
   Buffer children_, triangles_, codebook_, lut_, counters_, counters_readback_;
   std::unique_ptr<Io> io_;
   std::unique_ptr<ComputePipeline> pipelines_[2];

@@ -452,8 +452,27 @@ void VulkanContext::wait_idle() {
   reap_pending(true);
 }
 
-void VulkanContext::submit_and_wait(const char* what, const std::function<void(VkCommandBuffer)>& record) {
+std::uint64_t VulkanContext::timeout_ns() const {
+  const double ns = std::max(0.0, timeout_seconds_) * 1e9;
+  return ns >= 1.8e19 ? UINT64_MAX : static_cast<std::uint64_t>(ns);
+}
+
+void VulkanContext::finish_pending() {
   reap_pending(false);
+  if (pending_.empty()) return;
+  std::vector<VkFence> fences;
+  for (const Pending& p : pending_) fences.push_back(p.fence);
+  const VkResult r =
+      vkWaitForFences(device_, static_cast<std::uint32_t>(fences.size()), fences.data(), VK_TRUE, timeout_ns());
+  if (r == VK_TIMEOUT)
+    throw RuntimeError("GPU work that timed out earlier is still running after another " +
+                       std::to_string(timeout_seconds_) + " s");
+  check(r, "waiting for GPU work that timed out earlier");
+  reap_pending(false);
+}
+
+void VulkanContext::submit_and_wait(const char* what, const std::function<void(VkCommandBuffer)>& record) {
+  finish_pending();
   VkCommandBufferAllocateInfo ai{VK_STRUCTURE_TYPE_COMMAND_BUFFER_ALLOCATE_INFO};
   ai.commandPool = pool_;
   ai.level = VK_COMMAND_BUFFER_LEVEL_PRIMARY;
@@ -479,9 +498,7 @@ void VulkanContext::submit_and_wait(const char* what, const std::function<void(V
     throw;
   }
 
-  const double ns = std::max(0.0, timeout_seconds_) * 1e9;
-  const std::uint64_t timeout = ns >= 1.8e19 ? UINT64_MAX : static_cast<std::uint64_t>(ns);
-  const VkResult r = vkWaitForFences(device_, 1, &fence, VK_TRUE, timeout);
+  const VkResult r = vkWaitForFences(device_, 1, &fence, VK_TRUE, timeout_ns());
   if (r == VK_SUCCESS) {
     vkDestroyFence(device_, fence, nullptr);
     vkFreeCommandBuffers(device_, pool_, 1, &cmd);

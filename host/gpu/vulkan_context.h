@@ -106,6 +106,10 @@ class VulkanContext {
   void set_fence_timeout_seconds(double seconds) { timeout_seconds_ = seconds; }
   // Work that timed out and may still run: resources it uses must outlive it.
   bool has_pending();
+  // Waits (with the fence timeout) for work that timed out before, so its buffers can
+  // be reused; throws RuntimeError if it is still running. submit_and_wait() and
+  // mapped transfers call it.
+  void finish_pending();
   // Waits (without timeout) for all queued work and releases what timed out.
   void wait_idle();
 
@@ -141,6 +145,7 @@ class VulkanContext {
   void destroy();
 
   ContextOptions options_;
+  std::uint64_t timeout_ns() const;
   double timeout_seconds_ = 120.0;
   std::unique_ptr<Messages> messages_;
   VkInstance instance_ = VK_NULL_HANDLE;

@@ -52,7 +52,10 @@ std::vector<CullConfig> default_configs(int res) {
   };
   add(RayMaskMode::dda, MaskBuild::exact, false, CodebookKind::optimized);
   add(RayMaskMode::lut, MaskBuild::exact, false, CodebookKind::optimized);
-  add(RayMaskMode::lut, MaskBuild::approx, false, CodebookKind::optimized);
+  for (int depth = 1; depth <= 3; ++depth) {
+    add(RayMaskMode::lut, MaskBuild::approx, false, CodebookKind::optimized);
+    configs.back().approx_depth = depth;
+  }
   add(RayMaskMode::lut, MaskBuild::exact, true, CodebookKind::frequency);
   add(RayMaskMode::lut, MaskBuild::exact, true, CodebookKind::optimized);
   add(RayMaskMode::lut, MaskBuild::approx, true, CodebookKind::optimized);
@@ -156,9 +159,10 @@ std::string format_table(const StatsReport& r) {
   char line[512];
   std::snprintf(line, sizeof line,
                 "%s: %zu triangles, %zu primary + %zu diffuse rays; baseline %.1f box + %.1f "
-                "triangle tests per ray\n\n",
+                "triangle tests per ray, CPU %.2f M rays/s; BVH build %.3f s\n\n",
                 r.scene.c_str(), r.triangles, r.primary_rays, r.diffuse_rays,
-                double(base.box_tests) / rays, double(base.tri_tests) / rays);
+                double(base.box_tests) / rays, double(base.tri_tests) / rays,
+                rays / r.baseline.trace_seconds * 1e-6, r.bvh.build_seconds);
   out << line;
   out << "| configuration | relative intersections | relative box tests | relative triangle tests | "
          "children culled / box hits | mask build / BVH build | mask bytes | hit mismatches |\n";
