@@ -1,5 +1,6 @@
 #include "commands.h"
 
+#include <charconv>
 #include <chrono>
 #include <cstdio>
 #include <iostream>
@@ -203,11 +204,15 @@ int run_stats(const std::vector<std::string>& argv) {
     while (pos <= list.size()) {
       const std::size_t comma = std::min(list.find(',', pos), list.size());
       const std::string item = list.substr(pos, comma - pos);
+      // from_chars, not stoi: an out-of-range number is bad usage (exit 2), not a
+      // std::out_of_range (exit 1).
+      int value = 0;
+      const auto [end, ec] = std::from_chars(item.data(), item.data() + item.size(), value);
       if (item.empty() || item.find_first_not_of("0123456789") != std::string::npos ||
-          std::stoi(item) < 2 || std::stoi(item) > kMaxGridRes)
+          ec != std::errc() || end != item.data() + item.size() || value < 2 || value > kMaxGridRes)
         throw UsageError("--res wants resolutions in 2.." + std::to_string(kMaxGridRes) +
                          " separated by commas, got '" + list + "'");
-      resolutions.push_back(std::stoi(item));
+      resolutions.push_back(value);
       pos = comma + 1;
     }
   }

@@ -73,20 +73,23 @@ ConfigStats trace_config(const WideBvh& bvh, const StatsRays& rays, const CullDa
                          std::vector<gpu::Hit>& hits, std::uint32_t threads) {
   ConfigStats st;
   st.config = cull.config;
-  const std::size_t np = rays.primary.size(), n = np + rays.diffuse.size();
-  hits.resize(n);
+  const std::size_t np = rays.primary.size();
+  hits.resize(np + rays.diffuse.size());
   const std::uint32_t nthreads = resolve_threads(threads);
-  std::vector<TraceCounters> primary(nthreads), diffuse(nthreads);
-  const auto start = std::chrono::steady_clock::now();
-  parallel_for(n, 1024, threads, [&](std::size_t b, std::size_t e, std::uint32_t t) {
-    for (std::size_t i = b; i < e; ++i) {
-      const gpu::Ray& ray = i < np ? rays.primary[i] : rays.diffuse[i - np];
-      TraceCounters& c = i < np ? primary[t] : diffuse[t];
-      hits[i] = closest_hit_filtered(bvh, ray, c, RayCuller(bvh, cull, ray));
-    }
-  });
-  st.trace_seconds = seconds_since(start);
-  for (std::uint32_t t = 0; t < nthreads; ++t) st.primary += primary[t], st.diffuse += diffuse[t];
+  // Each set on its own, timed: primary rays are coherent, diffuse ones are not.
+  auto trace_set = [&](const std::vector<gpu::Ray>& set, gpu::Hit* out, TraceCounters& total) {
+    std::vector<TraceCounters> per_thread(nthreads);
+    const auto start = std::chrono::steady_clock::now();
+    parallel_for(set.size(), 1024, threads, [&](std::size_t b, std::size_t e, std::uint32_t t) {
+      for (std::size_t i = b; i < e; ++i)
+        out[i] = closest_hit_filtered(bvh, set[i], per_thread[t], RayCuller(bvh, cull, set[i]));
+    });
+    const double seconds = seconds_since(start);
+    for (const TraceCounters& c : per_thread) total += c;
+    return seconds;
+  };
+  st.primary_seconds = trace_set(rays.primary, hits.data(), st.primary);
+  st.diffuse_seconds = trace_set(rays.diffuse, hits.data() + np, st.diffuse);
   st.mask_seconds = cull.mask_seconds;
   st.codebook_seconds = cull.codebook_seconds;
   st.lut_seconds = cull.lut_seconds;
@@ -134,7 +137,8 @@ nlohmann::json to_json(const StatsReport& r) {
                           {"primary", to_json(c.primary)},
                           {"diffuse", to_json(c.diffuse)},
                           {"total", to_json(c.total())},
-                          {"trace_seconds", c.trace_seconds},
+                          {"primary_seconds", c.primary_seconds},
+                          {"diffuse_seconds", c.diffuse_seconds},
                           {"mask_seconds", c.mask_seconds},
                           {"codebook_seconds", c.codebook_seconds},
                           {"lut_seconds", c.lut_seconds},
@@ -159,10 +163,12 @@ std::string format_table(const StatsReport& r) {
   char line[512];
   std::snprintf(line, sizeof line,
                 "%s: %zu triangles, %zu primary + %zu diffuse rays; baseline %.1f box + %.1f "
-                "triangle tests per ray, CPU %.2f M rays/s; BVH build %.3f s\n\n",
+                "triangle tests per ray; CPU baseline %.2f M primary, %.2f M diffuse rays/s; BVH "
+                "build %.3f s\n\n",
                 r.scene.c_str(), r.triangles, r.primary_rays, r.diffuse_rays,
                 double(base.box_tests) / rays, double(base.tri_tests) / rays,
-                rays / r.baseline.trace_seconds * 1e-6, r.bvh.build_seconds);
+                double(r.primary_rays) / r.baseline.primary_seconds * 1e-6,
+                double(r.diffuse_rays) / r.baseline.diffuse_seconds * 1e-6, r.bvh.build_seconds);
   out << line;
   out << "| configuration | relative intersections | relative box tests | relative triangle tests | "
          "children culled / box hits | mask build / BVH build | mask bytes | hit mismatches |\n";

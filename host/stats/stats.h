@@ -33,7 +33,7 @@ StatsRays make_stats_rays(const Scene& scene, const WideBvh& bvh, std::uint32_t 
 struct ConfigStats {
   CullConfig config;
   TraceCounters primary, diffuse;
-  double trace_seconds = 0.0;   // both ray sets, all threads
+  double primary_seconds = 0.0, diffuse_seconds = 0.0;  // CPU trace time, all threads
   double build_seconds = 0.0;   // masks + codebook + LUT
   double mask_seconds = 0.0, codebook_seconds = 0.0, lut_seconds = 0.0;
   std::size_t mask_bytes = 0;

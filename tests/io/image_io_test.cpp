@@ -7,6 +7,10 @@
 #include <string>
 #include <vector>
 
+#include <ImfChannelList.h>
+#include <ImfFrameBuffer.h>
+#include <ImfHeader.h>
+#include <ImfOutputFile.h>
 #include <gtest/gtest.h>
 #include <stb/stb_image.h>
 
@@ -90,6 +94,34 @@ TEST(ImageIo, ExrRoundTripKeepsSpecialValuesAndOrientation) {
   EXPECT_EQ(back.at(0, 1).y, 1e-30f);
   EXPECT_EQ(back.at(0, 1).z, 3.0f);
   EXPECT_EQ(back.at(0, 1).w, 0.0f);
+}
+
+TEST(ImageIo, ReadExrOfAnRgbFileHasAlphaOne) {
+  // An RGB-only file written with OpenEXR directly: read_exr fills alpha with 1.
+  const fs::path file = test::temp_dir("io_exr_rgb") / "rgb.exr";
+  constexpr int w = 3, h = 2;
+  std::vector<float> rgb(w * h * 3);
+  for (std::size_t i = 0; i < rgb.size(); ++i) rgb[i] = 0.5f + float(i);
+  {
+    Imf::Header header(w, h);
+    for (const char* c : {"R", "G", "B"}) header.channels().insert(c, Imf::Channel(Imf::FLOAT));
+    Imf::OutputFile out(file.c_str(), header);
+    Imf::FrameBuffer fb;
+    const char* names[3] = {"R", "G", "B"};
+    for (int c = 0; c < 3; ++c)
+      fb.insert(names[c], Imf::Slice(Imf::FLOAT, reinterpret_cast<char*>(rgb.data() + c),
+                                     3 * sizeof(float), 3 * sizeof(float) * w));
+    out.setFrameBuffer(fb);
+    out.writePixels(h);
+  }
+  const Image back = read_exr(file);
+  ASSERT_EQ(back.width, std::uint32_t(w));
+  ASSERT_EQ(back.height, std::uint32_t(h));
+  for (std::uint32_t y = 0; y < h; ++y)
+    for (std::uint32_t x = 0; x < w; ++x) {
+      const std::size_t i = (std::size_t(y) * w + x) * 3;
+      EXPECT_EQ(back.at(x, y), glm::vec4(rgb[i], rgb[i + 1], rgb[i + 2], 1.0f)) << x << ", " << y;
+    }
 }
 
 TEST(ImageIo, ReadExrOfMissingFileThrowsInputErrorNamingIt) {
