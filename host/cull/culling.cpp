@@ -70,7 +70,7 @@ std::size_t CullData::mask_bytes() const {
   const std::size_t row = ((std::size_t(config.res) * config.res * config.res + 31) / 32) * 4;
   const std::size_t masks_part = config.compressed ? codes.size() + kMaskContexts * kCodebookSize * row
                                                    : masks.size() * row;
-  return masks_part + (config.ray_mask == RayMaskMode::lut ? lut.packed_bytes() : 0);
+  return masks_part;
 }
 
 CullData build_cull_data(const WideBvh& bvh, const CullConfig& config, std::uint32_t threads) {

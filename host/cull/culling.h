@@ -49,9 +49,10 @@ struct CullData {
     return config.compressed ? codes[record] == kAllSetIndex : masks[record] == all_set;
   }
   VoxelMask all_set;
-  // Bytes of mask data on the device: codes (1 per child) + codebook, or the raw
-  // masks; plus the LUT.
+  // Bytes of mask data on the device: codes (1 per child) + codebook tables, or the
+  // raw masks (R^3 bits rounded up to 32-bit words per child). The LUT apart.
   std::size_t mask_bytes() const;
+  std::size_t lut_bytes() const { return config.ray_mask == RayMaskMode::lut ? lut.packed_bytes() : 0; }
 };
 
 CullData build_cull_data(const WideBvh& bvh, const CullConfig& config, std::uint32_t threads = 0);

@@ -36,7 +36,7 @@ struct ConfigStats {
   double primary_seconds = 0.0, diffuse_seconds = 0.0;  // CPU trace time, all threads
   double build_seconds = 0.0;   // masks + codebook + LUT
   double mask_seconds = 0.0, codebook_seconds = 0.0, lut_seconds = 0.0;
-  std::size_t mask_bytes = 0;
+  std::size_t mask_bytes = 0, lut_bytes = 0, children = 0;
   std::uint64_t mismatches = 0;  // hits that differ from the baseline (t or triangle)
 
   TraceCounters total() const {
