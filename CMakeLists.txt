@@ -22,6 +22,7 @@ find_package(OpenEXR 3.1 CONFIG REQUIRED)
 find_package(nlohmann_json CONFIG REQUIRED)
 find_library(STB_LIBRARY stb REQUIRED)  # Debian's libstb (stb_image_write for PNG)
 find_path(STB_INCLUDE_DIR stb_image_write.h PATH_SUFFIXES stb REQUIRED)
+include(cmake/shaders.cmake)  # Vulkan, glslc; subcull_shaders: the embedded SPIR-V
 
 # Warnings as errors for our code only.
 # -Wno-restrict: GCC 12 reports false positives inside std::string at -O3 (GCC bug 105651).
@@ -29,11 +30,12 @@ set(SUBCULL_WARNINGS -Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wno-sign-co
 
 # host/: the library, one static library per stage (host/<stage>/*.cpp), in data-flow
 # order; each stage links the stages it reads from. subcull_host is all of them.
-set(SUBCULL_STAGES common scene bvh trace cull io render stats)
+set(SUBCULL_STAGES common scene bvh trace cull gpu io render stats)
 set(SUBCULL_DEPS_scene TinyGLTF::TinyGLTF tinyobjloader::tinyobjloader nlohmann_json::nlohmann_json)
 set(SUBCULL_DEPS_bvh subcull_scene)
 set(SUBCULL_DEPS_trace subcull_bvh)
 set(SUBCULL_DEPS_cull subcull_trace)
+set(SUBCULL_DEPS_gpu subcull_cull Vulkan::Vulkan subcull_shaders)
 set(SUBCULL_DEPS_io subcull_trace OpenEXR::OpenEXR nlohmann_json::nlohmann_json ${STB_LIBRARY})
 set(SUBCULL_DEPS_render subcull_cull subcull_io)
 set(SUBCULL_DEPS_stats subcull_render)

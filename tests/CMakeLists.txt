@@ -3,7 +3,7 @@
 find_package(GTest CONFIG REQUIRED)
 include(GoogleTest)
 
-foreach(stage IN ITEMS scene bvh trace cull io render stats app)
+foreach(stage IN ITEMS scene bvh trace cull gpu io render stats app)
   file(GLOB sources CONFIGURE_DEPENDS ${stage}/*.cpp)
   if(NOT sources)
     continue()
@@ -19,3 +19,9 @@ foreach(stage IN ITEMS scene bvh trace cull io render stats app)
   gtest_discover_tests(subcull_tests_${stage} TEST_PREFIX "${stage}." DISCOVERY_TIMEOUT 60
                        PROPERTIES TIMEOUT 900)
 endforeach()
+
+# GPU vs CPU throughput benchmark (prints a table; not a test).
+add_executable(subcull_gpu_bench gpu/bench/gpu_trace_bench.cpp)
+target_compile_options(subcull_gpu_bench PRIVATE ${SUBCULL_WARNINGS})
+target_include_directories(subcull_gpu_bench PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/gpu)
+target_link_libraries(subcull_gpu_bench PRIVATE subcull_host)

@@ -39,7 +39,8 @@ Buffer::Buffer(VulkanContext& ctx, std::string name, VkDeviceSize bytes, Memory 
     : ctx_(&ctx), name_(std::move(name)), size_(bytes) {
   check_size(ctx, name_, bytes);
   VkDevice device = ctx.device();
-  VkBufferCreateInfo bci{VK_STRUCTURE_TYPE_BUFFER_CREATE_INFO};
+  VkBufferCreateInfo bci{};
+  bci.sType = VK_STRUCTURE_TYPE_BUFFER_CREATE_INFO;
   bci.size = std::max(bytes, kMinBytes);
   bci.usage = VK_BUFFER_USAGE_STORAGE_BUFFER_BIT | VK_BUFFER_USAGE_TRANSFER_SRC_BIT |
               VK_BUFFER_USAGE_TRANSFER_DST_BIT | VK_BUFFER_USAGE_SHADER_DEVICE_ADDRESS_BIT;
@@ -71,9 +72,12 @@ Buffer::Buffer(VulkanContext& ctx, std::string name, VkDeviceSize bytes, Memory 
     }
     if (type == UINT32_MAX) throw RuntimeError("no suitable Vulkan memory type for buffer '" + name_ + "'");
 
-    VkMemoryAllocateFlagsInfo flags{VK_STRUCTURE_TYPE_MEMORY_ALLOCATE_FLAGS_INFO};
+    VkMemoryAllocateFlagsInfo flags{};
+
+    flags.sType = VK_STRUCTURE_TYPE_MEMORY_ALLOCATE_FLAGS_INFO;
     flags.flags = VK_MEMORY_ALLOCATE_DEVICE_ADDRESS_BIT;
-    VkMemoryAllocateInfo mai{VK_STRUCTURE_TYPE_MEMORY_ALLOCATE_INFO};
+    VkMemoryAllocateInfo mai{};
+    mai.sType = VK_STRUCTURE_TYPE_MEMORY_ALLOCATE_INFO;
     mai.pNext = &flags;
     mai.allocationSize = req.size;
     mai.memoryTypeIndex = type;
@@ -85,7 +89,9 @@ Buffer::Buffer(VulkanContext& ctx, std::string name, VkDeviceSize bytes, Memory 
     check(vkBindBufferMemory(device, buffer_, memory_, 0), "vkBindBufferMemory");
     if (map) check(vkMapMemory(device, memory_, 0, VK_WHOLE_SIZE, 0, &mapped_), "vkMapMemory");
 
-    VkBufferDeviceAddressInfo ai{VK_STRUCTURE_TYPE_BUFFER_DEVICE_ADDRESS_INFO};
+    VkBufferDeviceAddressInfo ai{};
+
+    ai.sType = VK_STRUCTURE_TYPE_BUFFER_DEVICE_ADDRESS_INFO;
     ai.buffer = buffer_;
     address_ = vkGetBufferDeviceAddress(device, &ai);
   } catch (...) {
@@ -141,7 +147,8 @@ void Buffer::upload(const void* data, VkDeviceSize bytes, VkDeviceSize offset) {
     ctx_->submit_and_wait("buffer upload", [&](VkCommandBuffer cmd) {
       const VkBufferCopy region{0, offset + done, n};
       vkCmdCopyBuffer(cmd, staging.handle(), buffer_, 1, &region);
-      VkMemoryBarrier barrier{VK_STRUCTURE_TYPE_MEMORY_BARRIER};
+      VkMemoryBarrier barrier{};
+      barrier.sType = VK_STRUCTURE_TYPE_MEMORY_BARRIER;
       barrier.srcAccessMask = VK_ACCESS_TRANSFER_WRITE_BIT;
       barrier.dstAccessMask = VK_ACCESS_SHADER_READ_BIT | VK_ACCESS_SHADER_WRITE_BIT;
       vkCmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_TRANSFER_BIT, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, 0, 1,
@@ -163,14 +170,16 @@ void Buffer::download(void* data, VkDeviceSize bytes, VkDeviceSize offset) const
   for (VkDeviceSize done = 0; done < bytes; done += chunk) {
     const VkDeviceSize n = std::min(chunk, bytes - done);
     ctx_->submit_and_wait("buffer download", [&](VkCommandBuffer cmd) {
-      VkMemoryBarrier before{VK_STRUCTURE_TYPE_MEMORY_BARRIER};
+      VkMemoryBarrier before{};
+      before.sType = VK_STRUCTURE_TYPE_MEMORY_BARRIER;
       before.srcAccessMask = VK_ACCESS_SHADER_WRITE_BIT;
       before.dstAccessMask = VK_ACCESS_TRANSFER_READ_BIT;
       vkCmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_PIPELINE_STAGE_TRANSFER_BIT, 0, 1, &before,
                            0, nullptr, 0, nullptr);
       const VkBufferCopy region{offset + done, 0, n};
       vkCmdCopyBuffer(cmd, buffer_, staging.handle(), 1, &region);
-      VkMemoryBarrier after{VK_STRUCTURE_TYPE_MEMORY_BARRIER};
+      VkMemoryBarrier after{};
+      after.sType = VK_STRUCTURE_TYPE_MEMORY_BARRIER;
       after.srcAccessMask = VK_ACCESS_TRANSFER_WRITE_BIT;
       after.dstAccessMask = VK_ACCESS_HOST_READ_BIT;
       vkCmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_TRANSFER_BIT, VK_PIPELINE_STAGE_HOST_BIT, 0, 1, &after, 0,

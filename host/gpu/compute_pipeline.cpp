@@ -40,7 +40,9 @@ ComputePipeline::ComputePipeline(VulkanContext& ctx, std::string name, std::span
   VkDevice device = ctx.device();
   if (spirv.empty() || spirv[0] != 0x07230203u) throw RuntimeError("pipeline '" + name_ + "': not SPIR-V");
 
-  VkShaderModuleCreateInfo mci{VK_STRUCTURE_TYPE_SHADER_MODULE_CREATE_INFO};
+  VkShaderModuleCreateInfo mci{};
+
+  mci.sType = VK_STRUCTURE_TYPE_SHADER_MODULE_CREATE_INFO;
   mci.codeSize = spirv.size_bytes();
   mci.pCode = spirv.data();
   VkShaderModule module = VK_NULL_HANDLE;
@@ -48,13 +50,15 @@ ComputePipeline::ComputePipeline(VulkanContext& ctx, std::string name, std::span
 
   try {
     VkPushConstantRange range{VK_SHADER_STAGE_COMPUTE_BIT, 0, push_constant_bytes};
-    VkPipelineLayoutCreateInfo lci{VK_STRUCTURE_TYPE_PIPELINE_LAYOUT_CREATE_INFO};
+    VkPipelineLayoutCreateInfo lci{};
+    lci.sType = VK_STRUCTURE_TYPE_PIPELINE_LAYOUT_CREATE_INFO;
     lci.pushConstantRangeCount = push_constant_bytes ? 1 : 0;
     lci.pPushConstantRanges = &range;
     check(vkCreatePipelineLayout(device, &lci, nullptr, &layout_), "vkCreatePipelineLayout");
 
     const VkSpecializationInfo spec = constants.info();
-    VkComputePipelineCreateInfo pci{VK_STRUCTURE_TYPE_COMPUTE_PIPELINE_CREATE_INFO};
+    VkComputePipelineCreateInfo pci{};
+    pci.sType = VK_STRUCTURE_TYPE_COMPUTE_PIPELINE_CREATE_INFO;
     pci.stage.sType = VK_STRUCTURE_TYPE_PIPELINE_SHADER_STAGE_CREATE_INFO;
     pci.stage.stage = VK_SHADER_STAGE_COMPUTE_BIT;
     pci.stage.module = module;
@@ -95,7 +99,8 @@ DispatchGrid dispatch_grid(std::uint64_t groups, std::uint32_t max_x) {
 
 TimestampPool::TimestampPool(VulkanContext& ctx, std::uint32_t count) : ctx_(ctx), count_(count) {
   if (ctx.features().timestamp_valid_bits == 0 || count == 0) return;
-  VkQueryPoolCreateInfo qci{VK_STRUCTURE_TYPE_QUERY_POOL_CREATE_INFO};
+  VkQueryPoolCreateInfo qci{};
+  qci.sType = VK_STRUCTURE_TYPE_QUERY_POOL_CREATE_INFO;
   qci.queryType = VK_QUERY_TYPE_TIMESTAMP;
   qci.queryCount = count;
   check(vkCreateQueryPool(ctx.device(), &qci, nullptr, &pool_), "vkCreateQueryPool");

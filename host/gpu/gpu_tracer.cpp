@@ -17,6 +17,8 @@ namespace subcull::gpu {
 namespace {
 
 constexpr std::uint32_t kMinStack = 16;
+static_assert(kCodebookSize == SC_CODEBOOK_SIZE && kAllSetIndex == SC_CODE_ALL_SET);
+static_assert(kMaskContexts - 1 <= SC_META_CONTEXT_MASK, "mask contexts must fit meta bits 8..15");
 
 // Words of one packed mask row (ceil(R^3 / 32)).
 std::uint32_t mask_words(std::uint32_t res) { return (res * res * res + 31u) / 32u; }
@@ -103,18 +105,24 @@ GpuTracer::GpuTracer(VulkanContext& ctx, const WideBvh& bvh, const CullData* cul
     const std::size_t fc = static_cast<std::size_t>(lut.face_cells());
     if (cull->codes.size() != bvh.children.size() || lut.res != c.res ||
         lut.face_face.size() != fc * fc || lut.inner_face.size() != static_cast<std::size_t>(lut.inner_cells()) * fc ||
-        cull->codebook.tables[0].size() != kCodebookSize || cull->codebook.tables[1].size() != kCodebookSize)
+        !std::all_of(cull->codebook.tables.begin(), cull->codebook.tables.end(),
+                     [](const std::vector<VoxelMask>& t) { return t.size() == kCodebookSize; }))
       throw InputError("GPU culling: the cull data does not belong to this BVH or is incomplete");
     cull_mode_ = SC_CULL_LUT;
     res_ = static_cast<std::uint32_t>(c.res);
     face_res_ = static_cast<std::uint32_t>(lut.face_res);
     tolerance_ = tolerance_threshold(c.tolerance);
     const std::uint32_t words = mask_words(res_);
-    for (std::size_t i = 0; i < children.size(); ++i)
-      children[i].meta = (children[i].meta & ~SC_META_CODE_MASK) | cull->codes[i];
-    codebook_words.reserve(2 * kCodebookSize * words);
-    for (int leaf = 0; leaf < 2; ++leaf)
-      for (const VoxelMask& m : cull->codebook.tables[static_cast<std::size_t>(leaf)]) pack_mask(m, words, codebook_words);
+    // The codebook index and its table (the mask context) go into meta, so the
+    // kernel does not recompute the context from the box.
+    for (std::size_t i = 0; i < children.size(); ++i) {
+      const auto context = static_cast<std::uint32_t>(mask_context(bvh.children[i]));
+      children[i].meta = (children[i].meta & ~(SC_META_CODE_MASK | (SC_META_CONTEXT_MASK << SC_META_CONTEXT_SHIFT))) |
+                         cull->codes[i] | (context << SC_META_CONTEXT_SHIFT);
+    }
+    codebook_words.reserve(cull->codebook.tables.size() * kCodebookSize * words);
+    for (const std::vector<VoxelMask>& table : cull->codebook.tables)
+      for (const VoxelMask& m : table) pack_mask(m, words, codebook_words);
     lut_words.reserve((lut.face_face.size() + lut.inner_face.size()) * words);
     for (const VoxelMask& m : lut.face_face) pack_mask(m, words, lut_words);
     for (const VoxelMask& m : lut.inner_face) pack_mask(m, words, lut_words);
@@ -148,7 +156,7 @@ const ComputePipeline& GpuTracer::pipeline(bool any_hit) {
         .set(SC_SPEC_STACK_SIZE, stack_size_)
         .set(SC_SPEC_ANY_HIT, any_hit)
         .set(SC_SPEC_TOLERANCE, tolerance_)
-        .set(SC_SPEC_SUBGROUP, ctx_.features().subgroup_arithmetic);
+        .set(SC_SPEC_SUBGROUP, options_.subgroup_reduce && ctx_.features().subgroup_arithmetic);
     const std::span<const std::uint32_t> code = fast_ ? spirv::trace_fast() : spirv::trace_portable();
     p = std::make_unique<ComputePipeline>(ctx_, any_hit ? "trace any hit" : "trace closest hit", code, sc,
                                           static_cast<std::uint32_t>(sizeof(TraceParams)));
@@ -207,7 +215,8 @@ void GpuTracer::trace_chunk(std::span<const Ray> rays, std::span<Hit> hits, std:
 
   auto barrier = [](VkCommandBuffer cmd, VkPipelineStageFlags src, VkAccessFlags src_access, VkPipelineStageFlags dst,
                     VkAccessFlags dst_access) {
-    VkMemoryBarrier b{VK_STRUCTURE_TYPE_MEMORY_BARRIER};
+    VkMemoryBarrier b{};
+    b.sType = VK_STRUCTURE_TYPE_MEMORY_BARRIER;
     b.srcAccessMask = src_access;
     b.dstAccessMask = dst_access;
     vkCmdPipelineBarrier(cmd, src, dst, 0, 1, &b, 0, nullptr, 0, nullptr);

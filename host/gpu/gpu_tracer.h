@@ -4,8 +4,9 @@
 // with culling off or by the ray-mask LUT against codebook masks.
 //
 // Uploads at creation: the child records (with each child's codebook index in meta
-// bits 0..7 when culling), the leaf-ordered triangles, both codebook tables and both
-// LUT tables (layout in subcull_layout.h, TraceParams). Culling mode, R, the LUT face
+// bits 0..7 and its codebook table, the mask context, in bits 8..15 when culling), the
+// leaf-ordered triangles, every codebook table and both LUT tables (layout in
+// subcull_layout.h, TraceParams). Culling mode, R, the LUT face
 // resolution, the stack size and any-hit are specialization constants, so the
 // baseline kernel carries no culling code.
 #pragma once
@@ -38,6 +39,9 @@ struct GpuTracerOptions {
   bool force_staging = false;
   // Workgroups per grid row (0: the device limit); small values exercise the 2D grid.
   std::uint32_t max_groups_x = 0;
+  // Sum counters in the subgroup before the atomics (where the device can); false:
+  // one atomic per invocation, the path of devices without subgroup arithmetic.
+  bool subgroup_reduce = true;
 };
 
 class GpuTracer {

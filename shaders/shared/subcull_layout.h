@@ -84,7 +84,61 @@ SC_CONST uint SC_RAY_KIND_SECONDARY = 1u;
 SC_CONST uint SC_RAY_KIND_SHADOW = 2u;
 SC_CONST uint SC_RAY_KIND_COUNT = 3u;
 
+// ---- GPU trace kernel (shaders/trace.comp, host/gpu/gpu_tracer.cpp) ------------
+// Culling modes (specialization constant SC_SPEC_CULL_MODE).
+SC_CONST uint SC_CULL_NONE = 0u;
+SC_CONST uint SC_CULL_LUT = 1u;
+// BvhChild.meta on the GPU: bits 0..7 the codebook index (SC_CODE_ALL_SET: the
+// all-ones pattern), bits 8..15 the codebook table (the child's mask context,
+// mask_context() in cull/codebook.h), written by the host at upload.
+SC_CONST uint SC_META_CODE_MASK = 0xFFu;
+SC_CONST uint SC_META_CONTEXT_SHIFT = 8u;
+SC_CONST uint SC_META_CONTEXT_MASK = 0xFFu;
+SC_CONST uint SC_CODE_ALL_SET = 255u;
+SC_CONST uint SC_CODEBOOK_SIZE = 256u;
+// Invocations per workgroup of the trace kernel.
+SC_CONST uint SC_TRACE_GROUP_SIZE = 256u;
+// Specialization constant ids of the trace kernel.
+SC_CONST uint SC_SPEC_CULL_MODE = 0u;   // uint: SC_CULL_NONE | SC_CULL_LUT
+SC_CONST uint SC_SPEC_RES = 1u;         // uint: R of the masks
+SC_CONST uint SC_SPEC_FACE_RES = 2u;    // uint: F, LUT face cells per edge
+SC_CONST uint SC_SPEC_STACK_SIZE = 3u;  // uint: traversal stack entries
+SC_CONST uint SC_SPEC_ANY_HIT = 4u;     // bool
+SC_CONST uint SC_SPEC_TOLERANCE = 5u;   // float: mask tolerance (voxels), rounded up
+SC_CONST uint SC_SPEC_SUBGROUP = 6u;    // bool: subgroup reduction of the counters
+// TraceParams.flags
+SC_CONST uint SC_TRACE_WRITE_COST = 1u;
+// The counter buffer: SC_RAY_KIND_COUNT * SC_COUNTER_COUNT 64-bit counters, then one
+// 64-bit error word (nonzero: a traversal stack overflowed).
+SC_CONST uint SC_COUNTER_ERROR_WORD = SC_RAY_KIND_COUNT * SC_COUNTER_COUNT;
+SC_CONST uint SC_COUNTER_WORDS = SC_COUNTER_ERROR_WORD + 1u;
+
 #ifdef __cplusplus
+using uvec2 = glm::uvec2;
+#endif
+// Push constants of the trace kernel. Buffers are passed by device address (low,
+// high words), so no descriptor (and no maxStorageBufferRange) limits their size.
+// Mask data: codebook = one table of SC_CODEBOOK_SIZE patterns per mask context, in
+// context order (pattern (context * 256 + code)); lut = face_face rows then inner_face
+// rows (RayMaskLut order); every pattern or row is ceil(R^3 / 32) words, voxel bit b
+// in word b / 32, bit b % 32.
+struct TraceParams {
+  uvec2 children;   // BvhChild[]
+  uvec2 triangles;  // Triangle[]
+  uvec2 rays;       // Ray[ray_count]
+  uvec2 hits;       // Hit[ray_count]
+  uvec2 counters;   // uint64[SC_COUNTER_WORDS]
+  uvec2 cost;       // uint[ray_count] box + triangle tests, when flags & SC_TRACE_WRITE_COST
+  uvec2 codebook;   // uint[contexts * 256 * words]
+  uvec2 lut;        // uint[(face_cells + inner_cells) * face_cells * words]
+  uint ray_count;
+  uint ray_kind;
+  uint root;
+  uint flags;
+};
+
+#ifdef __cplusplus
+static_assert(sizeof(TraceParams) == 80);
 static_assert(sizeof(BvhChild) == 32);
 static_assert(sizeof(Triangle) == 48);
 static_assert(sizeof(Ray) == 32);

@@ -1,0 +1,112 @@
+// cull_lut.glsl: the culling filter with the ray-mask look-up table and codebook
+// masks, the twin of RayCuller::operator() and RayCuller::ray_mask() in
+// host/cull/culling.cpp (RayMaskMode::lut, compressed masks).
+//
+// Needs, before inclusion: RES, FACE_RES, MASK_WORDS, CULL_TOLERANCE (specialization
+// constants), the WordBuf buffer reference type, and the SlabRay of trace.comp.
+#ifndef SUBCULL_CULL_LUT_GLSL
+#define SUBCULL_CULL_LUT_GLSL
+
+// segment_error() of culling.h: 5.96e-8f written as bits, so the GLSL and C++
+// literals cannot round differently.
+#define SC_SEGMENT_ULP uintBitsToFloat(0x337FFAE5u)
+
+float segment_error(vec3 dir, vec3 lo, vec3 hi, float t_exit) {
+  precise vec3 ad = abs(dir);
+  precise vec3 ab = max(abs(lo), abs(hi));
+  precise float distance = abs(t_exit) * max(max(ad.x, ad.y), ad.z);
+  precise float error = SC_SEGMENT_ULP * (14.0 * distance + 4.0 * max(max(ab.x, ab.y), ab.z));
+  precise vec3 e = hi - lo;
+  precise float r = error / min(min(e.x, e.y), e.z);
+  return r;
+}
+
+// int(x * f) clamped to [0, n - 1], as face_cell() / inner_cell() compute it. The
+// float clamp first keeps the conversion in range on every device; for every finite
+// x it gives what the C++ integer clamp gives.
+int cell_coordinate(float x, float f, int n) {
+  precise float s = x * f;
+  return clamp(int(clamp(s, 0.0, f)), 0, n - 1);
+}
+
+int face_cell(int face, vec3 u) {
+  const int axis = face >> 1;
+  const int b = (axis + 1) % 3, c = (axis + 2) % 3;
+  const int n = int(FACE_RES);
+  const float f = float(FACE_RES);
+  const int i = cell_coordinate(u[b], f, n);
+  const int j = cell_coordinate(u[c], f, n);
+  return (face * n + i) * n + j;
+}
+
+int inner_cell(vec3 u) {
+  const int n = int(FACE_RES);
+  const float f = float(FACE_RES);
+  const int k0 = cell_coordinate(u.x, f, n);
+  const int k1 = cell_coordinate(u.y, f, n);
+  const int k2 = cell_coordinate(u.z, f, n);
+  return (k2 * n + k1) * n + k0;
+}
+
+vec3 box_normalized(vec3 origin, vec3 dir, vec3 lo, vec3 inv_extent, float t) {
+  precise vec3 p = origin + t * dir;
+  precise vec3 r = (p - lo) * inv_extent;
+  return r;
+}
+
+// False when the child's codebook mask and the ray's LUT row share no voxel.
+bool keep_child(SlabRay slab, vec3 dir, BvhChild child, float t_entry, WordBuf codebook,
+                WordBuf lut) {
+  const uint code = child.meta & SC_META_CODE_MASK;
+  if (code == SC_CODE_ALL_SET) return true;  // nothing to cull: skip the lookup
+  const vec3 lo = child.lo, hi = child.hi;
+  // maskable(): positive extent on every axis (positive form: NaN keeps).
+  if (!(hi.x > lo.x && hi.y > lo.y && hi.z > lo.z)) return true;
+
+  precise float box_entry = -SC_INF;
+  precise float box_exit = SC_INF;
+  int entry_axis = 0, exit_axis = 0;
+  for (int a = 0; a < 3; ++a) {
+    const float near_plane = slab.near_is_hi[a] ? hi[a] : lo[a];
+    const float far_plane = slab.near_is_hi[a] ? lo[a] : hi[a];
+    precise float tn = (near_plane - slab.origin[a]) * slab.inv_dir[a];
+    precise float tf = (far_plane - slab.origin[a]) * slab.inv_dir[a];
+    if (tn > box_entry) {
+      box_entry = tn;
+      entry_axis = a;
+    }
+    if (tf < box_exit) {
+      box_exit = tf;
+      exit_axis = a;
+    }
+  }
+  const bool start_inner = t_entry > box_entry;
+  precise float error = segment_error(dir, lo, hi, box_exit) * float(RES);
+  // C++: if (!(double(error) < tolerance)) keep. CULL_TOLERANCE is the tolerance
+  // rounded up to float, which makes the float comparison the same test.
+  if (error < CULL_TOLERANCE) {
+    precise vec3 inv_extent = 1.0 / (hi - lo);
+    const int face_cells = 6 * int(FACE_RES * FACE_RES);
+    const int exit_face = exit_axis * 2 + 1 - (slab.near_is_hi[exit_axis] ? 1 : 0);
+    const int exit_cell =
+        face_cell(exit_face, box_normalized(slab.origin, dir, lo, inv_extent, box_exit));
+    const vec3 start = box_normalized(slab.origin, dir, lo, inv_extent, t_entry);
+    uint row;
+    if (start_inner) {
+      row = uint(face_cells * face_cells) + uint(inner_cell(start) * face_cells + exit_cell);
+    } else {
+      const int entry_face = entry_axis * 2 + (slab.near_is_hi[entry_axis] ? 1 : 0);
+      row = uint(face_cell(entry_face, start) * face_cells + exit_cell);
+    }
+    const uint context = (child.meta >> SC_META_CONTEXT_SHIFT) & SC_META_CONTEXT_MASK;
+    const uint pattern = (context * SC_CODEBOOK_SIZE + code) * MASK_WORDS;
+    const uint row_base = row * MASK_WORDS;
+    uint shared_bits = 0u;
+    for (uint w = 0u; w < MASK_WORDS; ++w)
+      shared_bits |= lut.v[row_base + w] & codebook.v[pattern + w];
+    return shared_bits != 0u;
+  }
+  return true;
+}
+
+#endif  // SUBCULL_CULL_LUT_GLSL

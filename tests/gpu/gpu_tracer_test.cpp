@@ -1,0 +1,254 @@
+// gpu_tracer_test.cpp: the GPU traversal against the C++ reference: the same closest
+// hits (triangle, t, u, v), occlusion and counters, with culling off and by LUT
+// (R = 4 and 6, optimized codebook), on the default scene and the shared scenes.
+#include <cstdio>
+#include <numeric>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "gpu_test_support.h"
+
+namespace subcull {
+namespace {
+
+using test::cpu_trace;
+using test::CpuResult;
+using test::gpu_trace;
+using test::GpuTest;
+using test::TestScene;
+
+constexpr std::uint32_t kRays = 20000;
+
+struct RaySet {
+  const char* name;
+  std::vector<gpu::Ray> rays;
+};
+
+std::vector<RaySet> ray_sets(const TestScene& ts, std::uint32_t seed) {
+  std::vector<RaySet> sets;
+  sets.push_back({"random", test::random_rays(ts, kRays, seed)});
+  sets.push_back({"camera", test::camera_rays(ts.scene, kRays, seed + 1)});
+  return sets;
+}
+
+// Same triangle for every ray, t within 1e-6 relative; bit-exact is what the kernel
+// is built for (and is required where `bit_exact` says so).
+void expect_hits_match(const std::string& what, std::span<const gpu::Hit> cpu, std::span<const gpu::Hit> gpu,
+                       std::span<const gpu::Ray> rays, bool bit_exact) {
+  const test::HitComparison c = test::compare_hits(cpu, gpu, rays);
+  std::printf("  %-28s %zu rays, %zu hits, %zu bit-exact, %zu other triangle, max t rel error %.3g\n", what.c_str(),
+              c.rays, c.hits, c.bit_exact, c.prim_mismatches, c.max_t_rel_error);
+  EXPECT_EQ(c.prim_mismatches, 0u) << what << ": " << c.first_mismatch;
+  EXPECT_LE(c.max_t_rel_error, 1e-6) << what;
+  if (bit_exact) {
+    EXPECT_EQ(c.bit_exact, c.rays) << what;
+  }
+  EXPECT_GT(c.hits, c.rays / 20) << what << ": too few hits to mean much";
+}
+
+void expect_occlusion_match(const std::string& what, std::span<const gpu::Hit> cpu, std::span<const gpu::Hit> gpu) {
+  std::size_t differ = 0, occluded = 0;
+  for (std::size_t i = 0; i < cpu.size(); ++i) {
+    const bool c = cpu[i].prim != gpu::SC_NO_HIT, g = gpu[i].prim != gpu::SC_NO_HIT;
+    differ += c != g;
+    occluded += c;
+  }
+  std::printf("  %-28s %zu rays, %zu occluded, %zu differ\n", what.c_str(), cpu.size(), occluded, differ);
+  EXPECT_EQ(differ, 0u) << what;
+}
+
+class GpuTrace : public GpuTest {};
+
+TEST_F(GpuTrace, DefaultSceneClosestHitsAndCountersMatchCpu) {
+  TestScene& ts = test::default_scene();
+  gpu::GpuTracer tracer(ctx(), ts.bvh);
+  EXPECT_EQ(tracer.cull_mode(), gpu::SC_CULL_NONE);
+  for (const RaySet& set : ray_sets(ts, 11)) {
+    const CpuResult cpu = cpu_trace(ts.bvh, nullptr, set.rays);
+    TraceCounters counters;
+    const std::vector<gpu::Hit> hits = gpu_trace(tracer, set.rays, counters);
+    expect_hits_match(std::string("default/none/") + set.name, cpu.hits, hits, set.rays, on_lavapipe());
+    EXPECT_EQ(counters, cpu.counters) << set.name;
+    EXPECT_EQ(counters.children_culled, 0u);
+  }
+}
+
+TEST_F(GpuTrace, DefaultSceneAnyHitMatchesCpu) {
+  TestScene& ts = test::default_scene();
+  gpu::GpuTracer tracer(ctx(), ts.bvh);
+  for (const RaySet& set : ray_sets(ts, 21)) {
+    const CpuResult cpu = cpu_trace(ts.bvh, nullptr, set.rays, true);
+    TraceCounters counters;
+    const std::vector<gpu::Hit> hits = gpu_trace(tracer, set.rays, counters, true);
+    expect_occlusion_match(std::string("default/none/any/") + set.name, cpu.hits, hits);
+    EXPECT_EQ(counters, cpu.counters) << set.name;
+  }
+}
+
+class GpuTraceCulling : public GpuTest, public ::testing::WithParamInterface<int> {};
+
+// Culling on: hits equal the unculled reference (culling is conservative), counters
+// equal the CPU's filtered traversal, and children really are culled.
+TEST_P(GpuTraceCulling, DefaultSceneMatchesCpu) {
+  TestScene& ts = test::default_scene();
+  const CullData& cull = ts.cull(GetParam());
+  gpu::GpuTracer tracer(ctx(), ts.bvh, &cull);
+  EXPECT_EQ(tracer.cull_mode(), gpu::SC_CULL_LUT);
+  for (const RaySet& set : ray_sets(ts, 31)) {
+    const std::string what = "default/" + cull.config.name() + "/" + set.name;
+    const CpuResult plain = cpu_trace(ts.bvh, nullptr, set.rays);
+    const CpuResult cpu = cpu_trace(ts.bvh, &cull, set.rays);
+    TraceCounters counters;
+    const std::vector<gpu::Hit> hits = gpu_trace(tracer, set.rays, counters);
+    expect_hits_match(what, cpu.hits, hits, set.rays, on_lavapipe());
+    expect_hits_match(what + " vs off", plain.hits, hits, set.rays, on_lavapipe());
+    EXPECT_EQ(counters, cpu.counters) << what;
+    EXPECT_GT(counters.children_culled, 0u) << what;
+    EXPECT_LT(counters.intersections(), plain.counters.intersections()) << what;
+  }
+  // Any hit with culling.
+  const std::vector<gpu::Ray> rays = test::random_rays(ts, kRays, 41);
+  const CpuResult cpu = cpu_trace(ts.bvh, &cull, rays, true);
+  TraceCounters counters;
+  const std::vector<gpu::Hit> hits = gpu_trace(tracer, rays, counters, true);
+  expect_occlusion_match("default/" + cull.config.name() + "/any", cpu.hits, hits);
+  EXPECT_EQ(counters, cpu.counters);
+}
+
+INSTANTIATE_TEST_SUITE_P(Res, GpuTraceCulling, ::testing::Values(4, 6),
+                         [](const ::testing::TestParamInfo<int>& p) { return "R" + std::to_string(p.param); });
+
+// The kernel for devices without doubles, 64-bit atomics and subgroup arithmetic:
+// the same counters (32-bit pair atomics, one per invocation), the same triangles.
+// Its float edge fallback (exact products by Dekker's method) decides the sign of an
+// edge function exactly like the double one but can differ from it in the last bit
+// (double rounding), so on-edge hits may differ in the last bits of t, u, v: not
+// required bit-exact, t within 1e-6 relative.
+TEST_F(GpuTrace, PortableKernelMatchesCpu) {
+  TestScene& ts = test::default_scene();
+  const CullData& cull = ts.cull(4);
+  gpu::GpuTracerOptions o;
+  o.variant = gpu::KernelVariant::portable;
+  o.subgroup_reduce = false;
+  for (const CullData* c : {static_cast<const CullData*>(nullptr), &cull}) {
+    gpu::GpuTracer tracer(ctx(), ts.bvh, c, o);
+    EXPECT_FALSE(tracer.fast_variant());
+    const std::vector<gpu::Ray> rays = test::random_rays(ts, kRays, 51);
+    const CpuResult cpu = cpu_trace(ts.bvh, c, rays);
+    TraceCounters counters;
+    const std::vector<gpu::Hit> hits = gpu_trace(tracer, rays, counters);
+    expect_hits_match(std::string("default/portable/") + (c ? "lut" : "none"), cpu.hits, hits, rays, false);
+    EXPECT_EQ(counters, cpu.counters);
+  }
+}
+
+// The discrete-GPU path (staging copies), several dispatches per trace() and a 2D
+// grid of workgroups; counters land in the slot of their ray kind.
+TEST_F(GpuTrace, StagingChunksAnd2DGrid) {
+  TestScene& ts = test::default_scene();
+  const CullData& cull = ts.cull(4);
+  gpu::GpuTracerOptions o;
+  o.force_staging = true;
+  o.chunk_rays = 7000;
+  o.max_groups_x = 5;
+  gpu::GpuTracer tracer(ctx(), ts.bvh, &cull, o);
+  const std::vector<gpu::Ray> rays = test::random_rays(ts, kRays, 61);
+  const CpuResult cpu = cpu_trace(ts.bvh, &cull, rays);
+  for (std::uint32_t kind : {gpu::SC_RAY_KIND_SECONDARY, gpu::SC_RAY_KIND_SHADOW}) {
+    std::vector<gpu::Hit> hits(rays.size());
+    std::vector<std::uint32_t> cost(rays.size());
+    TraceCounters counters;
+    tracer.trace(rays, hits, counters, false, kind, cost);
+    expect_hits_match("default/staged/lut", cpu.hits, hits, rays, on_lavapipe());
+    EXPECT_EQ(counters, cpu.counters);
+    const std::uint64_t total = std::accumulate(cost.begin(), cost.end(), std::uint64_t(0));
+    EXPECT_EQ(total, counters.intersections());
+  }
+}
+
+TEST_F(GpuTrace, CostIsBoxPlusTriangleTestsPerRay) {
+  TestScene& ts = test::default_scene();
+  gpu::GpuTracer tracer(ctx(), ts.bvh);
+  const std::vector<gpu::Ray> rays = test::camera_rays(ts.scene, 4000, 71);
+  std::vector<gpu::Hit> hits(rays.size());
+  std::vector<std::uint32_t> cost(rays.size());
+  TraceCounters counters;
+  tracer.trace(rays, hits, counters, false, gpu::SC_RAY_KIND_PRIMARY, cost);
+  for (std::size_t i = 0; i < rays.size(); i += 97) {
+    TraceCounters one;
+    closest_hit(ts.bvh, rays[i], one);
+    EXPECT_EQ(cost[i], one.intersections()) << i;
+  }
+  EXPECT_GT(tracer.last_gpu_seconds(), 0.0);
+}
+
+TEST_F(GpuTrace, RejectsCullDataItCannotUse) {
+  TestScene& ts = test::default_scene();
+  CullData dda;
+  dda.config.ray_mask = RayMaskMode::dda;
+  EXPECT_THROW(gpu::GpuTracer(ctx(), ts.bvh, &dda), InputError);
+  CullData raw;
+  raw.config.compressed = false;
+  EXPECT_THROW(gpu::GpuTracer(ctx(), ts.bvh, &raw), InputError);
+  CullData empty;  // lut, compressed, but no tables
+  EXPECT_THROW(gpu::GpuTracer(ctx(), ts.bvh, &empty), InputError);
+  CullData none;
+  none.config.ray_mask = RayMaskMode::none;
+  gpu::GpuTracer off(ctx(), ts.bvh, &none);
+  EXPECT_EQ(off.cull_mode(), gpu::SC_CULL_NONE);
+}
+
+// ---- Shared scenes ---------------------------------------------------------------
+
+class GpuSharedScene : public GpuTest {};
+
+TEST_F(GpuSharedScene, HairCullingMatchesCpuAndSavesIntersections) {
+  SUBCULL_REQUIRE_SHARED_SCENE(path, "hair_tressfx_testhair1/testhair1_ribbons.glb");
+  TestScene& ts = test::file_scene(path);
+  const CullData& cull = ts.cull(4);
+  gpu::GpuTracer off(ctx(), ts.bvh);
+  gpu::GpuTracer on(ctx(), ts.bvh, &cull);
+  for (const RaySet& set : ray_sets(ts, 81)) {
+    const std::string what = std::string("hair/") + set.name;
+    const CpuResult cpu_off = cpu_trace(ts.bvh, nullptr, set.rays);
+    const CpuResult cpu_on = cpu_trace(ts.bvh, &cull, set.rays);
+    TraceCounters c_off, c_on;
+    const std::vector<gpu::Hit> h_off = gpu_trace(off, set.rays, c_off);
+    const std::vector<gpu::Hit> h_on = gpu_trace(on, set.rays, c_on);
+    expect_hits_match(what + "/none", cpu_off.hits, h_off, set.rays, on_lavapipe());
+    expect_hits_match(what + "/lut", cpu_on.hits, h_on, set.rays, on_lavapipe());
+    expect_hits_match(what + "/lut vs none", h_off, h_on, set.rays, true);  // culling is invisible
+    EXPECT_EQ(c_off, cpu_off.counters) << what;
+    EXPECT_EQ(c_on, cpu_on.counters) << what;
+    EXPECT_LT(c_on.intersections(), c_off.intersections()) << what;
+    std::printf("  %-28s intersections %llu -> %llu (%.3f), culled %llu\n", what.c_str(),
+                static_cast<unsigned long long>(c_off.intersections()),
+                static_cast<unsigned long long>(c_on.intersections()),
+                double(c_on.intersections()) / double(c_off.intersections()),
+                static_cast<unsigned long long>(c_on.children_culled));
+  }
+}
+
+TEST_F(GpuSharedScene, BunnyMatchesCpu) {
+  SUBCULL_REQUIRE_SHARED_SCENE(path, "scan_stanford_bunny/stanford-bunny.obj");
+  TestScene& ts = test::file_scene(path);
+  const CullData& cull = ts.cull(6);
+  gpu::GpuTracer off(ctx(), ts.bvh);
+  gpu::GpuTracer on(ctx(), ts.bvh, &cull);
+  for (const RaySet& set : ray_sets(ts, 91)) {
+    const std::string what = std::string("bunny/") + set.name;
+    const CpuResult cpu_off = cpu_trace(ts.bvh, nullptr, set.rays);
+    const CpuResult cpu_on = cpu_trace(ts.bvh, &cull, set.rays);
+    TraceCounters c_off, c_on;
+    const std::vector<gpu::Hit> h_off = gpu_trace(off, set.rays, c_off);
+    const std::vector<gpu::Hit> h_on = gpu_trace(on, set.rays, c_on);
+    expect_hits_match(what + "/none", cpu_off.hits, h_off, set.rays, on_lavapipe());
+    expect_hits_match(what + "/" + cull.config.name(), cpu_on.hits, h_on, set.rays, on_lavapipe());
+    EXPECT_EQ(c_off, cpu_off.counters) << what;
+    EXPECT_EQ(c_on, cpu_on.counters) << what;
+  }
+}
+
+}  // namespace
+}  // namespace subcull
