@@ -9,6 +9,10 @@
 #include "bvh/bvh.h"
 #include "cli.h"
 #include "common/error.h"
+#include "common/parallel.h"
+#include "cull/culling.h"
+#include "gpu/gpu_tracer.h"
+#include "gpu/vulkan_context.h"
 #include "io/image_io.h"
 #include "io/ray_files.h"
 #include "io/stats_json.h"
@@ -60,6 +64,17 @@ std::string scene_argument(const Args& args, bool required) {
 
 Scene load(const std::string& path) { return load_scene(path); }
 
+// closest_hits() with a culling filter, over all threads.
+void parallel_trace(const WideBvh& bvh, const CullData& cull, std::span<const gpu::Ray> rays,
+                    std::span<gpu::Hit> hits, TraceCounters& counters, std::uint32_t threads) {
+  std::vector<TraceCounters> per_thread(resolve_threads(threads));
+  parallel_for(rays.size(), 1024, threads, [&](std::size_t b, std::size_t e, std::uint32_t t) {
+    for (std::size_t i = b; i < e; ++i)
+      hits[i] = closest_hit_filtered(bvh, rays[i], per_thread[t], RayCuller(bvh, cull, rays[i]));
+  });
+  for (const TraceCounters& c : per_thread) counters += c;
+}
+
 }  // namespace
 
 int run_info(const std::vector<std::string>& argv) {
@@ -94,34 +109,76 @@ int run_trace(const std::vector<std::string>& argv) {
       {"rays", "FILE", "input rays: 8 float32 each (origin, tmin, direction, tmax)", ""},
       {"hits", "FILE", "output hits: float32 t, uint32 triangle, float32 u, v", ""},
       {"any", "", "any hit (occlusion) instead of closest hit: t = tmax or +inf", ""},
+      {"gpu", "", "trace on the Vulkan device (same results as the CPU)", ""},
+      {"device", "N", "Vulkan device index (see subcull devices; default: a discrete GPU if any)", ""},
+      {"validation", "", "enable the Vulkan validation layers", ""},
+      {"cull", "MODE", "none|lut: subspace culling (never changes a hit; default none)", ""},
+      {"res", "R", "mask resolution for --cull lut: 4 or 6 (default 4)", ""},
   });
   Args args(argv, specs);
   if (print_help(args, "usage: subcull trace SCENE --rays IN --hits OUT [options]", specs))
     return 0;
   if (!args.has("rays") || !args.has("hits")) throw UsageError("needs --rays IN and --hits OUT");
+  const std::string cull_mode = args.get_choice("cull", "none", {"none", "lut"});
+  const std::uint32_t res = args.get_uint("res", 4, 2, kMaxGridRes);
+  const std::uint32_t device = args.get_uint("device", 0, 0, 64);
   const std::vector<gpu::Ray> rays = read_rays(args.get("rays"));
   const Scene scene = load(scene_argument(args, true));
-  const WideBvh bvh = build_wide_bvh(scene, bvh_options(args));
+  const BvhBuildOptions bo = bvh_options(args);
+  const WideBvh bvh = build_wide_bvh(scene, bo);
+  CullConfig config;
+  config.ray_mask = cull_mode == "lut" ? RayMaskMode::lut : RayMaskMode::none;
+  config.res = int(res);
+  const CullData cull = build_cull_data(bvh, config, bo.threads);
+  const bool any = args.has("any");
+
   std::vector<gpu::Hit> hits(rays.size());
   TraceCounters counters;
   const auto start = std::chrono::steady_clock::now();
-  if (args.has("any")) {
+  if (args.has("gpu")) {
+    gpu::ContextOptions co;
+    co.validation = args.has("validation");
+    co.device_index = args.has("device") ? int(device) : -1;
+    gpu::VulkanContext ctx(co);
+    {
+      gpu::GpuTracer tracer(ctx, bvh, &cull);
+      tracer.trace(rays, hits, counters, any);
+    }
+    if (ctx.validation_errors() > 0)
+      throw RuntimeError(std::to_string(ctx.validation_errors()) + " Vulkan validation errors");
+  } else if (any) {
     std::vector<std::uint8_t> occluded(rays.size());
-    any_hits(bvh, rays, occluded, counters, bvh_options(args).threads);
     for (std::size_t i = 0; i < rays.size(); ++i)
-      hits[i] = occluded[i] ? gpu::Hit{rays[i].tmax, 0u, 0.0f, 0.0f}
-                            : gpu::Hit{std::numeric_limits<float>::infinity(), gpu::SC_NO_HIT, 0, 0};
+      occluded[i] = any_hit_filtered(bvh, rays[i], counters, RayCuller(bvh, cull, rays[i])) ? 1 : 0;
+    for (std::size_t i = 0; i < rays.size(); ++i)
+      hits[i] = occluded[i] ? gpu::Hit{rays[i].tmax, 0u, 0.0f, 0.0f} : gpu::Hit{std::numeric_limits<float>::infinity(), gpu::SC_NO_HIT, 0, 0};
   } else {
-    closest_hits(bvh, rays, hits, counters, bvh_options(args).threads);
+    parallel_trace(bvh, cull, rays, hits, counters, bo.threads);
+  }
+  if (any && args.has("gpu"))  // the device reports the first hit; the file format wants tmax
+    for (std::size_t i = 0; i < rays.size(); ++i)
+      hits[i] = hits[i].prim != gpu::SC_NO_HIT ? gpu::Hit{rays[i].tmax, 0u, 0.0f, 0.0f}
+                                               : gpu::Hit{std::numeric_limits<float>::infinity(), gpu::SC_NO_HIT, 0, 0};
+  if (!any)
     for (gpu::Hit& h : hits)
       if (h.prim != gpu::SC_NO_HIT) h.prim = scene.source_index[h.prim];
-  }
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   write_hits(args.get("hits"), hits);
-  std::fprintf(stderr, "traced %zu rays in %.3f s (%.2f M rays/s), %.1f box + %.1f triangle tests per ray\n",
-               rays.size(), seconds, double(rays.size()) / seconds * 1e-6,
+  std::fprintf(stderr, "traced %zu rays on the %s in %.3f s (%.2f M rays/s), %.1f box + %.1f triangle tests per ray\n",
+               rays.size(), args.has("gpu") ? "GPU" : "CPU", seconds, double(rays.size()) / seconds * 1e-6,
                double(counters.box_tests) / double(std::max<std::size_t>(1, rays.size())),
                double(counters.tri_tests) / double(std::max<std::size_t>(1, rays.size())));
+  return 0;
+}
+
+int run_devices(const std::vector<std::string>& argv) {
+  const std::vector<OptionSpec> specs = {{"help", "", "show this help", "h"}};
+  Args args(argv, specs);
+  if (print_help(args, "usage: subcull devices", specs)) return 0;
+  const std::vector<gpu::DeviceInfo> devices = gpu::list_devices();
+  for (const gpu::DeviceInfo& d : devices)
+    std::printf("%u: %s (%s)%s%s\n", d.index, d.name.c_str(), d.type_name().c_str(),
+                d.suitable ? "" : ", not usable: ", d.suitable ? "" : d.why_not.c_str());
   return 0;
 }
 
