@@ -147,15 +147,13 @@ int run_trace(const std::vector<std::string>& argv) {
     if (ctx.validation_errors() > 0)
       throw RuntimeError(std::to_string(ctx.validation_errors()) + " Vulkan validation errors");
   } else if (any) {
-    std::vector<std::uint8_t> occluded(rays.size());
     for (std::size_t i = 0; i < rays.size(); ++i)
-      occluded[i] = any_hit_filtered(bvh, rays[i], counters, RayCuller(bvh, cull, rays[i])) ? 1 : 0;
-    for (std::size_t i = 0; i < rays.size(); ++i)
-      hits[i] = occluded[i] ? gpu::Hit{rays[i].tmax, 0u, 0.0f, 0.0f} : gpu::Hit{std::numeric_limits<float>::infinity(), gpu::SC_NO_HIT, 0, 0};
+      hits[i].prim = any_hit_filtered(bvh, rays[i], counters, RayCuller(bvh, cull, rays[i])) ? 0u : gpu::SC_NO_HIT;
   } else {
     parallel_trace(bvh, cull, rays, hits, counters, bo.threads);
   }
-  if (any && args.has("gpu"))  // the device reports the first hit; the file format wants tmax
+  // An any-hit record says only "occluded before tmax": t = tmax, or a miss.
+  if (any)
     for (std::size_t i = 0; i < rays.size(); ++i)
       hits[i] = hits[i].prim != gpu::SC_NO_HIT ? gpu::Hit{rays[i].tmax, 0u, 0.0f, 0.0f}
                                                : gpu::Hit{std::numeric_limits<float>::infinity(), gpu::SC_NO_HIT, 0, 0};

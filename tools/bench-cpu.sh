@@ -6,7 +6,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 scenes_dir="${1:-../shared/scenes}"
 size="${2:-448x448}"
-app=build/release/subcull
+app=${SUBCULL_APP:-build/release/subcull}
 [ -x "$app" ] || tools/build.sh subcull >/dev/null
 mkdir -p out/bench
 scenes=(
