@@ -70,17 +70,26 @@ void add_triangle(VoxelMask& mask, const glm::vec3& lo, const glm::vec3& hi, int
     add_axis(dvec3(-edge.y, edge.x, 0.0));  // z cross edge
   }
 
+  // For a fixed row (y, z) every axis test is linear in x, so the voxels that pass
+  // all of them form one run [x0, x1]: solve for it instead of testing each voxel.
   for (int z = first[2]; z <= last[2]; ++z)
-    for (int y = first[1]; y <= last[1]; ++y)
-      for (int x = first[0]; x <= last[0]; ++x) {
-        const dvec3 c(x + 0.5, y + 0.5, z + 0.5);
-        bool overlap = true;
-        for (int k = 0; k < count && overlap; ++k) {
-          const double d = glm::dot(axes[k].n, c);
-          overlap = d >= axes[k].lo && d <= axes[k].hi;
+    for (int y = first[1]; y <= last[1]; ++y) {
+      double x0 = first[0], x1 = last[0];
+      for (int k = 0; k < count && x0 <= x1; ++k) {
+        const dvec3& n = axes[k].n;
+        const double rest = n.y * (y + 0.5) + n.z * (z + 0.5) + n.x * 0.5;
+        if (n.x > 0.0) {
+          x0 = std::max(x0, std::ceil((axes[k].lo - rest) / n.x));
+          x1 = std::min(x1, std::floor((axes[k].hi - rest) / n.x));
+        } else if (n.x < 0.0) {
+          x0 = std::max(x0, std::ceil((axes[k].hi - rest) / n.x));
+          x1 = std::min(x1, std::floor((axes[k].lo - rest) / n.x));
+        } else if (rest < axes[k].lo || rest > axes[k].hi) {
+          x1 = x0 - 1.0;
         }
-        if (overlap) mask.set(voxel_index(res, x, y, z));
       }
+      for (int x = int(x0); x <= int(x1); ++x) mask.set(voxel_index(res, x, y, z));
+    }
 }
 
 void add_mapped_mask(VoxelMask& mask, const glm::vec3& lo, const glm::vec3& hi, int res,

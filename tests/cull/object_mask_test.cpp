@@ -1,0 +1,101 @@
+// Object masks: the run-per-row voxelization against a plain per-voxel separating-axis
+// test, points of the triangle always covered, and the mapped (approximated) masks.
+#include <random>
+
+#include <gtest/gtest.h>
+
+#include "cull/object_masks.h"
+
+namespace subcull {
+namespace {
+
+// The plain test: the triangle (in grid units) against every voxel grown by `grow`,
+// on all 13 separating axes, in double.
+VoxelMask reference_mask(const glm::vec3& lo, const glm::vec3& hi, int res, double grow,
+                         const glm::vec3& a, const glm::vec3& b, const glm::vec3& c) {
+  using glm::dvec3;
+  const dvec3 scale = double(res) / (dvec3(hi) - dvec3(lo));
+  const dvec3 p[3] = {(dvec3(a) - dvec3(lo)) * scale, (dvec3(b) - dvec3(lo)) * scale,
+                      (dvec3(c) - dvec3(lo)) * scale};
+  const dvec3 e[3] = {p[1] - p[0], p[2] - p[1], p[0] - p[2]};
+  std::vector<dvec3> axes = {{1, 0, 0}, {0, 1, 0}, {0, 0, 1}, glm::cross(e[0], e[1])};
+  for (const dvec3& edge : e)
+    for (const dvec3& u : {dvec3(1, 0, 0), dvec3(0, 1, 0), dvec3(0, 0, 1)}) axes.push_back(glm::cross(u, edge));
+  VoxelMask m;
+  for (int z = 0; z < res; ++z)
+    for (int y = 0; y < res; ++y)
+      for (int x = 0; x < res; ++x) {
+        const dvec3 center(x + 0.5, y + 0.5, z + 0.5);
+        const double half = 0.5 + grow;
+        bool separated = false;
+        for (const dvec3& n : axes) {
+          const double r = half * (std::abs(n.x) + std::abs(n.y) + std::abs(n.z));
+          const double d0 = glm::dot(n, p[0] - center), d1 = glm::dot(n, p[1] - center),
+                       d2 = glm::dot(n, p[2] - center);
+          if (std::min({d0, d1, d2}) > r || std::max({d0, d1, d2}) < -r) separated = true;
+        }
+        if (!separated) m.set(voxel_index(res, x, y, z));
+      }
+  return m;
+}
+
+TEST(ObjectMask, RowRunsEqualThePerVoxelSeparatingAxisTest) {
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<float> u(0.0f, 1.0f);
+  int differing = 0, trials = 0;
+  for (int res : {2, 4, 6})
+    for (int n = 0; n < 20000; ++n) {
+      const glm::vec3 lo(u(rng) * 10 - 5, u(rng) * 10 - 5, u(rng) * 10 - 5);
+      const glm::vec3 hi = lo + glm::vec3(0.01f + u(rng), 0.01f + u(rng), 0.01f + u(rng));
+      auto inside = [&] { return lo + glm::vec3(u(rng), u(rng), u(rng)) * (hi - lo); };
+      const glm::vec3 a = inside(), b = inside(), c = inside();
+      VoxelMask fast;
+      add_triangle(fast, lo, hi, res, 1.0 / 32.0, a, b, c);
+      const VoxelMask slow = reference_mask(lo, hi, res, 1.0 / 32.0, a, b, c);
+      ++trials;
+      if (!(fast == slow)) ++differing;
+      // A voxel in a difference can only be one touching the grown boundary exactly.
+      EXPECT_TRUE(slow.subset_of(fast)) << "R=" << res << " trial " << n;
+    }
+  EXPECT_LE(differing, trials / 10000) << differing << " of " << trials << " masks differ";
+}
+
+TEST(ObjectMask, EveryPointOfTheTriangleIsInASetVoxel) {
+  std::mt19937 rng(9);
+  std::uniform_real_distribution<float> u(0.0f, 1.0f);
+  for (int n = 0; n < 5000; ++n) {
+    const int res = 2 + n % 5;
+    const glm::vec3 lo(-1.0f), hi(1.0f + u(rng), 1.0f, 0.5f + u(rng));
+    auto inside = [&] { return lo + glm::vec3(u(rng), u(rng), u(rng)) * (hi - lo); };
+    const glm::vec3 a = inside(), b = inside(), c = inside();
+    VoxelMask m;
+    add_triangle(m, lo, hi, res, 0.0, a, b, c);
+    for (int s = 0; s < 50; ++s) {
+      float w1 = u(rng), w2 = u(rng);
+      if (w1 + w2 > 1.0f) w1 = 1.0f - w1, w2 = 1.0f - w2;
+      const glm::vec3 p = a + w1 * (b - a) + w2 * (c - a);
+      const glm::vec3 g = (p - lo) / (hi - lo) * float(res);
+      const int x = std::clamp(int(g.x), 0, res - 1), y = std::clamp(int(g.y), 0, res - 1),
+                z = std::clamp(int(g.z), 0, res - 1);
+      ASSERT_TRUE(m.test(voxel_index(res, x, y, z))) << "R=" << res << " trial " << n;
+    }
+  }
+}
+
+TEST(ObjectMask, MappedMaskCoversTheChildsVoxels) {
+  // A child box in the middle of its parent, its lower-left voxel set: the parent's
+  // voxels overlapping that voxel (and no far one) must be set.
+  const glm::vec3 plo(0.0f), phi(4.0f), clo(1.0f), chi(3.0f);
+  VoxelMask child;
+  child.set(voxel_index(4, 0, 0, 0));  // child voxel [1, 1.5]^3 in parent grid units
+  VoxelMask parent;
+  add_mapped_mask(parent, plo, phi, 4, 0.0, child, clo, chi);
+  EXPECT_TRUE(parent.test(voxel_index(4, 1, 1, 1)));
+  EXPECT_TRUE(parent.test(voxel_index(4, 0, 0, 0)));  // touches its corner at (1, 1, 1)
+  EXPECT_FALSE(parent.test(voxel_index(4, 2, 2, 2)));
+  EXPECT_FALSE(parent.test(voxel_index(4, 3, 3, 3)));
+  EXPECT_EQ(parent.count(), 8);
+}
+
+}  // namespace
+}  // namespace subcull
