@@ -88,6 +88,7 @@ void add_triangle(VoxelMask& mask, const glm::vec3& lo, const glm::vec3& hi, int
           x1 = x0 - 1.0;
         }
       }
+      if (!(x0 <= x1)) continue;  // (x0 may be huge: do not convert it)
       for (int x = int(x0); x <= int(x1); ++x) mask.set(voxel_index(res, x, y, z));
     }
 }
