@@ -111,9 +111,41 @@ std::vector<VoxelMask> optimized_table(std::vector<Item> items, int res, const C
     for (const Pattern& p : ps) table.push_back(p.mask);
     return table;
   };
+  // Seeds by lazy greedy selection among the masks themselves: each step adds the
+  // pattern that raises sum over masks of weight * (best covering value) the most. The
+  // objective is a facility-location function (monotone submodular), so greedy is
+  // within 1 - 1/e of the best choice among these candidates.
+  std::vector<double> covered(items.size(), 0.0);
+  auto gain_of = [&](const VoxelMask& p, double v) {
+    double g = 0.0;
+    for (std::size_t i = 0; i < items.size(); ++i)
+      if (v > covered[i] && items[i].mask.subset_of(p)) g += items[i].weight * (v - covered[i]);
+    return g;
+  };
+  struct Candidate {
+    double bound;
+    std::size_t item;
+    bool operator<(const Candidate& o) const { return bound < o.bound; }
+  };
+  std::vector<Candidate> heap;
+  for (std::size_t i = 0; i < items.size(); ++i) heap.push_back({gain_of(items[i].mask, items[i].value), i});
+  std::make_heap(heap.begin(), heap.end());
   std::vector<VoxelMask> seeds;
-  for (std::size_t i = 0; i < items.size() && seeds.size() < kCodebookSize - 1; ++i)
-    seeds.push_back(items[i].mask);
+  while (!heap.empty() && seeds.size() < kCodebookSize - 1) {
+    std::pop_heap(heap.begin(), heap.end());
+    Candidate top = heap.back();
+    heap.pop_back();
+    const double g = gain_of(items[top.item].mask, items[top.item].value);
+    if (g <= 0.0) continue;
+    if (!heap.empty() && g < heap.front().bound) {  // stale bound: re-insert
+      heap.push_back({g, top.item});
+      std::push_heap(heap.begin(), heap.end());
+      continue;
+    }
+    seeds.push_back(items[top.item].mask);
+    for (std::size_t i = 0; i < items.size(); ++i)
+      if (items[i].mask.subset_of(items[top.item].mask)) covered[i] = std::max(covered[i], items[top.item].value);
+  }
   std::vector<VoxelMask> patterns = order(std::move(seeds));
 
   std::vector<int> assigned(items.size());

@@ -15,10 +15,11 @@
 //   weight(child) * P(a random ray's row misses the pattern), weight = what culling
 //   the child saves (see child_weights() in culling.cpp), P from the ray-mask table's
 //   rows weighted by how often random rays use them. Patterns are ordered by that
-//   probability, so a child gets the superset that culls most. Built like k-means for
-//   supersets: seed with the masks worth most, assign every mask to its best
-//   superset, shrink every pattern to the union of its members (which only raises its
-//   culling), reseed unused slots with the masks that lose most; repeat.
+//   probability, so a child gets the superset that culls most. Seeded by lazy greedy
+//   selection among the masks (the objective is submodular), then refined like
+//   k-means for supersets: assign every mask to its best superset, shrink every
+//   pattern to the union of its members (which only raises its culling), reseed
+//   unused slots with the masks that lose most; repeat.
 #pragma once
 #include <array>
 #include <cstdint>
