@@ -5,20 +5,23 @@
 // compiler turns each box update into one SSE min and one max.
 //
 // Parallelism: the top of the tree is built on the calling thread, each large node
-// binned and partitioned by the whole thread team (chunks of the node's range; the
-// partition is a stable out-of-place one). Below a size threshold, subtrees become
-// tasks that the team builds independently into their own node arrays, appended in
-// a fixed order. Every split depends only on the set of primitives in a node, never
+// binned and partitioned by the whole thread team (chunks of the node's range, then
+// an in-place exchange of the misplaced elements). Below a size threshold, subtrees
+// become tasks that the team builds independently into their own node arrays,
+// appended in a fixed order. Every split depends only on the set of primitives in a node, never
 // on their order, and leaves are sorted by primitive index at the end, so the tree
 // does not depend on the number of threads.
 #include "bvh/binary_bvh.h"
+
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
 
 #include <algorithm>
 #include <atomic>
 #include <bit>
 #include <cassert>
 #include <condition_variable>
-#include <cstring>
 #include <functional>
 #include <limits>
 #include <memory>
@@ -34,10 +37,24 @@ namespace {
 
 constexpr float kInf = std::numeric_limits<float>::infinity();
 
+// Four floats in one SSE register where available (every x86-64), else four lanes
+// the compiler may vectorize. Operands never hold NaN, so min/max are exact and
+// commutative except for the sign of zero, which PrimRef::make canonicalizes.
 struct alignas(16) Float4 {
   float v[4];
 };
 
+#if defined(__SSE2__)
+inline __m128 load(const Float4& a) { return _mm_load_ps(a.v); }
+inline Float4 store(__m128 x) {
+  Float4 r;
+  _mm_store_ps(r.v, x);
+  return r;
+}
+inline Float4 min4(const Float4& a, const Float4& b) { return store(_mm_min_ps(load(a), load(b))); }
+inline Float4 max4(const Float4& a, const Float4& b) { return store(_mm_max_ps(load(a), load(b))); }
+inline Float4 add4(const Float4& a, const Float4& b) { return store(_mm_add_ps(load(a), load(b))); }
+#else
 inline Float4 min4(Float4 a, const Float4& b) {
   for (int k = 0; k < 4; ++k) a.v[k] = std::min(a.v[k], b.v[k]);
   return a;
@@ -50,6 +67,7 @@ inline Float4 add4(Float4 a, const Float4& b) {
   for (int k = 0; k < 4; ++k) a.v[k] += b.v[k];
   return a;
 }
+#endif
 
 // A primitive's bounds, with its index in lane 3 of lo as the bits of a positive
 // normal float (index + 2^23), so the SIMD lanes never hold a NaN or a denormal.
@@ -60,7 +78,9 @@ struct PrimRef {
   Float4 lo, hi;
 
   static PrimRef make(const Aabb& b, std::uint32_t prim) {
-    return {{{b.lo.x, b.lo.y, b.lo.z, std::bit_cast<float>(prim + kIndexBias)}}, {{b.hi.x, b.hi.y, b.hi.z, 0.0f}}};
+    // + 0 turns -0 into +0, so box unions are bitwise independent of their order.
+    return {{{b.lo.x + 0.0f, b.lo.y + 0.0f, b.lo.z + 0.0f, std::bit_cast<float>(prim + kIndexBias)}},
+            {{b.hi.x + 0.0f, b.hi.y + 0.0f, b.hi.z + 0.0f, 0.0f}}};
   }
   std::uint32_t prim() const { return std::bit_cast<std::uint32_t>(lo.v[3]) - kIndexBias; }
   Float4 centroid2() const { return add4(lo, hi); }
@@ -100,15 +120,27 @@ struct WorkItem {
   std::uint32_t depth = 0;
 };
 
-// Maps doubled centroids to bins along the axes of a node's centroid bounds.
+// Maps doubled centroids to bins along the axes of a node's centroid bounds:
+// bin = min((c - lo) * scale, bins - 1), truncated. c >= lo, so the product is >= 0
+// and finite; c = hi gives `bins`, hence the clamp (in float, exact for bins <= 64).
 struct BinMapping {
-  float lo[3] = {0, 0, 0};
-  float scale[3] = {0, 0, 0};  // bins / extent; 0 on an axis that cannot be binned
-  std::uint32_t last = 0;
+  Float4 lo{{0, 0, 0, 0}};     // of the node's doubled centroids
+  Float4 scale{{0, 0, 0, 0}};  // bins / extent; 0 on an axis that cannot be binned
+  float last = 0.0f;
 
   std::uint32_t operator()(int axis, float c) const {
-    // c >= lo, so the product is >= 0 and finite; c == hi maps to `bins`: clamp.
-    return std::min(last, static_cast<std::uint32_t>((c - lo[axis]) * scale[axis]));
+    return static_cast<std::uint32_t>(std::min((c - lo.v[axis]) * scale.v[axis], last));
+  }
+  // All three axes at once (the same arithmetic, in SIMD lanes).
+  void operator()(const Float4& c, std::uint32_t (&bin)[3]) const {
+#if defined(__SSE2__)
+    const __m128 f = _mm_min_ps(_mm_mul_ps(_mm_sub_ps(load(c), load(lo)), load(scale)), _mm_set1_ps(last));
+    alignas(16) std::int32_t i[4];
+    _mm_store_si128(reinterpret_cast<__m128i*>(i), _mm_cvttps_epi32(f));
+    for (int k = 0; k < 3; ++k) bin[k] = static_cast<std::uint32_t>(i[k]);
+#else
+    for (int k = 0; k < 3; ++k) bin[k] = (*this)(k, c.v[k]);
+#endif
   }
 };
 
@@ -191,13 +223,13 @@ class Builder {
   Builder(std::span<PrimRef> refs, const BinaryBuildConfig& config)
       : refs_(refs), config_(config), bins_(3 * config.bins), nonempty_(config.bins), right_cost_(config.bins) {}
 
-  // Lets large nodes use the team; scratch has the size of refs.
-  void use_team(ThreadTeam& team, std::span<PrimRef> scratch) {
+  // Lets large nodes use the team.
+  void use_team(ThreadTeam& team) {
     team_ = &team;
-    scratch_ = scratch;
     team_bins_.assign(team.size() * bins_.size(), Bin{});
-    chunk_counts_.assign(team.size() * bins_.size(), 0);
-    chunk_bounds_.resize(team.size());
+    chunk_sides_.resize(team.size());
+    chunk_left_.resize(team.size());
+    for (std::vector<Range>& m : misplaced_) m.reserve(team.size());
   }
 
   // Builds the subtree of nodes[root.node]. Nodes with at most defer_max primitives
@@ -262,15 +294,16 @@ class Builder {
   // the split of least A_l n_l + A_r n_r. False when no split has both sides nonempty.
   bool find_binned_split(const BinaryNode& node, const Box4& cb, BinMapping& mapping, Split& best) {
     const std::uint32_t bins = config_.bins;
-    mapping.last = bins - 1;
+    mapping.last = static_cast<float>(bins - 1);
     bool any_axis = false;
     for (int a = 0; a < 3; ++a) {
       const float extent = cb.hi.v[a] - cb.lo.v[a];
       const float scale = static_cast<float>(bins) / extent;
-      mapping.lo[a] = cb.lo.v[a];
-      // A tiny extent can make the scale infinite, and 0 * inf is NaN.
-      if (extent > 0.0f && scale < kInf) {
-        mapping.scale[a] = scale;
+      // Binnable when (c - lo) * scale is finite for every centroid c of the node;
+      // otherwise everything maps to bin 0 (lo = scale = 0, c is finite).
+      if (extent > 0.0f && extent < kInf && scale < kInf) {
+        mapping.lo.v[a] = cb.lo.v[a];
+        mapping.scale.v[a] = scale;
         any_axis = true;
       }
     }
@@ -286,14 +319,12 @@ class Builder {
         bin_range(refs_.data() + r.first, refs_.data() + r.first + r.count, mapping,
                   team_bins_.data() + t * bins_.size(), chunk_used);
       });
-      // Merge, keeping each chunk's counts for the partition.
       for (std::uint32_t t = 0; t < team_->size(); ++t)
         for (std::size_t i = 0; i < bins_.size(); ++i) {
           Bin& b = team_bins_[t * bins_.size() + i];
           bins_[i].box.grow(b.box);
           bins_[i].count += b.count;
           if (b.count != 0) used[i / bins] |= std::uint64_t{1} << (i % bins);
-          chunk_counts_[t * bins_.size() + i] = b.count;
           b = Bin{};
         }
     } else {
@@ -311,7 +342,7 @@ class Builder {
         nonempty_[m++] = {axis_bins[i], i};
         axis_bins[i] = Bin{};
       }
-      if (mapping.scale[a] == 0.0f || m < 2) continue;
+      if (mapping.scale.v[a] == 0.0f || m < 2) continue;
       // right_cost_[k]: A n of the nonempty bins k..m-1.
       Box4 acc;
       std::uint32_t n = 0;
@@ -343,8 +374,9 @@ class Builder {
     Bin* bz = by + config_.bins;
     std::uint64_t ux = 0, uy = 0, uz = 0;
     for (const PrimRef* r = begin; r != end; ++r) {
-      const Float4 c = r->centroid2();
-      const std::uint32_t ix = mapping(0, c.v[0]), iy = mapping(1, c.v[1]), iz = mapping(2, c.v[2]);
+      std::uint32_t bin[3];
+      mapping(r->centroid2(), bin);
+      const std::uint32_t ix = bin[0], iy = bin[1], iz = bin[2];
       bx[ix].box.grow(*r);
       ++bx[ix].count;
       by[iy].box.grow(*r);
@@ -364,75 +396,114 @@ class Builder {
   // Chunk t of the team's split of the node's range.
   Range chunk(const BinaryNode& node, std::uint32_t t) const { return part(node.first, node.count, t, team_->size()); }
 
+  // The bounds and centroid bounds of both sides of a partition: [0] left, [1] right.
+  struct SideBounds {
+    Box4 bounds[2], cbounds[2];
+
+    void grow(const SideBounds& o) {
+      for (int side = 0; side < 2; ++side) {
+        bounds[side].grow(o.bounds[side]);
+        cbounds[side].grow(o.cbounds[side]);
+      }
+    }
+  };
+
   // Partitions by bin < split.bin, gathering the children's bounds on the way. Both
   // sides are nonempty: the split was chosen between two nonempty bins.
   void partition_binned(const BinaryNode& node, const BinMapping& mapping, const Split& split,
                         Child (&children)[2]) {
-    if (uses_team(node)) {
-      partition_binned_team(node, mapping, split, children);
-      return;
-    }
-    // Branch-free Lomuto partition: [begin, mid) goes left, [mid, r) right; every
-    // element is swapped with the first right one and mid advances past a left one.
-    PrimRef* begin = refs_.data() + node.first;
-    PrimRef* end = begin + node.count;
+    SideBounds sides;
+    const std::uint32_t left_count =
+        uses_team(node) ? partition_team(node, mapping, split, sides)
+                        : partition_range(refs_.data() + node.first, refs_.data() + node.first + node.count, mapping,
+                                          split, sides);
+    assert(left_count > 0 && left_count < node.count);
+    set_children(node, left_count, sides.bounds, sides.cbounds, children);
+  }
+
+  // Branch-free Lomuto partition of [begin, end): each element is swapped with the
+  // first right one, and the boundary advances past a left one. Returns the number
+  // of left elements, now first.
+  std::uint32_t partition_range(PrimRef* begin, PrimRef* end, const BinMapping& mapping, const Split& split,
+                                SideBounds& sides) const {
     PrimRef* mid = begin;
-    Box4 bounds[2], cbounds[2];
     const int a = static_cast<int>(split.axis);
     for (PrimRef* r = begin; r != end; ++r) {
       const PrimRef p = *r;
       const std::uint32_t left = mapping(a, p.centroid2(a)) < split.bin ? 1u : 0u;
-      bounds[1 - left].grow(p);
-      cbounds[1 - left].grow(p.centroid2());
+      sides.bounds[1 - left].grow(p);
+      sides.cbounds[1 - left].grow(p.centroid2());
       *r = *mid;
       *mid = p;
       mid += left;
     }
-    const auto left_count = static_cast<std::uint32_t>(mid - begin);
-    assert(left_count > 0 && left_count < node.count);
-    set_children(node, left_count, bounds, cbounds, children);
+    return static_cast<std::uint32_t>(mid - begin);
   }
 
-  // The team's partition: chunk t writes its left and right primitives, in order, to
-  // the scratch array after those of the chunks before it, then copies a chunk back.
-  void partition_binned_team(const BinaryNode& node, const BinMapping& mapping, const Split& split,
-                             Child (&children)[2]) {
+  // The team's partition, in place: every chunk partitions itself, then the right
+  // elements left of the node's final boundary trade places with the left elements
+  // right of it (there are as many of each), in parallel.
+  std::uint32_t partition_team(const BinaryNode& node, const BinMapping& mapping, const Split& split,
+                               SideBounds& sides) {
     const std::uint32_t size = team_->size();
+    team_->run([&](std::uint32_t t) {
+      const Range r = chunk(node, t);
+      chunk_sides_[t] = SideBounds{};
+      chunk_left_[t] = partition_range(refs_.data() + r.first, refs_.data() + r.first + r.count, mapping, split,
+                                       chunk_sides_[t]);
+    });
     std::uint32_t left_count = 0;
     for (std::uint32_t t = 0; t < size; ++t) {
-      chunk_bounds_[t].left_first = left_count;
-      for (std::uint32_t i = 0; i < split.bin; ++i)
-        left_count += chunk_counts_[t * bins_.size() + split.axis * config_.bins + i];
+      left_count += chunk_left_[t];
+      sides.grow(chunk_sides_[t]);
     }
-    assert(left_count > 0 && left_count < node.count);
-    const int a = static_cast<int>(split.axis);
-    team_->run([&](std::uint32_t t) {
+    const std::uint32_t boundary = node.first + left_count, end = node.first + node.count;
+    auto clip = [](std::uint32_t lo, std::uint32_t hi, std::uint32_t min, std::uint32_t max) {
+      lo = std::max(lo, min);
+      hi = std::min(hi, max);
+      return Range{lo, hi > lo ? hi - lo : 0};
+    };
+    misplaced_[0].clear();  // right elements before the boundary
+    misplaced_[1].clear();  // left elements after it
+    std::uint32_t count = 0;
+    for (std::uint32_t t = 0; t < size; ++t) {
       const Range r = chunk(node, t);
-      ChunkBounds& out = chunk_bounds_[t];
-      const std::uint32_t left_first = out.left_first;
-      out = ChunkBounds{};
-      out.left_first = left_first;
-      PrimRef* left = scratch_.data() + node.first + out.left_first;
-      PrimRef* right = scratch_.data() + node.first + left_count + (r.first - node.first - out.left_first);
-      for (const PrimRef* p = refs_.data() + r.first; p != refs_.data() + r.first + r.count; ++p) {
-        const int side = mapping(a, p->centroid2(a)) < split.bin ? 0 : 1;
-        out.bounds[side].grow(*p);
-        out.cbounds[side].grow(p->centroid2());
-        *(side == 0 ? left++ : right++) = *p;
-      }
-    });
+      const std::uint32_t mid = r.first + chunk_left_[t];
+      const Range right = clip(mid, r.first + r.count, node.first, boundary);
+      const Range left = clip(r.first, mid, boundary, end);
+      if (right.count > 0) misplaced_[0].push_back(right);
+      if (left.count > 0) misplaced_[1].push_back(left);
+      count += right.count;
+    }
     team_->run([&](std::uint32_t t) {
-      const Range r = chunk(node, t);
-      std::memcpy(refs_.data() + r.first, scratch_.data() + r.first, r.count * sizeof(PrimRef));
+      const Range k = part(0, count, t, size);
+      if (k.count == 0) return;
+      RangeCursor a(misplaced_[0], k.first), b(misplaced_[1], k.first);
+      for (std::uint32_t i = 0; i < k.count; ++i, a.next(), b.next()) std::swap(refs_[a.position()], refs_[b.position()]);
     });
-    Box4 bounds[2], cbounds[2];
-    for (std::uint32_t t = 0; t < size; ++t)
-      for (int side = 0; side < 2; ++side) {
-        bounds[side].grow(chunk_bounds_[t].bounds[side]);
-        cbounds[side].grow(chunk_bounds_[t].cbounds[side]);
-      }
-    set_children(node, left_count, bounds, cbounds, children);
+    return left_count;
   }
+
+  // Walks the positions of a list of ranges from the k-th one on.
+  class RangeCursor {
+   public:
+    RangeCursor(const std::vector<Range>& ranges, std::uint32_t k) : ranges_(ranges) {
+      while (k >= ranges_[index_].count) k -= ranges_[index_++].count;
+      offset_ = k;
+    }
+    std::uint32_t position() const { return ranges_[index_].first + offset_; }
+    void next() {
+      if (++offset_ == ranges_[index_].count) {
+        ++index_;
+        offset_ = 0;
+      }
+    }
+
+   private:
+    const std::vector<Range>& ranges_;
+    std::size_t index_ = 0;
+    std::uint32_t offset_ = 0;
+  };
 
   // Object median on the axis of largest centroid extent; ties by primitive index, so
   // coincident centroids still split into halves deterministically.
@@ -467,11 +538,6 @@ class Builder {
     std::uint32_t index = 0;
   };
 
-  struct ChunkBounds {
-    std::uint32_t left_first = 0;  // of the chunk's left primitives, in the left child
-    Box4 bounds[2], cbounds[2];
-  };
-
   std::span<PrimRef> refs_;
   BinaryBuildConfig config_;
   std::vector<Bin> bins_;             // 3 axes x config.bins, empty between nodes
@@ -480,10 +546,10 @@ class Builder {
   std::vector<WorkItem> stack_;
   // Team use (large nodes of the top of the tree) only.
   ThreadTeam* team_ = nullptr;
-  std::span<PrimRef> scratch_;
-  std::vector<Bin> team_bins_;               // per thread, like bins_
-  std::vector<std::uint32_t> chunk_counts_;  // per thread, the counts of its bins
-  std::vector<ChunkBounds> chunk_bounds_;    // per thread
+  std::vector<Bin> team_bins_;                // per thread, like bins_
+  std::vector<SideBounds> chunk_sides_;       // per thread
+  std::vector<std::uint32_t> chunk_left_;     // per thread
+  std::vector<Range> misplaced_[2];           // see partition_team()
 };
 
 // Builds the deferred subtrees on `threads` threads, largest first, each into its own
@@ -540,46 +606,40 @@ BinaryBvh build_binary_bvh(std::uint32_t count, const PrimBounds& bounds_of, con
     team->run([&](std::uint32_t t) { body(part(0, size, t, parts), t); });
   };
 
+  // On one thread: the first touch of fresh memory does not scale (page faults).
   const auto refs_storage = std::make_unique_for_overwrite<PrimRef[]>(n);
   const std::span<PrimRef> refs(refs_storage.get(), n);
-  std::vector<Box4> bounds(parts), centroid_bounds(parts);
-  for_parts(n, [&](Range r, std::uint32_t t) {
-    for (std::uint32_t i = r.first; i < r.first + r.count; ++i) {
-      refs[i] = PrimRef::make(bounds_of(i), i);
-      bounds[t].grow(refs[i]);
-      centroid_bounds[t].grow(refs[i].centroid2());
-    }
-  });
+  Box4 bounds;
   WorkItem root;
-  for (std::uint32_t t = 1; t < parts; ++t) {
-    bounds[0].grow(bounds[t]);
-    centroid_bounds[0].grow(centroid_bounds[t]);
+  for (std::uint32_t i = 0; i < n; ++i) {
+    refs[i] = PrimRef::make(bounds_of(i), i);
+    bounds.grow(refs[i]);
+    root.centroid_bounds.grow(refs[i].centroid2());
   }
-  root.centroid_bounds = centroid_bounds[0];
   BinaryBvh bvh;
   bvh.nodes.reserve(2 * static_cast<std::size_t>(n) - 1);
-  bvh.nodes.push_back({bounds[0].aabb(), 0, n, 0});
+  bvh.nodes.push_back({bounds.aabb(), 0, n, 0});
 
   Builder top(refs, config);
   if (!team) {
     top.build(bvh.nodes, root, nullptr, 0);
   } else {
-    const auto scratch = std::make_unique_for_overwrite<PrimRef[]>(n);
-    top.use_team(*team, std::span<PrimRef>(scratch.get(), n));
+    top.use_team(*team);
     std::vector<WorkItem> tasks;
     top.build(bvh.nodes, root, &tasks, defer_max);
     build_deferred(bvh, refs, tasks, config, *team);
   }
 
-  // Leaves in primitive order: the partitions' orders differ, their sets do not.
+  // Every leaf's primitives, in index order: the partitions' orders differ between
+  // thread counts, their sets do not.
   bvh.prims.resize(n);
-  for_parts(n, [&](Range r, std::uint32_t) {
-    for (std::uint32_t i = r.first; i < r.first + r.count; ++i) bvh.prims[i] = refs[i].prim();
-  });
   for_parts(static_cast<std::uint32_t>(bvh.nodes.size()), [&](Range r, std::uint32_t) {
     for (std::uint32_t i = r.first; i < r.first + r.count; ++i) {
       const BinaryNode& node = bvh.nodes[i];
-      if (node.is_leaf()) std::sort(bvh.prims.begin() + node.first, bvh.prims.begin() + node.first + node.count);
+      if (!node.is_leaf()) continue;
+      const auto first = bvh.prims.begin() + node.first;
+      for (std::uint32_t k = 0; k < node.count; ++k) first[k] = refs[node.first + k].prim();
+      std::sort(first, first + node.count);
     }
   });
   return bvh;

@@ -32,8 +32,11 @@ namespace {
 constexpr std::uint32_t kMetaAllOnes = 255;  // codebook index of the all-ones mask
 constexpr std::size_t kChunk = 1 << 14;      // triangles per parallel_for chunk
 
+// The file an error message names.
+std::string source_name(const Scene& scene) { return scene.source.empty() ? "BVH build" : scene.source; }
+
 void validate(const Scene& scene, const BvhBuildOptions& options) {
-  const std::string where = scene.source.empty() ? "BVH build" : scene.source;
+  const std::string where = source_name(scene);
   if (options.width != 2 && options.width != 4 && options.width != 8)
     throw InputError(where + ": BVH width must be 2, 4 or 8, not " + std::to_string(options.width));
   if (options.max_leaf_size < 1 || options.max_leaf_size > gpu::SC_MAX_LEAF_SIZE)
@@ -90,9 +93,9 @@ void validate_triangles(const Scene& scene, std::uint32_t threads) {
   if (bad_index) {
     std::size_t i = 0;
     while (in_range(scene.triangles[i])) ++i;
-    throw InputError(scene.source + ": triangle " + std::to_string(i) + " has a vertex index out of range");
+    throw InputError(source_name(scene) + ": triangle " + std::to_string(i) + " has a vertex index out of range");
   }
-  if (non_finite) throw InputError(scene.source + ": the scene has non-finite or huge vertex positions");
+  if (non_finite) throw InputError(source_name(scene) + ": the scene has non-finite or huge vertex positions");
 }
 
 // Writes the wide nodes depth first and gathers the statistics.
@@ -210,7 +213,7 @@ WideBvh build_wide_bvh(const Scene& scene, const BvhBuildOptions& options) {
     bvh.stats.sah_cost = flattener.sah();
   }
   if (bvh.children.size() > gpu::SC_INNER_FIRST_MASK)
-    throw InputError(scene.source + ": too many BVH nodes for the layout");
+    throw InputError(source_name(scene) + ": too many BVH nodes for the layout");
 
   // Triangles in leaf order.
   bvh.triangles.resize(binary.prims.size());

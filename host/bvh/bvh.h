@@ -1,7 +1,11 @@
 // bvh.h: binned-SAH binary build, collapsed by SAH into a wide BVH (width 2, 4 or 8),
 // flattened into the shared layout of subcull_layout.h.
 //
-// Entry point: build_wide_bvh().
+// Entry point: build_wide_bvh(). The tree is the same for every thread count. Every
+// node has 2..width children except a root over a scene the binary build kept as a
+// single leaf (at most max_leaf_size triangles): that root has one leaf child. Child
+// boxes are the exact float bounds of their subtree's triangles; children keep the
+// binary tree's left-to-right order; triangles within a leaf are in Scene order.
 #pragma once
 #include <cstdint>
 #include <vector>
@@ -15,7 +19,7 @@ namespace subcull {
 struct BvhBuildOptions {
   std::uint32_t width = 4;          // children per node: 2, 4 or 8
   std::uint32_t max_leaf_size = 4;  // triangles per leaf, 1..SC_MAX_LEAF_SIZE
-  std::uint32_t bins = 16;          // SAH bins per axis
+  std::uint32_t bins = 16;          // SAH bins per axis, 2..64
   float traversal_cost = 1.0f;      // SAH cost of one node visit, relative to
   float triangle_cost = 1.0f;       // one triangle test
   std::uint32_t threads = 0;        // 0: all hardware threads
@@ -24,9 +28,12 @@ struct BvhBuildOptions {
 struct BvhStats {
   std::uint64_t inner_nodes = 0;
   std::uint64_t leaves = 0;
-  std::uint32_t depth = 0;          // levels of the wide tree, root = 1
-  double sah_cost = 0.0;            // of the wide tree, relative to the root area
-  double build_seconds = 0.0;       // binary build + collapse + flatten
+  std::uint32_t depth = 0;          // inner-node levels of the wide tree, root = 1
+  // Of the wide tree, relative to the root's area: sum over inner nodes of
+  // A(node) / A(root) * traversal_cost + sum over leaves of A(leaf) / A(root) *
+  // triangles * triangle_cost (A: surface area of the node's / leaf's box).
+  double sah_cost = 0.0;
+  double build_seconds = 0.0;       // all of build_wide_bvh()
   std::uint64_t bytes = 0;          // children + triangles
   // The most stack entries a traversal that pushes every child of every node it
   // visits can hold: max over inner nodes of the siblings left on the path from the

@@ -35,11 +35,14 @@ namespace {
 template <typename Trace>
 void parallel_trace(std::size_t count, std::uint32_t threads, TraceCounters& total, const Trace& trace) {
   constexpr std::size_t kChunk = 256;
-  std::vector<TraceCounters> partial(resolve_threads(threads));
+  struct alignas(64) Partial {  // one cache line each: no false sharing
+    TraceCounters counters;
+  };
+  std::vector<Partial> partial(resolve_threads(threads));
   parallel_for(count, kChunk, threads, [&](std::size_t begin, std::size_t end, std::uint32_t t) {
-    for (std::size_t i = begin; i < end; ++i) trace(i, partial[t]);
+    for (std::size_t i = begin; i < end; ++i) trace(i, partial[t].counters);
   });
-  for (const TraceCounters& p : partial) total += p;
+  for (const Partial& p : partial) total += p.counters;
 }
 
 }  // namespace

@@ -9,6 +9,7 @@
 // is skipped. The GPU kernels mirror this order and these counters exactly.
 #pragma once
 #include <array>
+#include <cassert>
 #include <cstdint>
 #include <limits>
 
@@ -87,7 +88,9 @@ bool traverse(const WideBvh& bvh, const gpu::Ray& ray, ChildFilter&& filter, Tra
   const WatertightRay wray(ray.origin, ray.dir);
   float tmax = ray.tmax;
   bool found = false;
+  if (bvh.children.empty()) return false;  // not built
 
+  // build_wide_bvh bounds the stack (BvhStats::max_stack <= kMaxTraversalStack).
   std::array<StackEntry, kMaxTraversalStack> stack;
   std::uint32_t size = 0;
   stack[size++] = {bvh.root, ray.tmin};
@@ -95,7 +98,7 @@ bool traverse(const WideBvh& bvh, const gpu::Ray& ray, ChildFilter&& filter, Tra
     const StackEntry entry = stack[--size];
     if (entry.t_entry > tmax) continue;  // a closer hit was found since the push
 
-    if (gpu::is_leaf(entry.ref)) {
+    if (gpu::is_leaf(entry.ref)) {  // a leaf child, pushed like any node: test its triangles
       const std::uint32_t first = gpu::leaf_first(entry.ref);
       const std::uint32_t end = first + gpu::leaf_count(entry.ref);
       for (std::uint32_t i = first; i < end; ++i) {
@@ -133,6 +136,7 @@ bool traverse(const WideBvh& bvh, const gpu::Ray& ray, ChildFilter&& filter, Tra
       for (; j > 0 && kept[j - 1].t_entry > t_entry; --j) kept[j] = kept[j - 1];
       kept[j] = {child.ref, t_entry};
     }
+    assert(size + kept_count <= stack.size());
     for (std::uint32_t j = kept_count; j-- > 0;) stack[size++] = kept[j];
   }
   return found;

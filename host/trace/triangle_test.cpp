@@ -2,8 +2,11 @@
 // "Watertight Ray/Triangle Intersection", JCGT 2(1), 2013, without back-face culling.
 //
 // The GLSL twin copies this arithmetic operation for operation: every expression is
-// a single float operation in the order written (no FMA contraction is assumed), and
-// only the edge-function fallback uses double precision.
+// a single float operation in the order written, and only the edge-function fallback
+// uses double precision. No FMA contraction: the default x86-64 target has no FMA
+// instructions (a build for one needs -ffp-contract=off), and in GLSL the shear, the
+// edge functions and the distance must be `precise`: a fused a*b - c*d loses the
+// antisymmetry that makes shared edges watertight.
 #include "trace/triangle_test.h"
 
 #include <utility>

@@ -75,9 +75,11 @@ TEST(BvhOptions, RejectsBadOptionsAndScenes) {
   for (std::uint32_t width : {0u, 1u, 3u, 5u, 16u})
     EXPECT_THROW(build_wide_bvh(scene, options_for(width, 4)), InputError) << width;
   for (std::uint32_t leaf : {0u, 17u, 100u}) EXPECT_THROW(build_wide_bvh(scene, options_for(4, leaf)), InputError) << leaf;
-  BvhBuildOptions bins;
-  bins.bins = 1;
-  EXPECT_THROW(build_wide_bvh(scene, bins), InputError);
+  for (std::uint32_t b : {0u, 1u, 65u}) {
+    BvhBuildOptions bins;
+    bins.bins = b;
+    EXPECT_THROW(build_wide_bvh(scene, bins), InputError) << b;
+  }
   BvhBuildOptions cost;
   cost.triangle_cost = 0.0f;
   EXPECT_THROW(build_wide_bvh(scene, cost), InputError);
@@ -94,6 +96,12 @@ TEST(BvhOptions, RejectsBadOptionsAndScenes) {
   // The extremes that are valid do build.
   EXPECT_NO_THROW(build_wide_bvh(scene, options_for(8, 16)));
   EXPECT_NO_THROW(build_wide_bvh(scene, options_for(2, 1)));
+  for (std::uint32_t b : {2u, 64u}) {
+    BvhBuildOptions bins;
+    bins.bins = b;
+    const WideBvh bvh = build_wide_bvh(scene, bins);
+    EXPECT_EQ(test::check_bvh(scene, bvh, bins), "") << b;
+  }
 }
 
 TEST(BvhInvariants, RandomScenes) {

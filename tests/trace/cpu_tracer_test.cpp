@@ -277,12 +277,49 @@ TEST(Counters, OneTriangleCountsExactly) {
   EXPECT_FALSE(any_hit(bvh, make_ray({0.9f, 0.9f, 1}, {0, 0, -1}), c));
   want.box_hits = want.tri_tests = 1;
   EXPECT_EQ(c, want);
+  // An unbuilt BVH misses everything.
+  c = {};
+  EXPECT_EQ(closest_hit(WideBvh{}, make_ray({0.25f, 0.25f, 1}, {0, 0, -1}), c).prim, gpu::SC_NO_HIT);
+  want = {};
+  want.rays = 1;
+  EXPECT_EQ(c, want);
   // An empty segment visits nothing.
   c = {};
   EXPECT_FALSE(any_hit(bvh, make_ray({0.25f, 0.25f, 1}, {0, 0, -1}, 2.0f, 1.0f), c));
   want = {};
   want.rays = 1;
   EXPECT_EQ(c, want);
+}
+
+// Axis-aligned rays lying in the planes of the box's faces (0 * inf = NaN in the slab
+// test, on every axis in turn) still find the triangle edges and vertices there.
+TEST(Traversal, RaysInBoxFacePlanesHit) {
+  for (int a = 0; a < 3; ++a) {
+    const int b = (a + 1) % 3, c = (a + 2) % 3;
+    auto point = [&](float u, float w) {
+      glm::vec3 p(0.0f);
+      p[b] = u;
+      p[c] = w;
+      return p;
+    };
+    Scene scene;
+    test::add_triangle(scene, point(0, 0), point(1, 0), point(0, 1));
+    const WideBvh bvh = build_wide_bvh(scene);
+    const glm::vec2 targets[] = {{0, 0.25f}, {0.25f, 0}, {1, 0}, {0, 1}, {0, 0}, {0.5f, 0.5f}};
+    for (const glm::vec2& target : targets)
+      for (const float zero : {0.0f, -0.0f})
+        for (const float sign : {-1.0f, 1.0f}) {
+          glm::vec3 d(zero);
+          d[a] = sign;
+          const gpu::Ray ray = make_ray(point(target.x, target.y) - 2.0f * d, d);
+          SCOPED_TRACE("axis " + std::to_string(a) + " target " + std::to_string(target.x) + " " +
+                       std::to_string(target.y) + " zero " + std::to_string(zero) + " sign " + std::to_string(sign));
+          TraceCounters counters;
+          EXPECT_EQ(brute_force(scene, ray).t, 2.0f);
+          EXPECT_EQ(closest_hit(bvh, ray, counters).t, 2.0f);
+          EXPECT_TRUE(any_hit(bvh, ray, counters));
+        }
+  }
 }
 
 TEST(Counters, SaneAndBatchEqualsSingleRays) {
