@@ -4,6 +4,7 @@
 #include <cstdio>
 #include <sstream>
 
+#include "common/error.h"
 #include "common/parallel.h"
 #include "io/stats_json.h"
 #include "render/camera_rays.h"
@@ -59,6 +60,53 @@ std::vector<CullConfig> default_configs(int res) {
   add(RayMaskMode::lut, MaskBuild::exact, true, CodebookKind::frequency);
   add(RayMaskMode::lut, MaskBuild::exact, true, CodebookKind::optimized);
   add(RayMaskMode::lut, MaskBuild::approx, true, CodebookKind::optimized);
+  return configs;
+}
+
+namespace {
+
+std::vector<std::string> split_list(const std::string& list) {
+  std::vector<std::string> words;
+  std::size_t pos = 0;
+  while (pos <= list.size()) {
+    const std::size_t comma = std::min(list.find(',', pos), list.size());
+    words.push_back(list.substr(pos, comma - pos));
+    pos = comma + 1;
+  }
+  return words;
+}
+
+}  // namespace
+
+std::vector<CullConfig> selected_configs(int res, int face_res, const std::string& ray_masks,
+                                         const std::string& object_masks,
+                                         const std::string& storage) {
+  std::vector<CullConfig> configs;
+  for (const std::string& ray : split_list(ray_masks)) {
+    if (ray != "lut" && ray != "dda") throw InputError("unknown ray mask '" + ray + "' (lut, dda)");
+    for (const std::string& object : split_list(object_masks)) {
+      CullConfig base;
+      base.res = res;
+      base.face_res = face_res;
+      base.ray_mask = ray == "lut" ? RayMaskMode::lut : RayMaskMode::dda;
+      if (object == "exact") {
+        base.build = MaskBuild::exact;
+      } else if (object.rfind("approx", 0) == 0 && object.size() == 7 && object[6] >= '1' && object[6] <= '9') {
+        base.build = MaskBuild::approx;
+        base.approx_depth = object[6] - '0';
+      } else {
+        throw InputError("unknown object mask '" + object + "' (exact, approx1..approx9)");
+      }
+      for (const std::string& store : split_list(storage)) {
+        CullConfig c = base;
+        if (store == "raw") c.compressed = false;
+        else if (store == "cb-freq") c.codebook = CodebookKind::frequency;
+        else if (store == "cb-opt") c.codebook = CodebookKind::optimized;
+        else throw InputError("unknown mask storage '" + store + "' (raw, cb-freq, cb-opt)");
+        configs.push_back(c);
+      }
+    }
+  }
   return configs;
 }
 

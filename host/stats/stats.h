@@ -58,6 +58,13 @@ struct StatsReport {
 // The configurations `subcull stats` runs by default for one R.
 std::vector<CullConfig> default_configs(int res);
 
+// A cross product of choices, each a comma-separated list: ray masks "lut,dda",
+// object masks "exact,approx1,approx2,...", storage "raw,cb-freq,cb-opt". Throws
+// InputError naming the bad word.
+std::vector<CullConfig> selected_configs(int res, int face_res, const std::string& ray_masks,
+                                         const std::string& object_masks,
+                                         const std::string& storage);
+
 StatsReport run_stats(const Scene& scene, const WideBvh& bvh, const StatsRays& rays,
                       const std::vector<CullConfig>& configs, std::uint32_t threads = 0);
 
