@@ -1,7 +1,10 @@
 #include "commands.h"
 
+#include <algorithm>
 #include <charconv>
 #include <chrono>
+#include <cmath>
+#include <memory>
 #include <cstdio>
 #include <iostream>
 #include <unistd.h>
@@ -17,6 +20,9 @@
 #include "io/ray_files.h"
 #include "io/stats_json.h"
 #include "render/cpu_render.h"
+#include "render/camera_rays.h"
+#include "render/gpu_render.h"
+#include "wavefront_layout.h"
 #include "scene/scene.h"
 #include "stats/stats.h"
 #include "trace/cpu_tracer.h"
@@ -180,60 +186,203 @@ int run_devices(const std::vector<std::string>& argv) {
   return 0;
 }
 
+namespace {
+
+// --camera "px,py,pz,tx,ty,tz,fov_degrees": position, target, vertical field of view.
+Camera parse_camera(const std::string& text) {
+  std::vector<float> v;
+  std::size_t pos = 0;
+  while (pos <= text.size()) {
+    const std::size_t comma = std::min(text.find(',', pos), text.size());
+    const std::string item = text.substr(pos, comma - pos);
+    float value = 0.0f;
+    const auto [end, ec] = std::from_chars(item.data(), item.data() + item.size(), value);
+    if (item.empty() || ec != std::errc() || end != item.data() + item.size() || !std::isfinite(value)) {
+      v.clear();
+      break;
+    }
+    v.push_back(value);
+    pos = comma + 1;
+  }
+  if (v.size() != 7 || !(v[6] > 0.0f && v[6] < 180.0f) ||
+      glm::vec3(v[0], v[1], v[2]) == glm::vec3(v[3], v[4], v[5]))
+    throw UsageError("--camera wants \"px,py,pz,tx,ty,tz,fov_degrees\" (7 numbers, position != target, "
+                     "0 < fov < 180), got '" + text + "'");
+  Camera c;
+  c.position = {v[0], v[1], v[2]};
+  c.target = {v[3], v[4], v[5]};
+  const glm::vec3 forward = glm::normalize(c.target - c.position);
+  c.up = std::abs(forward.y) > 0.999f ? glm::vec3(0.0f, 0.0f, -1.0f) : glm::vec3(0.0f, 1.0f, 0.0f);
+  c.yfov = v[6] * 3.14159265358979f / 180.0f;
+  return c;
+}
+
+// A progress line on a terminal: "[=====     ]  3/16 spp   2.1 s   0.42 M rays/s".
+class ProgressBar {
+ public:
+  explicit ProgressBar(bool enabled) : enabled_(enabled) {}
+  void operator()(const RenderProgress& p) {
+    if (!enabled_) return;
+    const int width = 30;
+    const int bar = std::clamp(int(p.fraction * width + 1e-9), 0, width);
+    std::fprintf(stderr, "\r[%.*s%*s] %3d%%  %u/%u spp  %.1f s  %.3f M rays/s ", bar,
+                 "==============================", width - bar, "", int(p.fraction * 100.0 + 1e-9), p.samples_done,
+                 p.samples_total, p.seconds, p.seconds > 0.0 ? double(p.rays) / p.seconds * 1e-6 : 0.0);
+    std::fflush(stderr);
+    shown_ = true;
+  }
+  void finish() {
+    if (shown_) std::fputc('\n', stderr);
+  }
+
+ private:
+  bool enabled_;
+  bool shown_ = false;
+};
+
+constexpr std::uint32_t kDefaultSpp = 4;
+
+}  // namespace
+
 int run_render(const std::vector<std::string>& argv) {
   const auto specs = with_common({
       {"output", "FILE", "linear float RGBA OpenEXR (default subcull.exr)", "o"},
       {"png", "FILE", "also a tone-mapped sRGB PNG preview", ""},
-      {"stats", "FILE", "counters per ray kind, timings and build figures as JSON", ""},
-      {"heatmap", "FILE", "per-pixel traversal cost (box + triangle tests) as PNG", ""},
-      {"spp", "N", "samples per pixel (default 4)", ""},
+      {"stats", "FILE", "counters per ray kind, stage timings, rays/s, build times, memory as JSON", ""},
+      {"heatmap", "FILE", "per-pixel traversal cost (box + triangle tests of all rays) as PNG", ""},
+      {"spp", "N", "samples per pixel (default " + std::to_string(kDefaultSpp) + ")", ""},
       {"size", "WxH", "image size (default 640x360)", ""},
-      {"max-depth", "N", "bounces after the camera ray (default 4)", ""},
+      {"max-depth", "N", "bounces after the camera ray, 0..64 (default 4)", ""},
       {"seed", "S", "random seed (default 1)", ""},
+      {"cull", "MODE", "none|lut: subspace culling (never changes the image; default lut)", ""},
+      {"res", "R", "mask resolution R for --cull lut: 4 or 6 (default 4)", ""},
+      {"codebook", "KIND", "freq|opt: the paper's frequency codebook or the optimized one (default opt)", ""},
+      {"camera", "P,T,FOV", "camera \"px,py,pz,tx,ty,tz,fov_degrees\" (default: the scene's)", ""},
+      {"cpu", "", "render on the CPU (the reference renderer) instead of the Vulkan device", ""},
+      {"device", "N", "Vulkan device index (see subcull devices; default: a discrete GPU if any)", ""},
+      {"validation", "", "enable the Vulkan validation layers (errors fail the render)", ""},
+      {"paths", "N", "GPU paths in flight, at most 2^22 (default 2^20 or the pixel count)", ""},
   });
   Args args(argv, specs);
   if (print_help(args, "usage: subcull render [SCENE] [-o out.exr] [options]", specs)) return 0;
   RenderSettings st;
   std::tie(st.width, st.height) = args.get_size("size", 640, 360);
-  st.spp = args.get_uint("spp", 4, 1, 1u << 16);
-  st.max_depth = args.get_uint("max-depth", 4, 0, 64);
+  st.spp = args.get_uint("spp", kDefaultSpp, 1, 1u << 16);
+  st.max_depth = args.get_uint("max-depth", 4, 0, gpu::SC_WF_MAX_DEPTH);
   st.seed = args.get_uint("seed", 1, 0, 0xFFFFFFFFu);
-  st.threads = bvh_options(args).threads;
+  st.max_paths = args.get_uint("paths", 1u << 20, 1, 1u << 22);
+  const BvhBuildOptions bo = bvh_options(args);
+  st.threads = bo.threads;
+  if (args.has("camera")) st.camera = parse_camera(args.get("camera"));
+  const std::string cull_mode = args.get_choice("cull", "lut", {"none", "lut"});
+  const std::uint32_t res = args.get_uint("res", 4, 2, kMaxGridRes);
+  const std::string codebook = args.get_choice("codebook", "opt", {"freq", "opt"});
+  const std::uint32_t device = args.get_uint("device", 0, 0, 64);
+  const bool use_cpu = args.has("cpu");
+  if (use_cpu && (args.has("device") || args.has("validation") || args.has("paths")))
+    throw UsageError("--device, --validation and --paths are for the GPU renderer, not --cpu");
   const std::string output = args.get("output", "subcull.exr");
 
   const Scene scene = load(scene_argument(args, false));
-  const WideBvh bvh = build_wide_bvh(scene, bvh_options(args));
-  const bool tty = isatty(STDERR_FILENO);
-  const RenderResult r = render_cpu(scene, bvh, st, [&](std::uint32_t done, std::uint32_t total) {
-    if (!tty) return;
-    const int bar = int(40.0 * done / total);
-    std::fprintf(stderr, "\r[%.*s%*s] %3u%%", bar, "========================================",
-                 40 - bar, "", 100 * done / total);
-  });
-  if (tty) std::fputc('\n', stderr);
+  const WideBvh bvh = build_wide_bvh(scene, bo);
+  CullConfig config;
+  config.ray_mask = cull_mode == "lut" ? RayMaskMode::lut : RayMaskMode::none;
+  config.res = int(res);
+  config.codebook = codebook == "freq" ? CodebookKind::frequency : CodebookKind::optimized;
+  const auto cull_start = std::chrono::steady_clock::now();
+  const CullData cull = build_cull_data(bvh, config, bo.threads);
+  const double cull_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - cull_start).count();
+
+  ProgressBar bar(isatty(STDERR_FILENO) != 0);
+  auto progress = [&](const RenderProgress& p) { bar(p); };
+  RenderResult r;
+  std::uint32_t validation_errors = 0, validation_warnings = 0;
+  if (use_cpu) {
+    r = render_cpu(scene, bvh, st, progress, &cull);
+  } else {
+    gpu::ContextOptions co;
+    co.validation = args.has("validation");
+    co.device_index = args.has("device") ? int(device) : -1;
+    std::unique_ptr<gpu::VulkanContext> ctx;
+    try {
+      ctx = std::make_unique<gpu::VulkanContext>(co);
+    } catch (const RuntimeError& e) {
+      if (std::string(e.what()).find("no Vulkan device/driver") == std::string::npos) throw;
+      throw RuntimeError(std::string(e.what()) + "; render on the CPU with --cpu");
+    }
+    r = render_gpu(*ctx, scene, bvh, st, progress, &cull);
+    validation_errors = ctx->validation_errors();
+    validation_warnings = ctx->validation_warnings();
+  }
+  bar.finish();
+  if (validation_errors > 0)
+    throw RuntimeError(std::to_string(validation_errors) + " Vulkan validation errors during the render");
+
   write_exr(output, r.image);
   if (args.has("png")) write_png(args.get("png"), r.image);
   if (args.has("heatmap")) write_png(args.get("heatmap"), heatmap(r.cost, st.width, st.height));
-  std::uint64_t rays = 0;
-  for (const auto& c : r.counters) rays += c.rays;
+  TraceCounters total;
+  for (const TraceCounters& c : r.counters) total += c;
+  const char* kinds[gpu::SC_RAY_KIND_COUNT] = {"primary", "secondary", "shadow"};
   if (args.has("stats")) {
     nlohmann::json j;
     j["scene"] = scene.source;
     j["triangles"] = scene.triangle_count();
-    j["device"] = "cpu";
-    j["configuration"] = {{"width", st.width}, {"height", st.height}, {"spp", st.spp},
-                          {"max_depth", st.max_depth}, {"seed", st.seed},
-                          {"bvh_width", bvh.width}, {"cull", "none"}};
+    j["renderer"] = use_cpu ? "cpu" : "gpu";
+    j["device"] = r.device;
+    const Camera cam = st.camera ? *st.camera : scene_camera(scene, float(st.width) / float(st.height));
+    j["configuration"] = {
+        {"width", st.width}, {"height", st.height}, {"spp", st.spp}, {"max_depth", st.max_depth},
+        {"seed", st.seed}, {"bvh_width", bvh.width}, {"leaf_size", bo.max_leaf_size}, {"cull", cull_mode},
+        {"res", cull_mode == "lut" ? nlohmann::json(res) : nlohmann::json(nullptr)},
+        {"codebook", cull_mode == "lut" ? nlohmann::json(codebook) : nlohmann::json(nullptr)},
+        {"cull_config", cull_mode == "lut" ? nlohmann::json(config.name()) : nlohmann::json("none")},
+        {"camera", {{"position", {cam.position.x, cam.position.y, cam.position.z}},
+                    {"target", {cam.target.x, cam.target.y, cam.target.z}},
+                    {"yfov_degrees", cam.yfov * 180.0f / 3.14159265358979f}}},
+        {"paths_in_flight", r.paths_in_flight}, {"batches", r.batches}};
     j["bvh"] = to_json(bvh.stats);
-    j["counters"] = {{"primary", to_json(r.counters[gpu::SC_RAY_KIND_PRIMARY])},
-                     {"secondary", to_json(r.counters[gpu::SC_RAY_KIND_SECONDARY])},
-                     {"shadow", to_json(r.counters[gpu::SC_RAY_KIND_SHADOW])}};
-    j["timings"] = {{"render_seconds", r.seconds},
-                    {"rays_per_second", double(rays) / r.seconds}};
+    j["masks"] = {{"build_seconds", cull_seconds},     {"mask_seconds", cull.mask_seconds},
+                  {"codebook_seconds", cull.codebook_seconds}, {"lut_seconds", cull.lut_seconds},
+                  {"mask_bytes", cull.mask_bytes()},    {"lut_bytes", cull.lut_bytes()}};
+    nlohmann::json counters = nlohmann::json::object();
+    for (std::uint32_t k = 0; k < gpu::SC_RAY_KIND_COUNT; ++k) counters[kinds[k]] = to_json(r.counters[k]);
+    counters["total"] = to_json(total);
+    j["counters"] = counters;
+    nlohmann::json timings = {{"render_seconds", r.seconds}, {"setup_seconds", r.setup_seconds},
+                              {"rays_per_second_wall", double(total.rays) / r.seconds}};
+    if (!use_cpu) {
+      nlohmann::json stages = nlohmann::json::object();
+      double device_seconds = 0.0;
+      for (const StageTime& s : r.stages) {
+        stages[s.name] = {{"ms", s.seconds * 1e3}, {"dispatches", s.dispatches}};
+        device_seconds += s.seconds;
+      }
+      timings["stages"] = stages;
+      timings["device_seconds"] = device_seconds;
+      nlohmann::json rps = nlohmann::json::object();
+      for (std::uint32_t k = 0; k < gpu::SC_RAY_KIND_COUNT; ++k) rps[kinds[k]] = r.rays_per_second(k);
+      timings["rays_per_second"] = rps;
+      nlohmann::json queues = nlohmann::json::array();
+      for (std::size_t b = 0; b < r.queue_lengths.size(); ++b)
+        queues.push_back(nlohmann::json{{"bounce", b},
+                                        {"rays", r.queue_lengths[b][gpu::SC_WF_QUEUE_RAY]},
+                                        {"misses", r.queue_lengths[b][gpu::SC_WF_QUEUE_MISS]},
+                                        {"hits", r.queue_lengths[b][gpu::SC_WF_QUEUE_HIT]},
+                                        {"shadow_rays", r.queue_lengths[b][gpu::SC_WF_QUEUE_SHADOW]}});
+      j["queues"] = queues;
+      j["memory"] = {{"gpu_bytes", r.device_bytes}, {"gpu_mib", double(r.device_bytes) / (1 << 20)}};
+      if (args.has("validation"))
+        j["validation"] = {{"errors", validation_errors}, {"warnings", validation_warnings}};
+    } else {
+      timings["rays_per_second"] = {{"total", double(total.rays) / r.seconds}};
+    }
+    j["timings"] = timings;
     write_json(args.get("stats"), j);
   }
-  std::fprintf(stderr, "rendered %s: %ux%u, %u spp, %.2f s, %.2f M rays/s (CPU)\n", output.c_str(),
-               st.width, st.height, st.spp, r.seconds, double(rays) / r.seconds * 1e-6);
+  std::fprintf(stderr, "rendered %s: %ux%u, %u spp, %.2f s, %.3f M rays/s (%s, culling %s)\n", output.c_str(),
+               st.width, st.height, st.spp, r.seconds, double(total.rays) / r.seconds * 1e-6,
+               use_cpu ? "CPU" : r.device.c_str(), cull_mode == "lut" ? config.name().c_str() : "off");
   return 0;
 }
 
@@ -242,6 +391,10 @@ int run_stats(const std::vector<std::string>& argv) {
       {"size", "WxH", "primary rays: one per pixel of this image (default 448x448)", ""},
       {"res", "LIST", "mask resolutions R, comma separated (default 4,6)", ""},
       {"seed", "S", "seed of the diffuse bounce directions (default 1)", ""},
+      {"ray-masks", "LIST", "run these ray masks: lut,dda (with the two lists below; default: a fixed set)", ""},
+      {"object-masks", "LIST", "exact,approx1,approx2,... (default exact)", ""},
+      {"storage", "LIST", "raw,cb-freq,cb-opt (default raw,cb-opt)", ""},
+      {"face-res", "F", "ray-mask table cells per face edge (default R)", ""},
       {"json", "FILE", "write scene, configurations, counters, build times and memory", ""},
       {"markdown", "FILE", "write the table as Markdown", ""},
   });
@@ -278,7 +431,12 @@ int run_stats(const std::vector<std::string>& argv) {
   const StatsRays rays = make_stats_rays(scene, bvh, w, h, seed, bo.threads);
   std::vector<CullConfig> configs;
   for (int r : resolutions)
-    for (const CullConfig& c : default_configs(r)) configs.push_back(c);
+    for (const CullConfig& c : args.has("ray-masks") || args.has("object-masks") || args.has("storage") || args.has("face-res")
+                                   ? selected_configs(r, int(args.get_uint("face-res", 0, 0, 4 * kMaxGridRes)),
+                                                      args.get("ray-masks", "lut"), args.get("object-masks", "exact"),
+                                                      args.get("storage", "raw,cb-opt"))
+                                   : default_configs(r))
+      configs.push_back(c);
   const StatsReport report = run_stats(scene, bvh, rays, configs, bo.threads);
   const std::string table = format_table(report);
   std::fputs(table.c_str(), stdout);

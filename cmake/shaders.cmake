@@ -51,7 +51,15 @@ file(MAKE_DIRECTORY "${SUBCULL_SHADER_OUTPUT_DIR}")
 # host/gpu/spirv.h.
 set(SUBCULL_SHADER_VARIANTS
   "trace_fast|trace.comp|-DSC_FAST=1"
-  "trace_portable|trace.comp|-DSC_FAST=0")
+  "trace_portable|trace.comp|-DSC_FAST=0"
+  # The wavefront renderer (host/render/gpu_render.cpp): extend and connect share
+  # wf_trace.comp (and its traversal, traverse.glsl, with trace.comp).
+  "wf_generate|wf_generate.comp|-DSC_WF=1"
+  "wf_trace_fast|wf_trace.comp|-DSC_FAST=1"
+  "wf_trace_portable|wf_trace.comp|-DSC_FAST=0"
+  "wf_miss|wf_miss.comp|-DSC_WF=1"
+  "wf_shade|wf_shade.comp|-DSC_WF=1"
+  "wf_accumulate|wf_accumulate.comp|-DSC_WF=1")
 
 set(subcull_shader_sources)
 foreach(variant IN LISTS SUBCULL_SHADER_VARIANTS)

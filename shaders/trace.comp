@@ -7,9 +7,9 @@
 //   SC_FAST 1: double-precision edge fallback (shaderFloat64), 64-bit counter atomics
 //              (shaderBufferInt64Atomics), SignedZeroInfNanPreserve for fp32.
 //   SC_FAST 0: none of those: float edge fallback, 32-bit (low, high) counter pairs.
-// Specialization constants (ids in subcull_layout.h, SC_SPEC_*): culling mode (with
-// SC_CULL_NONE the mask code is dead after specialization and the driver drops it),
-// R, F, stack size, any hit, tolerance, subgroup reduction.
+// Specialization constants (ids in subcull_layout.h, SC_SPEC_*, declared in
+// traverse.glsl): culling mode, R, F, stack size, any hit, tolerance, subgroup
+// reduction. The traversal itself is traverse.glsl, shared with the wavefront renderer.
 //
 // Buffers come by device address in the push constants (TraceParams), so there are
 // no descriptor sets and no maxStorageBufferRange limit.
@@ -39,207 +39,28 @@ spirv_execution_mode(capabilities = [4466], 4461, 32);
 
 layout(local_size_x = 256, local_size_y = 1, local_size_z = 1) in;  // SC_TRACE_GROUP_SIZE
 
-layout(constant_id = 0) const uint CULL_MODE = 0u;     // SC_SPEC_CULL_MODE
-layout(constant_id = 1) const uint RES = 4u;           // SC_SPEC_RES
-layout(constant_id = 2) const uint FACE_RES = 4u;      // SC_SPEC_FACE_RES
-layout(constant_id = 3) const uint STACK_SIZE = 64u;   // SC_SPEC_STACK_SIZE
-layout(constant_id = 4) const bool ANY_HIT = false;    // SC_SPEC_ANY_HIT
-layout(constant_id = 5) const float CULL_TOLERANCE = 0.03125;  // SC_SPEC_TOLERANCE
-layout(constant_id = 6) const bool SUBGROUP_REDUCE = true;     // SC_SPEC_SUBGROUP
-const uint MASK_WORDS = (RES * RES * RES + 31u) / 32u;
+#include "traverse.glsl"
 
-#define SC_INF uintBitsToFloat(0x7F800000u)
-// kSlabFarScale = 1 + 3 * 2^-23 (traversal.h), as bits.
-#define SC_SLAB_FAR_SCALE uintBitsToFloat(0x3F800003u)
-
-layout(buffer_reference, std430, buffer_reference_align = 16) readonly buffer ChildBuf { BvhChild v[]; };
-layout(buffer_reference, std430, buffer_reference_align = 16) readonly buffer TriangleBuf { Triangle v[]; };
 layout(buffer_reference, std430, buffer_reference_align = 16) readonly buffer RayBuf { Ray v[]; };
 layout(buffer_reference, std430, buffer_reference_align = 16) writeonly buffer HitBuf { Hit v[]; };
 layout(buffer_reference, std430, buffer_reference_align = 4) writeonly buffer CostBuf { uint v[]; };
-layout(buffer_reference, std430, buffer_reference_align = 4) readonly buffer WordBuf { uint v[]; };
-#if SC_FAST
-layout(buffer_reference, std430, buffer_reference_align = 8) buffer CounterBuf { uint64_t v[]; };
-#else
-layout(buffer_reference, std430, buffer_reference_align = 8) buffer CounterBuf { uint v[]; };
-#endif
 
 layout(push_constant, std430) uniform Push { TraceParams params; } pc;
-
-struct SlabRay {
-  vec3 origin;
-  vec3 inv_dir;
-  bool near_is_hi[3];
-};
-
-SlabRay make_slab_ray(Ray ray) {
-  SlabRay r;
-  r.origin = ray.origin;
-  for (int a = 0; a < 3; ++a) {
-    // 1.0f / d as in C++, with the IEEE result for +-0 spelled out (+-inf by the sign
-    // bit) so it does not depend on the device's division by zero.
-    const float d = ray.dir[a];
-    precise float inv = 1.0 / d;
-    if (d == 0.0) inv = (floatBitsToUint(d) & 0x80000000u) != 0u ? -SC_INF : SC_INF;
-    r.inv_dir[a] = inv;
-    r.near_is_hi[a] = inv < 0.0;
-  }
-  return r;
-}
-
-// intersect_box() of traversal.h; comparisons are false for NaN, so a NaN slab leaves
-// the interval unchanged.
-bool intersect_box(SlabRay r, vec3 lo, vec3 hi, float tmin, float tmax, out float t_entry,
-                   out float t_exit) {
-  precise float t0 = tmin;
-  precise float t1 = tmax;
-  for (int a = 0; a < 3; ++a) {
-    const float near_plane = r.near_is_hi[a] ? hi[a] : lo[a];
-    const float far_plane = r.near_is_hi[a] ? lo[a] : hi[a];
-    precise float t_near = (near_plane - r.origin[a]) * r.inv_dir[a];
-    precise float t_far = (far_plane - r.origin[a]) * r.inv_dir[a] * SC_SLAB_FAR_SCALE;
-    t0 = t_near > t0 ? t_near : t0;
-    t1 = t_far < t1 ? t_far : t1;
-  }
-  t_entry = t0;
-  t_exit = t1;
-  return t0 <= t1;
-}
-
-#include "triangle_test.glsl"
-#include "cull_lut.glsl"
-
-// Adds this subgroup's sum of `value` to 64-bit counter `index`.
-void add_counter(CounterBuf counters, uint index, uint value) {
-  uint sum = value;
-  bool writer = true;
-  if (SUBGROUP_REDUCE) {
-    sum = subgroupAdd(value);
-    writer = subgroupElect();
-  }
-  if (writer && sum != 0u) {
-#if SC_FAST
-    atomicAdd(counters.v[index], uint64_t(sum));
-#else
-    const uint old = atomicAdd(counters.v[2u * index], sum);
-    if (old + sum < old) atomicAdd(counters.v[2u * index + 1u], 1u);  // carry
-#endif
-  }
-}
 
 void main() {
   const uint group = gl_WorkGroupID.y * gl_NumWorkGroups.x + gl_WorkGroupID.x;
   const uint index = group * SC_TRACE_GROUP_SIZE + gl_LocalInvocationID.x;
   const bool in_range = index < pc.params.ray_count;
 
-  uint c_nodes = 0u, c_box_tests = 0u, c_box_hits = 0u, c_culled = 0u, c_tri_tests = 0u,
-       c_tri_hits = 0u;
-  bool overflow = false;
-
+  TraversalCounts c = no_traversal();
   // No early return: every invocation reaches the subgroup reduction below.
   if (in_range) {
-    ChildBuf children = ChildBuf(pc.params.children);
-    TriangleBuf triangles = TriangleBuf(pc.params.triangles);
-    WordBuf codebook = WordBuf(pc.params.codebook);
-    WordBuf lut = WordBuf(pc.params.lut);
     const Ray ray = RayBuf(pc.params.rays).v[index];
-
-    Hit hit;
-    hit.t = SC_INF;
-    hit.prim = SC_NO_HIT;
-    hit.u = 0.0;
-    hit.v = 0.0;
-    const SlabRay slab = make_slab_ray(ray);
-    const WatertightRay wray = make_watertight_ray(ray.origin, ray.dir);
-    float tmax = ray.tmax;
-
-    uint stack_ref[STACK_SIZE];
-    float stack_t[STACK_SIZE];
-    uint size = 0u;
-    stack_ref[size] = pc.params.root;
-    stack_t[size] = ray.tmin;
-    ++size;
-    bool done = false;
-    while (size > 0u && !done) {
-      --size;
-      const uint ref = stack_ref[size];
-      if (stack_t[size] > tmax) continue;  // a closer hit was found since the push
-
-      if (is_leaf(ref)) {
-        const uint first = leaf_first(ref);
-        const uint end = first + leaf_count(ref);
-        for (uint i = first; i < end; ++i) {
-          const Triangle tri = triangles.v[i];
-          ++c_tri_tests;
-          float t, u, v;
-          if (!intersect_triangle(wray, tri.v0, tri.v1, tri.v2, ray.tmin, tmax, t, u, v)) continue;
-          ++c_tri_hits;
-          tmax = t;
-          hit.t = t;
-          hit.prim = tri.prim;
-          hit.u = u;
-          hit.v = v;
-          if (ANY_HIT) {
-            done = true;
-            break;
-          }
-        }
-        continue;
-      }
-
-      ++c_nodes;
-      const uint first = inner_first(ref);
-      const uint count = inner_count(ref);
-      uint kept_ref[SC_MAX_WIDTH];
-      float kept_t[SC_MAX_WIDTH];
-      uint kept_count = 0u;
-      for (uint i = 0u; i < count; ++i) {
-        const BvhChild child = children.v[first + i];
-        ++c_box_tests;
-        float t_entry, t_exit;
-        if (!intersect_box(slab, child.lo, child.hi, ray.tmin, tmax, t_entry, t_exit)) continue;
-        ++c_box_hits;
-        if (CULL_MODE == SC_CULL_LUT) {
-          if (!keep_child(slab, ray.dir, child, t_entry, codebook, lut)) {
-            ++c_culled;
-            continue;
-          }
-        }
-        // Stable insertion by entry distance.
-        uint j = kept_count++;
-        for (; j > 0u && kept_t[j - 1u] > t_entry; --j) {
-          kept_ref[j] = kept_ref[j - 1u];
-          kept_t[j] = kept_t[j - 1u];
-        }
-        kept_ref[j] = child.ref;
-        kept_t[j] = t_entry;
-      }
-      // Farthest first, so the nearest is popped next. BvhStats::max_stack bounds the
-      // depth; the check only guards memory should a tree break that bound.
-      if (size + kept_count > STACK_SIZE) {
-        overflow = true;
-        break;
-      }
-      for (uint j = kept_count; j-- > 0u;) {
-        stack_ref[size] = kept_ref[j];
-        stack_t[size] = kept_t[j];
-        ++size;
-      }
-    }
-
+    const Hit hit = traverse_bvh(ray, pc.params.root, ChildBuf(pc.params.children), TriangleBuf(pc.params.triangles),
+                                 WordBuf(pc.params.codebook), WordBuf(pc.params.lut), c);
     HitBuf(pc.params.hits).v[index] = hit;
     if ((pc.params.flags & SC_TRACE_WRITE_COST) != 0u)
-      CostBuf(pc.params.cost).v[index] = c_box_tests + c_tri_tests;
+      CostBuf(pc.params.cost).v[index] = c.box_tests + c.tri_tests;
   }
-
-  CounterBuf counters = CounterBuf(pc.params.counters);
-  const uint base = pc.params.ray_kind * SC_COUNTER_COUNT;
-  add_counter(counters, base + SC_COUNTER_RAYS, in_range ? 1u : 0u);
-  add_counter(counters, base + SC_COUNTER_NODES_VISITED, c_nodes);
-  add_counter(counters, base + SC_COUNTER_BOX_TESTS, c_box_tests);
-  add_counter(counters, base + SC_COUNTER_BOX_HITS, c_box_hits);
-  add_counter(counters, base + SC_COUNTER_CHILDREN_CULLED, c_culled);
-  add_counter(counters, base + SC_COUNTER_TRI_TESTS, c_tri_tests);
-  add_counter(counters, base + SC_COUNTER_TRI_HITS, c_tri_hits);
-  add_counter(counters, SC_COUNTER_ERROR_WORD, overflow ? 1u : 0u);
+  add_traversal_counters(CounterBuf(pc.params.counters), pc.params.ray_kind, in_range, c);
 }

@@ -108,7 +108,8 @@ void add_mapped_mask(VoxelMask& mask, const glm::vec3& lo, const glm::vec3& hi, 
       const double g0 = base + step * i, g1 = base + step * (i + 1);
       const int first = std::max(0, int(std::ceil(g0 - grow)) - 1);
       const int last = std::min(res - 1, int(std::floor(g1 + grow)));
-      span[a][i] = first > last ? 0 : std::uint8_t(((1u << (last + 1)) - 1u) & ~((1u << first) - 1u));
+      const unsigned run = ((1u << (last + 1)) - 1u) & ~((1u << first) - 1u);
+      span[a][i] = first > last ? std::uint8_t(0) : std::uint8_t(run);
     }
   }
   // rows[z][y]: outer x bits; planes[z][oy]; out[oz][oy].

@@ -35,7 +35,8 @@ void Buffer::check_size(const VulkanContext& ctx, const std::string& name, VkDev
                    ")");
 }
 
-Buffer::Buffer(VulkanContext& ctx, std::string name, VkDeviceSize bytes, Memory memory, bool map_device)
+Buffer::Buffer(VulkanContext& ctx, std::string name, VkDeviceSize bytes, Memory memory, bool map_device,
+               VkBufferUsageFlags extra_usage)
     : ctx_(&ctx), name_(std::move(name)), size_(bytes) {
   check_size(ctx, name_, bytes);
   VkDevice device = ctx.device();
@@ -43,7 +44,7 @@ Buffer::Buffer(VulkanContext& ctx, std::string name, VkDeviceSize bytes, Memory 
   bci.sType = VK_STRUCTURE_TYPE_BUFFER_CREATE_INFO;
   bci.size = std::max(bytes, kMinBytes);
   bci.usage = VK_BUFFER_USAGE_STORAGE_BUFFER_BIT | VK_BUFFER_USAGE_TRANSFER_SRC_BIT |
-              VK_BUFFER_USAGE_TRANSFER_DST_BIT | VK_BUFFER_USAGE_SHADER_DEVICE_ADDRESS_BIT;
+              VK_BUFFER_USAGE_TRANSFER_DST_BIT | VK_BUFFER_USAGE_SHADER_DEVICE_ADDRESS_BIT | extra_usage;
   bci.sharingMode = VK_SHARING_MODE_EXCLUSIVE;
   check(vkCreateBuffer(device, &bci, nullptr, &buffer_), ("vkCreateBuffer '" + name_ + "'").c_str());
 

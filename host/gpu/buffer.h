@@ -26,8 +26,10 @@ class Buffer {
  public:
   Buffer() = default;
   // `map_device`: map device memory when the device allows it (false forces the
-  // staging path of upload() and download()).
-  Buffer(VulkanContext& ctx, std::string name, VkDeviceSize bytes, Memory memory, bool map_device = true);
+  // staging path of upload() and download()). `extra_usage`: usage flags beyond the
+  // defaults (e.g. VK_BUFFER_USAGE_INDIRECT_BUFFER_BIT for dispatch arguments).
+  Buffer(VulkanContext& ctx, std::string name, VkDeviceSize bytes, Memory memory, bool map_device = true,
+         VkBufferUsageFlags extra_usage = 0);
   ~Buffer();
   Buffer(Buffer&& o) noexcept;
   Buffer& operator=(Buffer&& o) noexcept;

@@ -88,6 +88,13 @@ void ComputePipeline::dispatch(VkCommandBuffer cmd, const void* push, std::uint3
   vkCmdDispatch(cmd, groups_x, groups_y, groups_z);
 }
 
+void ComputePipeline::dispatch_indirect(VkCommandBuffer cmd, const void* push, VkBuffer args,
+                                        VkDeviceSize offset) const {
+  vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, pipeline_);
+  if (push_bytes_) vkCmdPushConstants(cmd, layout_, VK_SHADER_STAGE_COMPUTE_BIT, 0, push_bytes_, push);
+  vkCmdDispatchIndirect(cmd, args, offset);
+}
+
 DispatchGrid dispatch_grid(std::uint64_t groups, std::uint32_t max_x) {
   if (groups == 0) return {0, 0};
   max_x = std::max(max_x, 1u);
@@ -131,6 +138,25 @@ double TimestampPool::seconds(std::uint32_t from, std::uint32_t to) const {
   const std::uint64_t mask = bits >= 64 ? ~0ull : ((1ull << bits) - 1ull);
   const std::uint64_t ticks = (t[1] - t[0]) & mask;
   return static_cast<double>(ticks) * ctx_.features().timestamp_period_ns * 1e-9;
+}
+
+}  // namespace subcull::gpu
+
+namespace subcull::gpu {
+
+std::vector<double> TimestampPool::intervals(std::uint32_t count) const {
+  std::vector<double> out(count > 1 ? count - 1 : 0, 0.0);
+  if (!pool_ || count < 2) return out;
+  if (count > count_) throw RuntimeError("TimestampPool::intervals: more queries than the pool holds");
+  std::vector<std::uint64_t> t(count);
+  check(vkGetQueryPoolResults(ctx_.device(), pool_, 0, count, t.size() * sizeof(std::uint64_t), t.data(),
+                              sizeof(std::uint64_t), VK_QUERY_RESULT_64_BIT | VK_QUERY_RESULT_WAIT_BIT),
+        "vkGetQueryPoolResults");
+  const std::uint32_t bits = ctx_.features().timestamp_valid_bits;
+  const std::uint64_t mask = bits >= 64 ? ~0ull : ((1ull << bits) - 1ull);
+  for (std::uint32_t i = 0; i + 1 < count; ++i)
+    out[i] = static_cast<double>((t[i + 1] - t[i]) & mask) * ctx_.features().timestamp_period_ns * 1e-9;
+  return out;
 }
 
 }  // namespace subcull::gpu

@@ -44,6 +44,9 @@ class ComputePipeline {
   // Binds the pipeline, pushes `push` (push_constant_bytes) and dispatches.
   void dispatch(VkCommandBuffer cmd, const void* push, std::uint32_t groups_x, std::uint32_t groups_y = 1,
                 std::uint32_t groups_z = 1) const;
+  // The same with the group counts read by the device from a VkDispatchIndirectCommand
+  // at `offset` in `args` (a buffer with VK_BUFFER_USAGE_INDIRECT_BUFFER_BIT).
+  void dispatch_indirect(VkCommandBuffer cmd, const void* push, VkBuffer args, VkDeviceSize offset) const;
 
  private:
   VulkanContext& ctx_;
@@ -75,6 +78,10 @@ class TimestampPool {
   // Seconds between two written queries (after the submission finished); 0 when
   // timestamps are not supported.
   double seconds(std::uint32_t from, std::uint32_t to) const;
+  // Seconds between consecutive queries 0..count-1 (count - 1 values, one read);
+  // zeros when timestamps are not supported.
+  std::vector<double> intervals(std::uint32_t count) const;
+  std::uint32_t count() const { return count_; }
 
  private:
   VulkanContext& ctx_;

@@ -18,17 +18,14 @@
 #include "cull/culling.h"
 #include "gpu/buffer.h"
 #include "gpu/compute_pipeline.h"
+#include "gpu/device_bvh.h"
 #include "gpu/vulkan_context.h"
 #include "subcull_layout.h"
 #include "trace/cpu_tracer.h"
 
 namespace subcull::gpu {
 
-enum class KernelVariant {
-  automatic,  // fast when the device has its features, else portable
-  fast,       // doubles, 64-bit atomics, fp32 NaN preservation (spirv::trace_fast)
-  portable,   // none of them (spirv::trace_portable)
-};
+// KernelVariant: gpu/device_bvh.h.
 
 struct GpuTracerOptions {
   KernelVariant variant = KernelVariant::automatic;
@@ -70,10 +67,10 @@ class GpuTracer {
   // trace() measures tracing only.
   void warm_up();
 
-  std::uint32_t cull_mode() const { return cull_mode_; }  // SC_CULL_*
+  std::uint32_t cull_mode() const { return bvh_.cull_mode(); }  // SC_CULL_*
   bool fast_variant() const { return fast_; }
-  std::uint32_t stack_size() const { return stack_size_; }
-  std::uint64_t device_bytes() const;  // scene and mask data
+  std::uint32_t stack_size() const { return bvh_.stack_size(); }
+  std::uint64_t device_bytes() const { return bvh_.bytes(); }  // scene and mask data
 
  private:
   struct Io;
@@ -84,19 +81,14 @@ class GpuTracer {
   VulkanContext& ctx_;
   GpuTracerOptions options_;
   bool fast_ = true;
-  std::uint32_t cull_mode_ = SC_CULL_NONE;
-  std::uint32_t res_ = 4, face_res_ = 4, stack_size_ = 64;
-  float tolerance_ = 0.0f;
-  std::uint32_t root_ = 0;
-  glm::vec3 warm_origin_{0.0f};
-  Buffer children_, triangles_, codebook_, lut_, counters_, counters_readback_;
+  DeviceBvh bvh_;
+  Buffer counters_, counters_readback_;
   std::unique_ptr<Io> io_;
   std::unique_ptr<ComputePipeline> pipelines_[2];
   TimestampPool timestamps_;
   double last_gpu_seconds_ = 0.0;
 };
 
-// The tolerance as a float f with (double(e) < tolerance) == (e < f) for every float e.
-float tolerance_threshold(double tolerance);
+// tolerance_threshold(): gpu/device_bvh.h.
 
 }  // namespace subcull::gpu

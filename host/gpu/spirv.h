@@ -12,4 +12,12 @@ std::span<const std::uint32_t> trace_fast();
 // shaders/trace.comp with SC_FAST=0: for devices without those features.
 std::span<const std::uint32_t> trace_portable();
 
+// The wavefront renderer's stages (shaders/wf_*.comp; render/gpu_render.h).
+std::span<const std::uint32_t> wf_generate();
+std::span<const std::uint32_t> wf_trace_fast();      // extend / connect, SC_FAST=1
+std::span<const std::uint32_t> wf_trace_portable();  // extend / connect, SC_FAST=0
+std::span<const std::uint32_t> wf_miss();
+std::span<const std::uint32_t> wf_shade();
+std::span<const std::uint32_t> wf_accumulate();
+
 }  // namespace subcull::gpu::spirv

@@ -4,10 +4,13 @@
 #include <bit>
 #include <chrono>
 #include <cmath>
+#include <limits>
 #include <thread>
 
+#include "common/error.h"
+#include "path_shading.h"
 #include "render/camera_rays.h"
-#include "render/sampling.h"
+#include "render/lights.h"
 
 namespace subcull {
 
@@ -25,88 +28,140 @@ glm::vec3 offset_ray_origin(const glm::vec3& p, const glm::vec3& n) {
 
 namespace {
 
-// One path through pixel (x, y), sample s. Adds its radiance and its traversal cost.
-glm::vec3 trace_path(const Scene& scene, const WideBvh& bvh, const CameraFrame& frame,
-                     const RenderSettings& st, std::uint32_t x, std::uint32_t y, std::uint32_t s,
-                     std::array<TraceCounters, gpu::SC_RAY_KIND_COUNT>& counters, float& cost) {
-  Rng rng(st.seed, y * st.width + x, s);
-  gpu::Ray ray = frame.ray(float(x) + rng.next(), float(y) + rng.next(), st.width, st.height);
-  glm::vec3 radiance(0.0f), throughput(1.0f);
-  for (std::uint32_t depth = 0; depth <= st.max_depth; ++depth) {
-    TraceCounters& c = counters[depth == 0 ? gpu::SC_RAY_KIND_PRIMARY : gpu::SC_RAY_KIND_SECONDARY];
+namespace sh = gpu::shading;
+constexpr float kInf = std::numeric_limits<float>::infinity();
+
+struct PathContext {
+  const Scene& scene;
+  const WideBvh& bvh;
+  const CullData* cull;  // nullptr: no culling
+  const LightTable& lights;
+  const std::vector<gpu::GpuMaterial>& materials;
+  const CameraFrame& frame;
+  const RenderSettings& st;
+
+  gpu::Hit closest(const gpu::Ray& ray, TraceCounters& c) const {
+    if (cull) return closest_hit_filtered(bvh, ray, c, RayCuller(bvh, *cull, ray));
+    return closest_hit(bvh, ray, c);
+  }
+  bool occluded(const gpu::Ray& ray, TraceCounters& c) const {
+    if (cull) return any_hit_filtered(bvh, ray, c, RayCuller(bvh, *cull, ray));
+    return any_hit(bvh, ray, c);
+  }
+};
+
+// One path through pixel (x, y), sample s: the stages of the wavefront renderer in
+// the same order (extend, miss or shade, connect), so the radiance sums in the same
+// order too. Adds its traversal cost.
+glm::vec3 trace_path(const PathContext& pc, std::uint32_t x, std::uint32_t y, std::uint32_t s,
+                     std::array<TraceCounters, gpu::SC_RAY_KIND_COUNT>& counters, std::uint64_t& cost) {
+  const RenderSettings& st = pc.st;
+  const std::uint32_t key = sh::path_key(st.seed, y * st.width + x, s);
+  const float px = float(x) + sh::path_random(key, 0u, sh::SC_DIM_PIXEL_X);
+  const float py = float(y) + sh::path_random(key, 0u, sh::SC_DIM_PIXEL_Y);
+  gpu::Ray ray{pc.frame.origin, 0.0f,
+               sh::camera_ray_direction(pc.frame.forward, pc.frame.right, pc.frame.up, px, py, st.width, st.height),
+               kInf};
+  glm::vec4 throughput(1.0f, 1.0f, 1.0f, 0.0f);
+  glm::vec3 radiance(0.0f);
+  for (std::uint32_t bounce = 0; bounce <= st.max_depth; ++bounce) {
+    TraceCounters& c = counters[bounce == 0 ? gpu::SC_RAY_KIND_PRIMARY : gpu::SC_RAY_KIND_SECONDARY];
     const std::uint64_t before = c.intersections();
-    const gpu::Hit hit = closest_hit(bvh, ray, c);
-    cost += float(c.intersections() - before);
+    const gpu::Hit hit = pc.closest(ray, c);
+    cost += c.intersections() - before;
     if (hit.prim == gpu::SC_NO_HIT) {
-      radiance += throughput * scene.environment;
+      radiance = radiance + glm::vec3(throughput) * pc.scene.environment;
       break;
     }
-    const glm::uvec3 tri = scene.triangles[hit.prim];
-    const glm::vec3 p0 = scene.positions[tri.x], p1 = scene.positions[tri.y],
-                    p2 = scene.positions[tri.z];
-    const Material& m = scene.materials[scene.material_ids[hit.prim]];
-    radiance += throughput * m.emission;
-    if (depth == st.max_depth) break;
-    glm::vec3 n = glm::normalize(glm::cross(p1 - p0, p2 - p0));
-    if (glm::dot(n, ray.dir) > 0.0f) n = -n;
-    // Barycentric position is more accurate than origin + t * dir.
-    const glm::vec3 p = (1.0f - hit.u - hit.v) * p0 + hit.u * p1 + hit.v * p2;
-    throughput *= m.base_color;
-    if (depth >= 2) {  // Russian roulette
-      const float q = std::min(0.95f, std::max(throughput.x, std::max(throughput.y, throughput.z)));
-      if (rng.next() >= q) break;
-      throughput /= q;
+    const glm::uvec3 tri = pc.scene.triangles[hit.prim];
+    const gpu::GpuMaterial& m = pc.materials[pc.scene.material_ids[hit.prim]];
+    const std::uint32_t hit_light = pc.lights.triangle_light[hit.prim];
+    const bool has_nee = !pc.lights.empty() && bounce < st.max_depth;
+    gpu::EmissiveTriangle none{};
+    const gpu::EmissiveTriangle& nee_light =
+        has_nee ? pc.lights.lights[pc.lights.select(sh::path_random(key, bounce, sh::SC_DIM_LIGHT_SELECT))] : none;
+    const sh::ShadeResult r = sh::shade_hit(
+        m, pc.scene.positions[tri.x], pc.scene.positions[tri.y], pc.scene.positions[tri.z], hit, ray.dir, throughput,
+        hit_light != gpu::SC_NO_LIGHT, hit_light != gpu::SC_NO_LIGHT ? pc.lights.lights[hit_light] : none, has_nee,
+        nee_light, key, bounce, st.max_depth);
+    radiance = radiance + r.emitted;
+    if (r.shadow) {
+      const gpu::Ray shadow{r.shadow_origin, 0.0f, r.shadow_dir, 1.0f};
+      TraceCounters& sc = counters[gpu::SC_RAY_KIND_SHADOW];
+      const std::uint64_t shadow_before = sc.intersections();
+      const bool blocked = pc.occluded(shadow, sc);
+      cost += sc.intersections() - shadow_before;
+      if (!blocked) radiance = radiance + r.shadow_weight;
     }
-    ray.origin = offset_ray_origin(p, n);
-    ray.dir = sample_cosine_hemisphere(n, rng.next(), rng.next());
-    ray.tmin = 0.0f;
-    ray.tmax = std::numeric_limits<float>::infinity();
+    if (!r.extend) break;
+    ray = {r.next_origin, 0.0f, r.next_dir, kInf};
+    throughput = glm::vec4(r.next_throughput, r.next_pdf);
   }
   return radiance;
 }
 
 }  // namespace
 
-RenderResult render_cpu(const Scene& scene, const WideBvh& bvh, const RenderSettings& st,
-                        const Progress& progress) {
+RenderResult render_cpu(const Scene& scene, const WideBvh& bvh, const RenderSettings& st, const Progress& progress,
+                        const CullData* cull) {
+  if (st.width == 0 || st.height == 0 || st.spp == 0) throw InputError("render: empty image or no samples");
   const auto start = std::chrono::steady_clock::now();
   RenderResult result;
+  result.device = "cpu";
   result.image = Image(st.width, st.height);
   result.cost.assign(std::size_t(st.width) * st.height, 0.0f);
   const Camera camera = st.camera ? *st.camera : scene_camera(scene, float(st.width) / float(st.height));
   const CameraFrame frame(camera, st.width, st.height);
+  const LightTable lights = build_light_table(scene);
+  const std::vector<gpu::GpuMaterial> materials = shading_materials(scene);
+  const CullData* filter = cull && cull->config.ray_mask != RayMaskMode::none ? cull : nullptr;
+  const PathContext pc{scene, bvh, filter, lights, materials, frame, st};
 
-  const std::uint32_t threads =
-      st.threads ? st.threads : std::max(1u, std::thread::hardware_concurrency());
+  const std::uint32_t threads = st.threads ? st.threads : std::max(1u, std::thread::hardware_concurrency());
   std::atomic<std::uint32_t> next_row{0}, rows_done{0};
+  std::atomic<std::uint64_t> rays_done{0};
   std::vector<std::array<TraceCounters, gpu::SC_RAY_KIND_COUNT>> per_thread(threads);
   auto worker = [&](std::uint32_t t) {
     for (std::uint32_t y; (y = next_row++) < st.height;) {
+      std::uint64_t rays_before = 0;
+      for (const TraceCounters& c : per_thread[t]) rays_before += c.rays;
       for (std::uint32_t x = 0; x < st.width; ++x) {
         glm::vec3 sum(0.0f);
-        float cost = 0.0f;
-        for (std::uint32_t s = 0; s < st.spp; ++s)
-          sum += trace_path(scene, bvh, frame, st, x, y, s, per_thread[t], cost);
+        std::uint64_t cost = 0;
+        for (std::uint32_t s = 0; s < st.spp; ++s) sum += trace_path(pc, x, y, s, per_thread[t], cost);
         result.image.at(x, y) = glm::vec4(sum / float(st.spp), 1.0f);
-        result.cost[std::size_t(y) * st.width + x] = cost / float(st.spp);
+        result.cost[std::size_t(y) * st.width + x] = float(double(cost) / double(st.spp));
       }
+      std::uint64_t rays_after = 0;
+      for (const TraceCounters& c : per_thread[t]) rays_after += c.rays;
+      rays_done += rays_after - rays_before;
       ++rows_done;
     }
+  };
+  auto report = [&] {
+    const std::uint32_t rows = rows_done;
+    RenderProgress p;
+    p.fraction = double(rows) / double(st.height);
+    p.samples_total = st.spp;
+    p.samples_done = rows == st.height ? st.spp : 0;
+    p.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    p.rays = rays_done;
+    progress(p);
   };
   std::vector<std::thread> pool;
   for (std::uint32_t t = 1; t < threads; ++t) pool.emplace_back(worker, t);
   if (progress) {
     std::thread main_worker(worker, 0);
     while (rows_done < st.height) {
-      progress(rows_done, st.height);
+      report();
       std::this_thread::sleep_for(std::chrono::milliseconds(100));
     }
     main_worker.join();
-    progress(st.height, st.height);
   } else {
     worker(0);
   }
   for (auto& th : pool) th.join();
+  if (progress) report();
   for (const auto& pt : per_thread)
     for (std::uint32_t k = 0; k < gpu::SC_RAY_KIND_COUNT; ++k) result.counters[k] += pt[k];
   result.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();

@@ -65,7 +65,8 @@ TEST(AppRender, WritesTheImageStatsAndPreviews) {
   EXPECT_EQ(j.at("counters").at("primary").at("rays").get<std::uint64_t>(), 64u * 48u);
   EXPECT_GT(j.at("counters").at("primary").at("box_tests").get<std::uint64_t>(), 0u);
   EXPECT_GT(j.at("counters").at("primary").at("tri_tests").get<std::uint64_t>(), 0u);
-  EXPECT_EQ(j.at("counters").at("primary").at("children_culled").get<std::uint64_t>(), 0u);
+  // Culling (the default, --cull lut) removes children; never the image's content.
+  EXPECT_GT(j.at("counters").at("primary").at("children_culled").get<std::uint64_t>(), 0u);
   EXPECT_EQ(j.at("configuration").at("width").get<int>(), 64);
   EXPECT_EQ(j.at("configuration").at("height").get<int>(), 48);
   EXPECT_EQ(j.at("configuration").at("spp").get<int>(), 1);

@@ -1,0 +1,127 @@
+// device_bvh.cpp: BVH and mask uploads, kernel variant choice, traversal constants.
+#include "gpu/device_bvh.h"
+
+#include <algorithm>
+#include <bit>
+#include <cmath>
+#include <limits>
+#include <string>
+#include <vector>
+
+#include "common/error.h"
+
+namespace subcull::gpu {
+
+namespace {
+
+constexpr std::uint32_t kMinStack = 16;
+static_assert(kCodebookSize == SC_CODEBOOK_SIZE && kAllSetIndex == SC_CODE_ALL_SET);
+static_assert(kMaskContexts - 1 <= SC_META_CONTEXT_MASK, "mask contexts must fit meta bits 8..15");
+
+// Words of one packed mask row (ceil(R^3 / 32)).
+std::uint32_t mask_words(std::uint32_t res) { return (res * res * res + 31u) / 32u; }
+
+void pack_mask(const VoxelMask& mask, std::uint32_t words, std::vector<std::uint32_t>& out) {
+  for (std::uint32_t k = 0; k < words; ++k)
+    out.push_back(static_cast<std::uint32_t>(mask.words[k >> 1] >> (32u * (k & 1u))));
+}
+
+// The stack entries the kernel reserves: BvhStats::max_stack rounded up to a power of
+// two (so scenes share compiled kernels), never below it.
+std::uint32_t stack_entries(const WideBvh& bvh) {
+  const std::uint32_t need = std::max(bvh.stats.max_stack, 1u);
+  std::uint32_t size = std::max(std::bit_ceil(need), kMinStack);
+  if (size > kMaxTraversalStack) size = std::max(kMaxTraversalStack, need);
+  return size;
+}
+
+}  // namespace
+
+float tolerance_threshold(double tolerance) {
+  float f = static_cast<float>(tolerance);
+  if (static_cast<double>(f) < tolerance) f = std::nextafter(f, std::numeric_limits<float>::infinity());
+  return f;
+}
+
+bool use_fast_kernels(const VulkanContext& ctx, KernelVariant variant) {
+  const DeviceFeatures& f = ctx.features();
+  const bool fast_ok = f.float64 && f.int64 && f.int64_atomics && f.fp32_nan_preserve;
+  switch (variant) {
+    case KernelVariant::automatic: return fast_ok;
+    case KernelVariant::fast:
+      if (!fast_ok)
+        throw InputError("the fast GPU kernel needs shaderFloat64, shaderInt64, shaderBufferInt64Atomics and "
+                         "shaderSignedZeroInfNanPreserveFloat32; " + ctx.device_info().name + " lacks one");
+      return true;
+    case KernelVariant::portable: return false;
+  }
+  return false;
+}
+
+DeviceBvh::DeviceBvh(VulkanContext& ctx, const WideBvh& bvh, const CullData* cull) {
+  if (bvh.children.empty() || bvh.triangles.empty()) throw InputError("GPU tracer: empty BVH");
+  root_ = bvh.root;
+  center_ = bvh.bounds.center();
+  stack_size_ = stack_entries(bvh);
+
+  // Culling data.
+  std::vector<BvhChild> children = bvh.children;
+  std::vector<std::uint32_t> codebook_words, lut_words;
+  if (cull && cull->config.ray_mask != RayMaskMode::none) {
+    const CullConfig& c = cull->config;
+    if (c.ray_mask != RayMaskMode::lut)
+      throw InputError("GPU culling supports the LUT ray mask only (not '" + c.name() + "')");
+    if (!c.compressed) throw InputError("GPU culling needs compressed (codebook) masks, not raw ones ('" + c.name() + "')");
+    if (c.res < 2 || c.res > kMaxGridRes) throw InputError("GPU culling: R must be 2.." + std::to_string(kMaxGridRes));
+    const RayMaskLut& lut = cull->lut;
+    const std::size_t fc = static_cast<std::size_t>(lut.face_cells());
+    if (cull->codes.size() != bvh.children.size() || lut.res != c.res ||
+        lut.face_face.size() != fc * fc || lut.inner_face.size() != static_cast<std::size_t>(lut.inner_cells()) * fc ||
+        !std::all_of(cull->codebook.tables.begin(), cull->codebook.tables.end(),
+                     [](const std::vector<VoxelMask>& t) { return t.size() == kCodebookSize; }))
+      throw InputError("GPU culling: the cull data does not belong to this BVH or is incomplete");
+    cull_mode_ = SC_CULL_LUT;
+    res_ = static_cast<std::uint32_t>(c.res);
+    face_res_ = static_cast<std::uint32_t>(lut.face_res);
+    tolerance_ = tolerance_threshold(c.tolerance);
+    const std::uint32_t words = mask_words(res_);
+    // The codebook index and its table (the mask context) go into meta, so the
+    // kernel does not recompute the context from the box.
+    for (std::size_t i = 0; i < children.size(); ++i) {
+      const auto context = static_cast<std::uint32_t>(mask_context(bvh.children[i]));
+      children[i].meta = (children[i].meta & ~(SC_META_CODE_MASK | (SC_META_CONTEXT_MASK << SC_META_CONTEXT_SHIFT))) |
+                         cull->codes[i] | (context << SC_META_CONTEXT_SHIFT);
+    }
+    codebook_words.reserve(cull->codebook.tables.size() * kCodebookSize * words);
+    for (const std::vector<VoxelMask>& table : cull->codebook.tables)
+      for (const VoxelMask& m : table) pack_mask(m, words, codebook_words);
+    lut_words.reserve((lut.face_face.size() + lut.inner_face.size()) * words);
+    for (const VoxelMask& m : lut.face_face) pack_mask(m, words, lut_words);
+    for (const VoxelMask& m : lut.inner_face) pack_mask(m, words, lut_words);
+  } else {
+    for (BvhChild& child : children) child.meta = (child.meta & ~SC_META_CODE_MASK) | SC_CODE_ALL_SET;
+  }
+
+  children_ = make_buffer(ctx, "BVH children", std::span<const BvhChild>(children));
+  triangles_ = make_buffer(ctx, "triangles", std::span<const Triangle>(bvh.triangles));
+  codebook_ = make_buffer(ctx, "mask codebook", std::span<const std::uint32_t>(codebook_words));
+  lut_ = make_buffer(ctx, "ray-mask LUT", std::span<const std::uint32_t>(lut_words));
+}
+
+std::uint64_t DeviceBvh::bytes() const {
+  return children_.size() + triangles_.size() + codebook_.size() + lut_.size();
+}
+
+SpecConstants DeviceBvh::constants(bool any_hit, bool subgroup_reduce) const {
+  SpecConstants sc;
+  sc.set(SC_SPEC_CULL_MODE, cull_mode_)
+      .set(SC_SPEC_RES, res_)
+      .set(SC_SPEC_FACE_RES, face_res_)
+      .set(SC_SPEC_STACK_SIZE, stack_size_)
+      .set(SC_SPEC_ANY_HIT, any_hit)
+      .set(SC_SPEC_TOLERANCE, tolerance_)
+      .set(SC_SPEC_SUBGROUP, subgroup_reduce);
+  return sc;
+}
+
+}  // namespace subcull::gpu

@@ -1,0 +1,71 @@
+// device_bvh.h: a wide BVH (and its culling data) in device buffers, as the traversal
+// of shaders/traverse.glsl reads it, and the specialization constants that go with it.
+// GpuTracer (ray batches) and the wavefront renderer (render/gpu_render.h) both trace
+// through one.
+//
+// Uploads: the child records (with each child's codebook index in meta bits 0..7 and
+// its codebook table, the mask context, in bits 8..15 when culling), the leaf-ordered
+// triangles, every codebook table and both LUT tables (layout in subcull_layout.h,
+// TraceParams).
+#pragma once
+#include <cstdint>
+
+#include "bvh/bvh.h"
+#include "cull/culling.h"
+#include "gpu/buffer.h"
+#include "gpu/compute_pipeline.h"
+#include "gpu/vulkan_context.h"
+#include "subcull_layout.h"
+
+namespace subcull::gpu {
+
+enum class KernelVariant {
+  automatic,  // fast when the device has its features, else portable
+  fast,       // doubles, 64-bit atomics, fp32 NaN preservation (spirv::trace_fast)
+  portable,   // none of them (spirv::trace_portable)
+};
+
+// Whether the fast kernels run for `variant` on this device; InputError when `fast`
+// is asked for and the device lacks a feature.
+bool use_fast_kernels(const VulkanContext& ctx, KernelVariant variant);
+
+class DeviceBvh {
+ public:
+  // `cull`: nullptr or RayMaskMode::none for no culling; else RayMaskMode::lut with
+  // compressed (codebook) masks (InputError otherwise). Nothing needs to outlive the
+  // constructor.
+  DeviceBvh(VulkanContext& ctx, const WideBvh& bvh, const CullData* cull);
+
+  // The traversal's specialization constants (SC_SPEC_*).
+  SpecConstants constants(bool any_hit, bool subgroup_reduce) const;
+
+  std::uint32_t cull_mode() const { return cull_mode_; }  // SC_CULL_*
+  std::uint32_t res() const { return res_; }
+  std::uint32_t stack_size() const { return stack_size_; }
+  std::uint32_t root() const { return root_; }
+  glm::vec3 center() const { return center_; }
+  std::uint64_t bytes() const;  // scene and mask data
+
+  const Buffer& children() const { return children_; }
+  const Buffer& triangles() const { return triangles_; }
+  const Buffer& codebook() const { return codebook_; }
+  const Buffer& lut() const { return lut_; }
+
+ private:
+  std::uint32_t cull_mode_ = SC_CULL_NONE;
+  std::uint32_t res_ = 4, face_res_ = 4, stack_size_ = 64;
+  float tolerance_ = 0.0f;
+  std::uint32_t root_ = 0;
+  glm::vec3 center_{0.0f};
+  Buffer children_, triangles_, codebook_, lut_;
+};
+
+// The tolerance as a float f with (double(e) < tolerance) == (e < f) for every float e.
+float tolerance_threshold(double tolerance);
+
+// (low, high) words of a device address, as the kernels' uvec2.
+inline uvec2 address_words(VkDeviceAddress a) {
+  return {static_cast<std::uint32_t>(a & 0xFFFFFFFFull), static_cast<std::uint32_t>(a >> 32)};
+}
+
+}  // namespace subcull::gpu

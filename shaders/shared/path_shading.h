@@ -1,0 +1,368 @@
+// path_shading.h: the integrator of both renderers, written once in the common subset
+// of C++ (with glm) and GLSL: random numbers, camera rays, the BSDF, light sampling,
+// multiple importance sampling and the work at one path vertex (shade_hit()).
+//
+// host/render/cpu_render.cpp runs these functions one path at a time; the wavefront
+// kernels (shaders/wf_*.comp) run them one stage at a time. Both draw the same random
+// numbers, so a pixel's paths are the same on both up to floating-point rounding.
+//
+// The model:
+// - Random numbers depend only on (seed, pixel, sample, bounce, dimension)
+//   (path_random()), never on the order in which paths are processed.
+// - BSDF: (1 - metallic) * Lambert(base_color) + metallic * GGX microfacet conductor
+//   (Smith G, Schlick Fresnel with F0 = base_color, alpha = roughness^2), on the side
+//   of the geometric normal the ray arrives from (two-sided surfaces, no transmission).
+//   Metallic 0 is exactly Lambertian (a furnace keeps its energy).
+// - Lights: emissive triangles (two-sided), chosen by area * luminance, then a point
+//   uniformly by area: next-event estimation at every vertex below max_depth, combined
+//   with BSDF sampling by the power heuristic. The environment is a uniform radiance
+//   found by BSDF sampling only.
+// - Russian roulette from bounce SC_RR_START on, with probability min(0.95, max
+//   throughput). Paths have at most max_depth + 1 segments (max_depth bounces).
+//
+// Language rules of this file: literals carry the f suffix, no out/inout parameters
+// (structs are returned), no arrays, no ternaries between structs, the same function
+// names in both (glm mirrors GLSL's).
+#ifndef SUBCULL_PATH_SHADING_H
+#define SUBCULL_PATH_SHADING_H
+
+#include "wavefront_layout.h"
+
+#ifdef __cplusplus
+#include <cmath>
+namespace subcull::gpu::shading {
+using glm::abs;
+using glm::clamp;
+using glm::cos;
+using glm::cross;
+using glm::dot;
+using glm::floatBitsToInt;
+using glm::intBitsToFloat;
+using glm::ivec3;
+using glm::max;
+using glm::min;
+using glm::normalize;
+using glm::reflect;
+using glm::sin;
+using glm::sqrt;
+#define SC_FN inline
+#define SC_SH_CONST inline constexpr
+#else
+#define SC_FN
+#define SC_SH_CONST const
+#endif
+
+SC_SH_CONST float SC_PI = 3.14159265358979f;
+// Random dimensions per bounce.
+SC_SH_CONST uint SC_DIM_PIXEL_X = 0u;  // bounce 0 only: pixel jitter
+SC_SH_CONST uint SC_DIM_PIXEL_Y = 1u;
+SC_SH_CONST uint SC_DIM_LIGHT_SELECT = 2u;
+SC_SH_CONST uint SC_DIM_LIGHT_U = 3u;
+SC_SH_CONST uint SC_DIM_LIGHT_V = 4u;
+SC_SH_CONST uint SC_DIM_LOBE = 5u;
+SC_SH_CONST uint SC_DIM_BSDF_U = 6u;
+SC_SH_CONST uint SC_DIM_BSDF_V = 7u;
+SC_SH_CONST uint SC_DIM_ROULETTE = 8u;
+SC_SH_CONST uint SC_RNG_DIMS = 16u;
+SC_SH_CONST uint SC_RR_START = 2u;
+// The smallest GGX alpha (roughness 0.1): sharper lobes only add fireflies to NEE.
+SC_SH_CONST float SC_MIN_ALPHA = 0.01f;
+// Light points seen this close to edge-on are left to BSDF sampling.
+SC_SH_CONST float SC_MIN_LIGHT_COSINE = 1e-6f;
+
+// ---- Random numbers ----------------------------------------------------------------
+// The PCG hash (Jarzynski and Olano 2020), as render/sampling.h.
+SC_FN uint sc_hash(uint v) {
+  uint state = v * 747796405u + 2891336453u;
+  uint word = ((state >> ((state >> 28u) + 4u)) ^ state) * 277803737u;
+  return (word >> 22u) ^ word;
+}
+
+// The key of one path: (seed, pixel, sample).
+SC_FN uint path_key(uint seed, uint pixel, uint sample_index) {
+  return sc_hash(seed ^ sc_hash(pixel ^ sc_hash(sample_index)));
+}
+
+// A uniform float in [0, 1) for (path, bounce, dimension).
+SC_FN float path_random(uint key, uint bounce, uint dim) {
+  return float(sc_hash(key ^ sc_hash(bounce * SC_RNG_DIMS + dim)) >> 8u) * (1.0f / 16777216.0f);
+}
+
+SC_FN float max3(vec3 v) { return max(v.x, max(v.y, v.z)); }
+
+// ---- Camera --------------------------------------------------------------------------
+// The direction through image position (px, py) in pixels, (0, 0) the top-left corner,
+// for a CameraFrame (right and up scaled by the field of view).
+SC_FN vec3 camera_ray_direction(vec3 forward, vec3 right, vec3 up, float px, float py, uint width, uint height) {
+  float sx = 2.0f * px / float(width) - 1.0f;
+  float sy = 1.0f - 2.0f * py / float(height);
+  return normalize(forward + sx * right + sy * up);
+}
+
+// ---- Geometry ------------------------------------------------------------------------
+// A point just off the surface along n (facing the side the ray continues on), robust
+// to the point's magnitude (Waechter and Binder 2019), as offset_ray_origin().
+SC_FN vec3 offset_origin(vec3 p, vec3 n) {
+  const float origin = 1.0f / 32.0f;
+  const float float_scale = 1.0f / 65536.0f;
+  ivec3 of = ivec3(256.0f * n);
+  vec3 p_i = vec3(intBitsToFloat(floatBitsToInt(p.x) + (p.x < 0.0f ? -of.x : of.x)),
+                  intBitsToFloat(floatBitsToInt(p.y) + (p.y < 0.0f ? -of.y : of.y)),
+                  intBitsToFloat(floatBitsToInt(p.z) + (p.z < 0.0f ? -of.z : of.z)));
+  return vec3(abs(p.x) < origin ? p.x + float_scale * n.x : p_i.x,
+              abs(p.y) < origin ? p.y + float_scale * n.y : p_i.y,
+              abs(p.z) < origin ? p.z + float_scale * n.z : p_i.z);
+}
+
+// An orthonormal basis (t, b, n) around a unit normal (Duff et al. 2017).
+struct Basis {
+  vec3 t;
+  vec3 b;
+};
+
+SC_FN Basis make_basis(vec3 n) {
+  float sg = n.z >= 0.0f ? 1.0f : -1.0f;
+  float a = -1.0f / (sg + n.z);
+  float c = n.x * n.y * a;
+  Basis f;
+  f.t = vec3(1.0f + sg * n.x * n.x * a, sg * c, -sg * n.x);
+  f.b = vec3(c, sg + n.y * n.y * a, -n.y);
+  return f;
+}
+
+SC_FN vec3 sample_cosine(vec3 n, float u1, float u2) {
+  float r = sqrt(u1);
+  float phi = 2.0f * SC_PI * u2;
+  Basis f = make_basis(n);
+  return normalize((r * cos(phi)) * f.t + (r * sin(phi)) * f.b + sqrt(max(0.0f, 1.0f - u1)) * n);
+}
+
+// A point uniformly by area on the triangle.
+SC_FN vec3 sample_triangle(vec3 v0, vec3 v1, vec3 v2, float u1, float u2) {
+  float su = sqrt(u1);
+  return (1.0f - su) * v0 + (su * (1.0f - u2)) * v1 + (su * u2) * v2;
+}
+
+// ---- BSDF ----------------------------------------------------------------------------
+SC_FN float ggx_alpha2(float roughness) {
+  float a = max(roughness * roughness, SC_MIN_ALPHA);
+  return a * a;
+}
+
+SC_FN float ggx_d(float noh, float a2) {
+  float d = noh * noh * (a2 - 1.0f) + 1.0f;
+  return a2 / (SC_PI * d * d);
+}
+
+SC_FN float smith_g1(float nov, float a2) {
+  return 2.0f * nov / (nov + sqrt(a2 + (1.0f - a2) * nov * nov));
+}
+
+SC_FN vec3 fresnel_schlick(vec3 f0, float voh) {
+  float m = clamp(1.0f - voh, 0.0f, 1.0f);
+  float m2 = m * m;
+  return f0 + (vec3(1.0f) - f0) * (m2 * m2 * m);
+}
+
+// f(wo, wi) * cos(n, wi) and the pdf (solid angle) of bsdf_sample() choosing wi; both
+// 0 below the surface. n faces wo's side.
+struct BsdfEval {
+  vec3 f_cos;
+  float pdf;
+};
+
+SC_FN BsdfEval bsdf_evaluate(GpuMaterial m, vec3 n, vec3 wo, vec3 wi) {
+  BsdfEval e;
+  e.f_cos = vec3(0.0f);
+  e.pdf = 0.0f;
+  float nowi = dot(n, wi);
+  float nowo = dot(n, wo);
+  if (!(nowi > 0.0f) || !(nowo > 0.0f)) return e;
+  if (m.metallic < 1.0f) {
+    float diffuse = 1.0f - m.metallic;
+    e.f_cos = m.base_color * (diffuse * nowi / SC_PI);
+    e.pdf = diffuse * nowi / SC_PI;
+  }
+  if (m.metallic > 0.0f) {
+    vec3 h = normalize(wo + wi);
+    float noh = max(dot(n, h), 0.0f);
+    float voh = max(dot(wo, h), 1e-6f);
+    float a2 = ggx_alpha2(m.roughness);
+    float d = ggx_d(noh, a2);
+    float g = smith_g1(nowo, a2) * smith_g1(nowi, a2);
+    e.f_cos = e.f_cos + fresnel_schlick(m.base_color, voh) * (m.metallic * d * g / (4.0f * nowo));
+    e.pdf = e.pdf + m.metallic * d * noh / (4.0f * voh);
+  }
+  return e;
+}
+
+// A direction by the lobes' weights (Lambert: cosine; GGX: the distribution of normals),
+// weight = f cos / pdf; pdf 0: no direction (the path ends).
+struct BsdfSample {
+  vec3 wi;
+  vec3 weight;
+  float pdf;
+};
+
+SC_FN BsdfSample bsdf_sample(GpuMaterial m, vec3 n, vec3 wo, float u_lobe, float u1, float u2) {
+  vec3 wi;
+  if (u_lobe < m.metallic) {
+    float a2 = ggx_alpha2(m.roughness);
+    float cos2 = (1.0f - u1) / (1.0f + (a2 - 1.0f) * u1);
+    float cos_h = sqrt(cos2);
+    float sin_h = sqrt(max(0.0f, 1.0f - cos2));
+    float phi = 2.0f * SC_PI * u2;
+    Basis f = make_basis(n);
+    vec3 h = (sin_h * cos(phi)) * f.t + (sin_h * sin(phi)) * f.b + cos_h * n;
+    wi = reflect(-wo, h);
+  } else {
+    wi = sample_cosine(n, u1, u2);
+  }
+  BsdfEval e = bsdf_evaluate(m, n, wo, wi);
+  BsdfSample s;
+  s.wi = wi;
+  s.pdf = e.pdf;
+  s.weight = vec3(0.0f);
+  if (e.pdf > 0.0f) s.weight = e.f_cos / e.pdf;
+  return s;
+}
+
+// ---- Lights and MIS ---------------------------------------------------------------------
+// The power heuristic weight of a strategy with pdf a against one with pdf b (a > 0),
+// written to survive huge pdfs.
+SC_FN float power_heuristic(float a, float b) {
+  float r = b / a;
+  return 1.0f / (1.0f + r * r);
+}
+
+// Next-event estimation from p toward a point of `light`: the shadow ray (origin,
+// unnormalized direction to the offset light point, tmax 1) and the radiance it adds
+// when clear (without the path throughput).
+struct LightConnection {
+  vec3 origin;
+  vec3 dir;
+  vec3 weight;
+  bool valid;
+};
+
+SC_FN LightConnection connect_light(GpuMaterial m, vec3 p, vec3 n, vec3 wo, EmissiveTriangle light, float u1,
+                                    float u2) {
+  LightConnection c;
+  c.origin = p;
+  c.dir = vec3(0.0f);
+  c.weight = vec3(0.0f);
+  c.valid = false;
+  vec3 q = sample_triangle(light.v0, light.v1, light.v2, u1, u2);
+  vec3 nl = normalize(cross(light.v1 - light.v0, light.v2 - light.v0));
+  vec3 d = q - p;
+  float dist2 = dot(d, d);
+  if (!(dist2 > 0.0f)) return c;
+  vec3 wi = d / sqrt(dist2);
+  float cos_l = abs(dot(nl, wi));
+  if (!(cos_l > SC_MIN_LIGHT_COSINE)) return c;
+  BsdfEval e = bsdf_evaluate(m, n, wo, wi);
+  if (!(e.pdf > 0.0f)) return c;
+  float pdf_light = light.select_pdf / light.area * dist2 / cos_l;
+  if (!(pdf_light > 0.0f)) return c;
+  c.weight = e.f_cos * light.emission * (power_heuristic(pdf_light, e.pdf) / pdf_light);
+  if (!(max3(c.weight) > 0.0f)) return c;
+  c.origin = offset_origin(p, n);
+  vec3 target = offset_origin(q, dot(nl, wi) > 0.0f ? -nl : nl);
+  c.dir = target - c.origin;
+  c.valid = true;
+  return c;
+}
+
+// The MIS weight of emission found by BSDF sampling (pdf prev_pdf, 0 for a camera ray)
+// at distance t on `light`, seen at cosine cos_l.
+SC_FN float emission_weight(float prev_pdf, EmissiveTriangle light, float t, float cos_l) {
+  if (!(prev_pdf > 0.0f) || !(cos_l > SC_MIN_LIGHT_COSINE)) return 1.0f;
+  float pdf_light = light.select_pdf / light.area * (t * t) / cos_l;
+  if (!(pdf_light > 0.0f)) return 1.0f;
+  return power_heuristic(prev_pdf, pdf_light);
+}
+
+// ---- One path vertex ------------------------------------------------------------------------
+// Everything at the hit of a path's ray `ray_dir` (unit) on triangle (v0, v1, v2) with
+// material m: the emission it adds, the shadow ray of next-event estimation (toward
+// nee_light, chosen by the caller from path_random(key, bounce, SC_DIM_LIGHT_SELECT);
+// skipped at max_depth), and the next ray. throughput.w is the pdf of the direction
+// that brought the path here (0 for the camera ray). hit_light: the light record of
+// this triangle when it is emissive.
+struct ShadeResult {
+  vec3 emitted;
+  bool shadow;
+  vec3 shadow_origin;
+  vec3 shadow_dir;
+  vec3 shadow_weight;
+  bool extend;
+  vec3 next_origin;
+  vec3 next_dir;
+  vec3 next_throughput;
+  float next_pdf;
+};
+
+SC_FN ShadeResult shade_hit(GpuMaterial m, vec3 v0, vec3 v1, vec3 v2, Hit hit, vec3 ray_dir, vec4 throughput,
+                            bool has_hit_light, EmissiveTriangle hit_light, bool has_nee_light,
+                            EmissiveTriangle nee_light, uint key, uint bounce, uint max_depth) {
+  ShadeResult r;
+  r.emitted = vec3(0.0f);
+  r.shadow = false;
+  r.shadow_origin = vec3(0.0f);
+  r.shadow_dir = vec3(0.0f);
+  r.shadow_weight = vec3(0.0f);
+  r.extend = false;
+  r.next_origin = vec3(0.0f);
+  r.next_dir = vec3(0.0f);
+  r.next_throughput = vec3(0.0f);
+  r.next_pdf = 0.0f;
+
+  vec3 ng = normalize(cross(v1 - v0, v2 - v0));
+  if (dot(ng, ray_dir) > 0.0f) ng = -ng;
+  vec3 beta = vec3(throughput);
+  if (max3(m.emission) > 0.0f) {
+    float w = 1.0f;
+    if (has_hit_light) w = emission_weight(throughput.w, hit_light, hit.t, abs(dot(ng, ray_dir)));
+    r.emitted = beta * m.emission * w;
+  }
+  if (bounce >= max_depth) return r;
+
+  // Barycentric position is more accurate than origin + t * dir.
+  vec3 p = (1.0f - hit.u - hit.v) * v0 + hit.u * v1 + hit.v * v2;
+  vec3 wo = -ray_dir;
+  if (has_nee_light) {
+    LightConnection c = connect_light(m, p, ng, wo, nee_light, path_random(key, bounce, SC_DIM_LIGHT_U),
+                                      path_random(key, bounce, SC_DIM_LIGHT_V));
+    if (c.valid) {
+      r.shadow = true;
+      r.shadow_origin = c.origin;
+      r.shadow_dir = c.dir;
+      r.shadow_weight = beta * c.weight;
+    }
+  }
+  BsdfSample s = bsdf_sample(m, ng, wo, path_random(key, bounce, SC_DIM_LOBE), path_random(key, bounce, SC_DIM_BSDF_U),
+                             path_random(key, bounce, SC_DIM_BSDF_V));
+  if (!(s.pdf > 0.0f)) return r;
+  vec3 next = beta * s.weight;
+  float q_max = max3(next);
+  if (!(q_max > 0.0f)) return r;
+  if (bounce >= SC_RR_START) {
+    float q = min(0.95f, q_max);
+    if (path_random(key, bounce, SC_DIM_ROULETTE) >= q) return r;
+    next = next / q;
+  }
+  r.extend = true;
+  r.next_origin = offset_origin(p, ng);
+  r.next_dir = s.wi;
+  r.next_throughput = next;
+  r.next_pdf = s.pdf;
+  return r;
+}
+
+#ifdef __cplusplus
+}  // namespace subcull::gpu::shading
+#endif
+#undef SC_FN
+#undef SC_SH_CONST
+
+#endif  // SUBCULL_PATH_SHADING_H
