@@ -1,5 +1,5 @@
-// render_test_support.h: the shared Vulkan context (validation on) of the render tests,
-// their fixture, small analytic scenes and image statistics.
+// render_test_support.h: the render tests' fixture (the GPU tests' one), small analytic
+// scenes and image statistics.
 #pragma once
 #include <cmath>
 #include <cstring>
@@ -14,6 +14,7 @@
 #include "bvh/bvh.h"
 #include "common/error.h"
 #include "cull/culling.h"
+#include "gpu/gpu_test_support.h"
 #include "gpu/vulkan_context.h"
 #include "io/image_io.h"
 #include "render/camera_rays.h"
@@ -24,47 +25,12 @@
 
 namespace subcull::test {
 
-// One validated context per test process, created on first use; nullptr (and the
-// reason) when the machine has no Vulkan device.
+// The GPU tests' validated context and fixture (skip without a device; no validation
+// error or warning after a test).
+using RenderGpuTest = GpuTest;
 inline gpu::VulkanContext* render_context(std::string* why_missing = nullptr) {
-  static std::string missing;
-  static std::unique_ptr<gpu::VulkanContext> ctx = [] {
-    try {
-      gpu::ContextOptions o;
-      o.validation = true;
-      o.require_validation = true;
-      return std::make_unique<gpu::VulkanContext>(o);
-    } catch (const RuntimeError& e) {
-      if (std::string(e.what()).find("no Vulkan device/driver") == std::string::npos) throw;
-      missing = e.what();
-      return std::unique_ptr<gpu::VulkanContext>{};
-    }
-  }();
-  if (why_missing) *why_missing = missing;
-  return ctx.get();
+  return gpu_context(why_missing);
 }
-
-// Every GPU render test: skips without a Vulkan device; after the test, no validation
-// error or warning may have been reported.
-class RenderGpuTest : public ::testing::Test {
- protected:
-  void SetUp() override {
-    std::string why;
-    ctx_ = render_context(&why);
-    if (!ctx_) GTEST_SKIP() << why;
-    ctx_->clear_messages();
-  }
-  void TearDown() override {
-    if (!ctx_) return;
-    std::string text;
-    for (const std::string& m : ctx_->validation_messages()) text += m + "\n";
-    EXPECT_EQ(ctx_->validation_errors(), 0u) << text;
-    EXPECT_EQ(ctx_->validation_warnings(), 0u) << text;
-    ctx_->clear_messages();
-  }
-  gpu::VulkanContext& ctx() { return *ctx_; }
-  gpu::VulkanContext* ctx_ = nullptr;
-};
 
 inline std::string read_file_bytes(const std::filesystem::path& path) {
   std::ifstream in(path, std::ios::binary);
