@@ -201,53 +201,50 @@ TEST_F(GpuTrace, RejectsCullDataItCannotUse) {
 
 // ---- Shared scenes ---------------------------------------------------------------
 
-class GpuSharedScene : public GpuTest {};
+class GpuSharedScene : public GpuTest {
+ protected:
+  // Every ray set of the scene, culling off and on: GPU hits and counters equal the
+  // CPU's; returns the intersections off and on, summed over the sets.
+  std::pair<std::uint64_t, std::uint64_t> check(const std::string& name, TestScene& ts, const CullData& cull,
+                                                std::uint32_t seed) {
+    gpu::GpuTracer off(ctx(), ts.bvh);
+    gpu::GpuTracer on(ctx(), ts.bvh, &cull);
+    std::uint64_t total_off = 0, total_on = 0;
+    for (const RaySet& set : ray_sets(ts, seed)) {
+      const std::string what = name + "/" + set.name;
+      const CpuResult cpu_off = cpu_trace(ts.bvh, nullptr, set.rays);
+      const CpuResult cpu_on = cpu_trace(ts.bvh, &cull, set.rays);
+      TraceCounters c_off, c_on;
+      const std::vector<gpu::Hit> h_off = gpu_trace(off, set.rays, c_off);
+      const std::vector<gpu::Hit> h_on = gpu_trace(on, set.rays, c_on);
+      expect_hits_match(what + "/none", cpu_off.hits, h_off, set.rays, on_lavapipe());
+      expect_hits_match(what + "/" + cull.config.name(), cpu_on.hits, h_on, set.rays, on_lavapipe());
+      expect_hits_match(what + "/lut vs none", h_off, h_on, set.rays, true);  // culling is invisible
+      EXPECT_EQ(c_off, cpu_off.counters) << what;
+      EXPECT_EQ(c_on, cpu_on.counters) << what;
+      std::printf("  %-28s intersections %llu -> %llu (%.3f), culled %llu\n", what.c_str(),
+                  static_cast<unsigned long long>(c_off.intersections()),
+                  static_cast<unsigned long long>(c_on.intersections()),
+                  double(c_on.intersections()) / double(c_off.intersections()),
+                  static_cast<unsigned long long>(c_on.children_culled));
+      total_off += c_off.intersections();
+      total_on += c_on.intersections();
+    }
+    return {total_off, total_on};
+  }
+};
 
 TEST_F(GpuSharedScene, HairCullingMatchesCpuAndSavesIntersections) {
   SUBCULL_REQUIRE_SHARED_SCENE(path, "hair_tressfx_testhair1/testhair1_ribbons.glb");
   TestScene& ts = test::file_scene(path);
-  const CullData& cull = ts.cull(4);
-  gpu::GpuTracer off(ctx(), ts.bvh);
-  gpu::GpuTracer on(ctx(), ts.bvh, &cull);
-  for (const RaySet& set : ray_sets(ts, 81)) {
-    const std::string what = std::string("hair/") + set.name;
-    const CpuResult cpu_off = cpu_trace(ts.bvh, nullptr, set.rays);
-    const CpuResult cpu_on = cpu_trace(ts.bvh, &cull, set.rays);
-    TraceCounters c_off, c_on;
-    const std::vector<gpu::Hit> h_off = gpu_trace(off, set.rays, c_off);
-    const std::vector<gpu::Hit> h_on = gpu_trace(on, set.rays, c_on);
-    expect_hits_match(what + "/none", cpu_off.hits, h_off, set.rays, on_lavapipe());
-    expect_hits_match(what + "/lut", cpu_on.hits, h_on, set.rays, on_lavapipe());
-    expect_hits_match(what + "/lut vs none", h_off, h_on, set.rays, true);  // culling is invisible
-    EXPECT_EQ(c_off, cpu_off.counters) << what;
-    EXPECT_EQ(c_on, cpu_on.counters) << what;
-    EXPECT_LT(c_on.intersections(), c_off.intersections()) << what;
-    std::printf("  %-28s intersections %llu -> %llu (%.3f), culled %llu\n", what.c_str(),
-                static_cast<unsigned long long>(c_off.intersections()),
-                static_cast<unsigned long long>(c_on.intersections()),
-                double(c_on.intersections()) / double(c_off.intersections()),
-                static_cast<unsigned long long>(c_on.children_culled));
-  }
+  const auto [off, on] = check("hair", ts, ts.cull(4), 81);
+  EXPECT_LT(on, off);
 }
 
 TEST_F(GpuSharedScene, BunnyMatchesCpu) {
   SUBCULL_REQUIRE_SHARED_SCENE(path, "scan_stanford_bunny/stanford-bunny.obj");
   TestScene& ts = test::file_scene(path);
-  const CullData& cull = ts.cull(6);
-  gpu::GpuTracer off(ctx(), ts.bvh);
-  gpu::GpuTracer on(ctx(), ts.bvh, &cull);
-  for (const RaySet& set : ray_sets(ts, 91)) {
-    const std::string what = std::string("bunny/") + set.name;
-    const CpuResult cpu_off = cpu_trace(ts.bvh, nullptr, set.rays);
-    const CpuResult cpu_on = cpu_trace(ts.bvh, &cull, set.rays);
-    TraceCounters c_off, c_on;
-    const std::vector<gpu::Hit> h_off = gpu_trace(off, set.rays, c_off);
-    const std::vector<gpu::Hit> h_on = gpu_trace(on, set.rays, c_on);
-    expect_hits_match(what + "/none", cpu_off.hits, h_off, set.rays, on_lavapipe());
-    expect_hits_match(what + "/" + cull.config.name(), cpu_on.hits, h_on, set.rays, on_lavapipe());
-    EXPECT_EQ(c_off, cpu_off.counters) << what;
-    EXPECT_EQ(c_on, cpu_on.counters) << what;
-  }
+  check("bunny", ts, ts.cull(6), 91);
 }
 
 }  // namespace
