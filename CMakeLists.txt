@@ -27,6 +27,11 @@ include(cmake/shaders.cmake)  # Vulkan, glslc; subcull_shaders: the embedded SPI
 # Warnings as errors for our code only.
 # -Wno-restrict: GCC 12 reports false positives inside std::string at -O3 (GCC bug 105651).
 set(SUBCULL_WARNINGS -Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wno-sign-conversion -Wno-restrict -Werror)
+if(CMAKE_CXX_FLAGS MATCHES "-fsanitize")
+  # The sanitizers' instrumentation makes GCC 12 report maybe-uninitialized inside the
+  # standard library (std::function in std::regex); keep it a warning there.
+  list(APPEND SUBCULL_WARNINGS -Wno-error=maybe-uninitialized)
+endif()
 
 # host/: the library, one static library per stage (host/<stage>/*.cpp), in data-flow
 # order; each stage links the stages it reads from. subcull_host is all of them.
