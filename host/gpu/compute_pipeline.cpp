@@ -95,6 +95,15 @@ void ComputePipeline::dispatch_indirect(VkCommandBuffer cmd, const void* push, V
   vkCmdDispatchIndirect(cmd, args, offset);
 }
 
+void memory_barrier(VkCommandBuffer cmd, VkPipelineStageFlags src, VkAccessFlags src_access,
+                    VkPipelineStageFlags dst, VkAccessFlags dst_access) {
+  VkMemoryBarrier b{};
+  b.sType = VK_STRUCTURE_TYPE_MEMORY_BARRIER;
+  b.srcAccessMask = src_access;
+  b.dstAccessMask = dst_access;
+  vkCmdPipelineBarrier(cmd, src, dst, 0, 1, &b, 0, nullptr, 0, nullptr);
+}
+
 DispatchGrid dispatch_grid(std::uint64_t groups, std::uint32_t max_x) {
   if (groups == 0) return {0, 0};
   max_x = std::max(max_x, 1u);

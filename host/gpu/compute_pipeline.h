@@ -64,6 +64,11 @@ struct DispatchGrid {
 };
 DispatchGrid dispatch_grid(std::uint64_t groups, std::uint32_t max_x);
 
+// A global memory barrier: writes of `src` stages with `src_access` become visible to
+// `dst` stages for `dst_access`.
+void memory_barrier(VkCommandBuffer cmd, VkPipelineStageFlags src, VkAccessFlags src_access,
+                    VkPipelineStageFlags dst, VkAccessFlags dst_access);
+
 // A pool of timestamp queries, reset in the command buffer that writes them.
 class TimestampPool {
  public:

@@ -114,15 +114,6 @@ void GpuTracer::trace_chunk(std::span<const Ray> rays, std::span<Hit> hits, std:
   const std::uint32_t max_x = options_.max_groups_x ? options_.max_groups_x : ctx_.features().max_group_count_x;
   const DispatchGrid grid = dispatch_grid((std::uint64_t(n) + SC_TRACE_GROUP_SIZE - 1) / SC_TRACE_GROUP_SIZE, max_x);
 
-  auto barrier = [](VkCommandBuffer cmd, VkPipelineStageFlags src, VkAccessFlags src_access, VkPipelineStageFlags dst,
-                    VkAccessFlags dst_access) {
-    VkMemoryBarrier b{};
-    b.sType = VK_STRUCTURE_TYPE_MEMORY_BARRIER;
-    b.srcAccessMask = src_access;
-    b.dstAccessMask = dst_access;
-    vkCmdPipelineBarrier(cmd, src, dst, 0, 1, &b, 0, nullptr, 0, nullptr);
-  };
-
   ctx_.submit_and_wait(any_hit ? "trace any hit" : "trace closest hit", [&](VkCommandBuffer cmd) {
     timestamps_.reset(cmd);
     if (io.staged) {
@@ -130,12 +121,12 @@ void GpuTracer::trace_chunk(std::span<const Ray> rays, std::span<Hit> hits, std:
       vkCmdCopyBuffer(cmd, io.rays_up.handle(), io.rays.handle(), 1, &region);
     }
     vkCmdFillBuffer(cmd, counters_.handle(), 0, VK_WHOLE_SIZE, 0u);
-    barrier(cmd, VK_PIPELINE_STAGE_TRANSFER_BIT, VK_ACCESS_TRANSFER_WRITE_BIT, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT,
+    memory_barrier(cmd, VK_PIPELINE_STAGE_TRANSFER_BIT, VK_ACCESS_TRANSFER_WRITE_BIT, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT,
             VK_ACCESS_SHADER_READ_BIT | VK_ACCESS_SHADER_WRITE_BIT);
     timestamps_.write(cmd, 0, VK_PIPELINE_STAGE_TRANSFER_BIT);
     pipe.dispatch(cmd, &params, grid.x, grid.y);
     timestamps_.write(cmd, 1, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT);
-    barrier(cmd, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_ACCESS_SHADER_WRITE_BIT,
+    memory_barrier(cmd, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_ACCESS_SHADER_WRITE_BIT,
             VK_PIPELINE_STAGE_TRANSFER_BIT | VK_PIPELINE_STAGE_HOST_BIT, VK_ACCESS_TRANSFER_READ_BIT | VK_ACCESS_HOST_READ_BIT);
     if (io.staged) {
       const VkBufferCopy hit_region{0, 0, VkDeviceSize(n) * sizeof(Hit)};
@@ -147,7 +138,7 @@ void GpuTracer::trace_chunk(std::span<const Ray> rays, std::span<Hit> hits, std:
     }
     const VkBufferCopy counter_region{0, 0, counters_.size()};
     vkCmdCopyBuffer(cmd, counters_.handle(), counters_readback_.handle(), 1, &counter_region);
-    barrier(cmd, VK_PIPELINE_STAGE_TRANSFER_BIT, VK_ACCESS_TRANSFER_WRITE_BIT, VK_PIPELINE_STAGE_HOST_BIT,
+    memory_barrier(cmd, VK_PIPELINE_STAGE_TRANSFER_BIT, VK_ACCESS_TRANSFER_WRITE_BIT, VK_PIPELINE_STAGE_HOST_BIT,
             VK_ACCESS_HOST_READ_BIT);
   });
   last_gpu_seconds_ += timestamps_.seconds(0, 1);

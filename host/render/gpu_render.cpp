@@ -22,6 +22,8 @@ namespace subcull {
 
 namespace {
 
+using gpu::memory_barrier;
+
 using gpu::Buffer;
 using gpu::ComputePipeline;
 using gpu::Memory;
@@ -46,15 +48,6 @@ constexpr std::uint32_t kMaxTimestamps = 3 + 4 * (gpu::SC_WF_MAX_DEPTH + 1);
 
 double now_seconds() {
   return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
-}
-
-void memory_barrier(VkCommandBuffer cmd, VkPipelineStageFlags src, VkAccessFlags src_access, VkPipelineStageFlags dst,
-                    VkAccessFlags dst_access) {
-  VkMemoryBarrier b{};
-  b.sType = VK_STRUCTURE_TYPE_MEMORY_BARRIER;
-  b.srcAccessMask = src_access;
-  b.dstAccessMask = dst_access;
-  vkCmdPipelineBarrier(cmd, src, dst, 0, 1, &b, 0, nullptr, 0, nullptr);
 }
 
 // Between two stages: everything a dispatch wrote is visible to the next dispatch,
