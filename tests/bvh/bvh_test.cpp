@@ -19,6 +19,7 @@ namespace {
 
 using test::add_triangle;
 using test::check_bvh;
+using test::shared_scene_cached;
 
 BvhBuildOptions options_for(std::uint32_t width, std::uint32_t leaf) {
   BvhBuildOptions o;
@@ -46,17 +47,6 @@ std::string check_nodes_full(const WideBvh& bvh) {
   };
   visit(visit, bvh.root);
   return error;
-}
-
-const Scene& shared_scene_cached(const std::filesystem::path& path) {
-  static std::map<std::filesystem::path, Scene> cache;
-  auto it = cache.find(path);
-  if (it == cache.end()) {
-    LoadOptions quiet;
-    quiet.warn = [](const std::string&) {};
-    it = cache.emplace(path, load_scene(path, quiet)).first;
-  }
-  return it->second;
 }
 
 void check_all_configs(const Scene& scene) {

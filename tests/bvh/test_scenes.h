@@ -3,6 +3,8 @@
 #include <cmath>
 #include <algorithm>
 #include <cstdint>
+#include <filesystem>
+#include <string>
 #include <map>
 #include <random>
 #include <vector>
@@ -12,6 +14,18 @@
 #include "scene/scene.h"
 
 namespace subcull::test {
+
+// A shared scene loaded once per test process, without its warnings.
+inline const Scene& shared_scene_cached(const std::filesystem::path& path) {
+  static std::map<std::filesystem::path, Scene> cache;
+  auto it = cache.find(path);
+  if (it == cache.end()) {
+    LoadOptions quiet;
+    quiet.warn = [](const std::string&) {};
+    it = cache.emplace(path, load_scene(path, quiet)).first;
+  }
+  return it->second;
+}
 
 inline void add_triangle(Scene& scene, const glm::vec3& a, const glm::vec3& b, const glm::vec3& c,
                          std::uint32_t material = 0) {

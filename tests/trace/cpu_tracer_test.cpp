@@ -21,6 +21,8 @@
 namespace subcull {
 namespace {
 
+using test::shared_scene_cached;
+
 constexpr float kInf = std::numeric_limits<float>::infinity();
 
 gpu::Ray make_ray(const glm::vec3& o, const glm::vec3& d, float tmin = 0.0f, float tmax = kInf) {
@@ -207,17 +209,6 @@ void check_scene(const Scene& scene, std::uint32_t ray_count, std::uint32_t seed
 const std::vector<std::pair<std::uint32_t, std::uint32_t>> kAllConfigs = {
     {2, 1}, {2, 4}, {2, 8}, {4, 1}, {4, 4}, {4, 8}, {8, 1}, {8, 4}, {8, 8}};
 const std::vector<std::pair<std::uint32_t, std::uint32_t>> kSomeConfigs = {{2, 1}, {4, 4}, {8, 8}};
-
-const Scene& shared_scene_cached(const std::filesystem::path& path) {
-  static std::map<std::filesystem::path, Scene> cache;
-  auto it = cache.find(path);
-  if (it == cache.end()) {
-    LoadOptions quiet;
-    quiet.warn = [](const std::string&) {};
-    it = cache.emplace(path, load_scene(path, quiet)).first;
-  }
-  return it->second;
-}
 
 TEST(ClosestHit, MatchesBruteForceOnRandomTriangles) {
   check_scene(test::random_triangles(3000, 21), 3000, 1, kAllConfigs);
