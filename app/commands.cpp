@@ -19,6 +19,7 @@
 #include "io/image_io.h"
 #include "io/ray_files.h"
 #include "io/stats_json.h"
+#include "render_options.h"
 #include "render/cpu_render.h"
 #include "render/camera_rays.h"
 #include "render/gpu_render.h"
@@ -188,35 +189,6 @@ int run_devices(const std::vector<std::string>& argv) {
 
 namespace {
 
-// --camera "px,py,pz,tx,ty,tz,fov_degrees": position, target, vertical field of view.
-Camera parse_camera(const std::string& text) {
-  std::vector<float> v;
-  std::size_t pos = 0;
-  while (pos <= text.size()) {
-    const std::size_t comma = std::min(text.find(',', pos), text.size());
-    const std::string item = text.substr(pos, comma - pos);
-    float value = 0.0f;
-    const auto [end, ec] = std::from_chars(item.data(), item.data() + item.size(), value);
-    if (item.empty() || ec != std::errc() || end != item.data() + item.size() || !std::isfinite(value)) {
-      v.clear();
-      break;
-    }
-    v.push_back(value);
-    pos = comma + 1;
-  }
-  if (v.size() != 7 || !(v[6] > 0.0f && v[6] < 180.0f) ||
-      glm::vec3(v[0], v[1], v[2]) == glm::vec3(v[3], v[4], v[5]))
-    throw UsageError("--camera wants \"px,py,pz,tx,ty,tz,fov_degrees\" (7 numbers, position != target, "
-                     "0 < fov < 180), got '" + text + "'");
-  Camera c;
-  c.position = {v[0], v[1], v[2]};
-  c.target = {v[3], v[4], v[5]};
-  const glm::vec3 forward = glm::normalize(c.target - c.position);
-  c.up = std::abs(forward.y) > 0.999f ? glm::vec3(0.0f, 0.0f, -1.0f) : glm::vec3(0.0f, 1.0f, 0.0f);
-  c.yfov = v[6] * 3.14159265358979f / 180.0f;
-  return c;
-}
-
 // A progress line on a terminal: "[=====     ]  3/16 spp   2.1 s   0.42 M rays/s".
 class ProgressBar {
  public:
@@ -254,9 +226,9 @@ int run_render(const std::vector<std::string>& argv) {
       {"size", "WxH", "image size (default 640x360)", ""},
       {"max-depth", "N", "bounces after the camera ray, 0..64 (default 4)", ""},
       {"seed", "S", "random seed (default 1)", ""},
-      {"cull", "MODE", "none|lut: subspace culling (never changes the image; default lut)", ""},
-      {"res", "R", "mask resolution R for --cull lut: 4 or 6 (default 4)", ""},
-      {"codebook", "KIND", "freq|opt: the paper's frequency codebook or the optimized one (default opt)", ""},
+      kCullOptionSpecs[0],
+      kCullOptionSpecs[1],
+      kCullOptionSpecs[2],
       {"camera", "P,T,FOV", "camera \"px,py,pz,tx,ty,tz,fov_degrees\" (default: the scene's)", ""},
       {"cpu", "", "render on the CPU (the reference renderer) instead of the Vulkan device", ""},
       {"device", "N", "Vulkan device index (see subcull devices; default: a discrete GPU if any)", ""},
@@ -274,9 +246,10 @@ int run_render(const std::vector<std::string>& argv) {
   const BvhBuildOptions bo = bvh_options(args);
   st.threads = bo.threads;
   if (args.has("camera")) st.camera = parse_camera(args.get("camera"));
-  const std::string cull_mode = args.get_choice("cull", "lut", {"none", "lut"});
-  const std::uint32_t res = args.get_uint("res", 4, 2, kMaxGridRes);
-  const std::string codebook = args.get_choice("codebook", "opt", {"freq", "opt"});
+  const CullOptions cull_options = parse_cull_options(args);
+  const std::string& cull_mode = cull_options.mode;
+  const std::uint32_t res = cull_options.res;
+  const std::string& codebook = cull_options.codebook;
   const std::uint32_t device = args.get_uint("device", 0, 0, 64);
   const bool use_cpu = args.has("cpu");
   if (use_cpu && (args.has("device") || args.has("validation") || args.has("paths")))
@@ -285,10 +258,7 @@ int run_render(const std::vector<std::string>& argv) {
 
   const Scene scene = load(scene_argument(args, false));
   const WideBvh bvh = build_wide_bvh(scene, bo);
-  CullConfig config;
-  config.ray_mask = cull_mode == "lut" ? RayMaskMode::lut : RayMaskMode::none;
-  config.res = int(res);
-  config.codebook = codebook == "freq" ? CodebookKind::frequency : CodebookKind::optimized;
+  const CullConfig& config = cull_options.config;
   const auto cull_start = std::chrono::steady_clock::now();
   const CullData cull = build_cull_data(bvh, config, bo.threads);
   const double cull_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - cull_start).count();

@@ -1,0 +1,55 @@
+#include "render_options.h"
+
+#include <charconv>
+#include <cmath>
+
+#include "cull/voxel_mask.h"
+
+namespace subcull::app {
+
+const std::vector<OptionSpec> kCullOptionSpecs = {
+    {"cull", "MODE", "none|lut: subspace culling (never changes the image; default lut)", ""},
+    {"res", "R", "mask resolution R for --cull lut: 4 or 6 (default 4)", ""},
+    {"codebook", "KIND", "freq|opt: the paper's frequency codebook or the optimized one (default opt)", ""},
+};
+
+Camera parse_camera(const std::string& text) {
+  std::vector<float> v;
+  std::size_t pos = 0;
+  while (pos <= text.size()) {
+    const std::size_t comma = std::min(text.find(',', pos), text.size());
+    const std::string item = text.substr(pos, comma - pos);
+    float value = 0.0f;
+    const auto [end, ec] = std::from_chars(item.data(), item.data() + item.size(), value);
+    if (item.empty() || ec != std::errc() || end != item.data() + item.size() || !std::isfinite(value)) {
+      v.clear();
+      break;
+    }
+    v.push_back(value);
+    pos = comma + 1;
+  }
+  if (v.size() != 7 || !(v[6] > 0.0f && v[6] < 180.0f) ||
+      glm::vec3(v[0], v[1], v[2]) == glm::vec3(v[3], v[4], v[5]))
+    throw UsageError("--camera wants \"px,py,pz,tx,ty,tz,fov_degrees\" (7 numbers, position != target, "
+                     "0 < fov < 180), got '" + text + "'");
+  Camera c;
+  c.position = {v[0], v[1], v[2]};
+  c.target = {v[3], v[4], v[5]};
+  const glm::vec3 forward = glm::normalize(c.target - c.position);
+  c.up = std::abs(forward.y) > 0.999f ? glm::vec3(0.0f, 0.0f, -1.0f) : glm::vec3(0.0f, 1.0f, 0.0f);
+  c.yfov = v[6] * 3.14159265358979f / 180.0f;
+  return c;
+}
+
+CullOptions parse_cull_options(const Args& args) {
+  CullOptions o;
+  o.mode = args.get_choice("cull", "lut", {"none", "lut"});
+  o.res = args.get_uint("res", 4, 2, kMaxGridRes);
+  o.codebook = args.get_choice("codebook", "opt", {"freq", "opt"});
+  o.config.ray_mask = o.mode == "lut" ? RayMaskMode::lut : RayMaskMode::none;
+  o.config.res = int(o.res);
+  o.config.codebook = o.codebook == "freq" ? CodebookKind::frequency : CodebookKind::optimized;
+  return o;
+}
+
+}  // namespace subcull::app
