@@ -61,6 +61,8 @@ foreach(stage IN LISTS SUBCULL_STAGES)
   target_link_libraries(subcull_host INTERFACE subcull_${stage})
 endforeach()
 target_include_directories(subcull_io PRIVATE ${STB_INCLUDE_DIR})
+# default_manifest_path(): scenes/manifest.json of this source tree.
+target_compile_definitions(subcull_scene PRIVATE SUBCULL_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
 
 # app/: the subcull executable.
 file(GLOB SUBCULL_APP_SOURCES CONFIGURE_DEPENDS app/*.cpp)

@@ -7,6 +7,7 @@
 #include <limits>
 #include <system_error>
 
+#include "scene/hair.h"
 #include "scene/scene_internal.h"
 
 namespace subcull {
@@ -155,7 +156,7 @@ Aabb Scene::bounds() const {
 
 Scene load_scene(const std::filesystem::path& path, const LoadOptions& options) {
   using namespace scene_detail;
-  if (path == "default") return make_default_scene();
+  if (is_builtin_scene(path.string())) return make_builtin_scene(path.string());
 
   std::error_code ec;
   const auto status = std::filesystem::status(path, ec);
@@ -170,8 +171,10 @@ Scene load_scene(const std::filesystem::path& path, const LoadOptions& options) 
     scene = load_gltf(path, /*binary=*/true, options);
   } else if (ext == ".obj") {
     scene = load_obj(path, options);
+  } else if (ext == ".tfx") {
+    return make_strand_scene(load_tfx(path), HairOptions{}, path.string(), options);
   } else {
-    fail(path, "unknown scene file extension '" + ext + "' (expected .gltf, .glb or .obj)");
+    fail(path, "unknown scene file extension '" + ext + "' (expected .gltf, .glb, .obj or .tfx)");
   }
   scene.source = path.string();
   sanitize(scene, path, options);

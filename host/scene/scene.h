@@ -57,12 +57,16 @@ struct LoadOptions {
   WarningSink warn;  // empty: print to stderr as "warning: ..."
 };
 
-// Loads .gltf, .glb or .obj by extension, or the built-in "default" scene.
+// Loads .gltf, .glb, .obj or .tfx (TressFX strands as ribbons, see scene/hair.h) by
+// extension, or a built-in scene by name (is_builtin_scene()).
 // Throws InputError with one line "FILE: problem" on anything fatal: a missing or
 // malformed file, indices out of range, an unsupported required extension, a scene
 // with no valid triangle. Degenerate or non-finite triangles and missing textures
 // are dropped/ignored with one warning each kind, with a count.
 Scene load_scene(const std::filesystem::path& path, const LoadOptions& options = {});
+
+// "default", "hair-straight" or "hair-curly" (procedural, no file).
+bool is_builtin_scene(const std::string& name);
 
 struct ProceduralOptions {
   std::uint32_t strands = 3000;
