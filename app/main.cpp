@@ -20,6 +20,7 @@ commands:
   info [SCENE]     print the scene's and its BVH's statistics
   trace SCENE      closest hits for a binary ray file (see README)
   stats [SCENE]    relative intersections of the culling configurations (CPU)
+  bench [MANIFEST] every scene x configuration: the paper's tables, plots, Embree
   devices          list the Vulkan devices
   help COMMAND     options of a command
 
@@ -50,6 +51,7 @@ int main(int argc, char** argv) {
     if (command == "trace") return app::run_trace(args);
     if (command == "render") return app::run_render(args);
     if (command == "stats") return app::run_stats(args);
+    if (command == "bench") return app::run_bench(args);
     if (command == "devices") return app::run_devices(args);
     std::cerr << "subcull: unknown command '" << command << "'\n\n" << kUsage;
     return 2;

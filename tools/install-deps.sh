@@ -9,6 +9,7 @@ packages=(
   libopenexr-dev libgtest-dev
   mesa-vulkan-drivers libvulkan-dev vulkan-tools vulkan-validationlayers
   glslang-tools glslang-dev glslc spirv-tools libglfw3-dev xvfb xauth
+  libembree-dev python3-matplotlib
 )
 
 missing=()
