@@ -1,0 +1,340 @@
+// `subcull bench`: the --quick run that CI does, checked through its own outputs, and
+// the command's input errors.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdlib>
+#include <map>
+#include <set>
+
+#include "app/app_runner.h"
+#include "bench/embree_peer.h"
+#include "bench_test_support.h"
+#include "common/error.h"
+#include "gpu/vulkan_context.h"
+#include "scene/manifest.h"
+#include "test_support.h"
+
+namespace subcull::test {
+namespace {
+
+// The documented markers of the generated part (README, docs/benchmarks.md).
+constexpr const char* kGeneratedBeginForTest = "<!-- bench:begin -->";
+constexpr const char* kGeneratedEndForTest = "<!-- bench:end -->";
+
+bool has_vulkan_device() {
+  try {
+    for (const gpu::DeviceInfo& d : gpu::list_devices())
+      if (d.suitable) return true;
+  } catch (const RuntimeError&) {
+  }
+  return false;
+}
+
+bool has_matplotlib() {
+  return std::system("/usr/bin/python3 -c 'import matplotlib' >/dev/null 2>&1") == 0;
+}
+
+bool is_png(const std::filesystem::path& p) {
+  const std::string bytes = slurp(p);
+  return bytes.size() > 8 && bytes.compare(0, 8, "\x89PNG\r\n\x1a\n") == 0;
+}
+
+double number(const std::string& s) {
+  char* end = nullptr;
+  const double v = std::strtod(s.c_str(), &end);
+  EXPECT_TRUE(!s.empty() && end == s.c_str() + s.size()) << "not a number: '" << s << "'";
+  return v;
+}
+
+double median_of(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  return v.size() % 2 ? v[v.size() / 2] : 0.5 * (v[v.size() / 2 - 1] + v[v.size() / 2]);
+}
+
+std::vector<double> numbers(const std::string& list) {
+  std::vector<double> out;
+  std::size_t pos = 0;
+  while (pos < list.size()) {
+    std::size_t sp = list.find(' ', pos);
+    if (sp == std::string::npos) sp = list.size();
+    out.push_back(number(list.substr(pos, sp - pos)));
+    pos = sp + 1;
+  }
+  return out;
+}
+
+// The CPU configurations the bench promises per scene: R 4 and 6, raw masks and both
+// codebooks, the table and the voxel walk; on the GPU both codebooks with the table.
+const std::vector<std::string> kCpuConfigs = {
+    "R4 exact raw lut", "R4 exact raw dda", "R4 exact cb-freq lut", "R4 exact cb-freq dda",
+    "R4 exact cb-opt lut", "R4 exact cb-opt dda", "R6 exact raw lut", "R6 exact raw dda",
+    "R6 exact cb-freq lut", "R6 exact cb-freq dda", "R6 exact cb-opt lut", "R6 exact cb-opt dda"};
+const std::vector<std::string> kGpuConfigs = {"R4 exact cb-freq lut", "R4 exact cb-opt lut",
+                                              "R6 exact cb-freq lut", "R6 exact cb-opt lut"};
+
+// One run of the CI bench: both quick scenes, validation on, the docs part
+// regenerated into a copy of a small hand-written file. All checks read its files.
+TEST(BenchQuick, TablesParseEveryRowHasItsBaselineAndPeersAgree) {
+  const std::filesystem::path dir = temp_dir("bench_quick");
+  const std::filesystem::path out = dir / "out";
+  const std::filesystem::path doc = dir / "benchmarks.md";
+  const std::string hand_written = "# Benchmarks\n\nHand-written analysis.\n\n";
+  {
+    std::ofstream f(doc);
+    f << hand_written << kGeneratedBeginForTest << "\nstale\n" << kGeneratedEndForTest << "\n\nTrailing notes.\n";
+  }
+  const bool gpu = has_vulkan_device();
+  std::vector<std::string> args = {"bench", default_manifest_path().string(), "--quick", "--out", out.string(),
+                                   "--docs", doc.string()};
+  if (gpu) args.push_back("--validation");
+  else args.push_back("--no-gpu");
+  const AppRun run = run_app(args, dir);
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+
+  // The manifest's "quick" scenes, all of them benched.
+  const Manifest manifest = load_manifest(default_manifest_path());
+  std::set<std::string> quick;
+  for (const ManifestEntry& e : manifest.scenes)
+    if (e.has_tag("quick")) quick.insert(e.name);
+  ASSERT_EQ(quick.size(), 2u);
+
+  const nlohmann::json j = nlohmann::json::parse(slurp(out / "bench.json"));
+  EXPECT_TRUE(j["quick"].get<bool>());
+  std::set<std::string> benched;
+  std::map<std::string, nlohmann::json> scenes;
+  for (const auto& s : j["scenes"]) {
+    benched.insert(s["name"].get<std::string>());
+    scenes[s["name"].get<std::string>()] = s;
+  }
+  EXPECT_EQ(benched, quick);
+  EXPECT_TRUE(j["skipped"].empty());
+
+  // intersections.csv: one baseline row per scene and device, every configuration
+  // present once, each row carrying its baseline's counters, ratios that follow from
+  // the raw counters, and the counters the same as bench.json's.
+  const auto rows = csv_records(slurp(out / "intersections.csv"));
+  ASSERT_FALSE(rows.empty()) << "intersections.csv does not parse";
+  std::map<std::string, std::map<std::string, std::map<std::string, std::string>>> by;  // device/scene -> config
+  for (const auto& r : rows) {
+    const std::string key = r.at("device") + "/" + r.at("scene");
+    EXPECT_EQ(by[key].count(r.at("configuration")), 0u) << "duplicate row " << key << " " << r.at("configuration");
+    by[key][r.at("configuration")] = r;
+  }
+  for (const std::string& name : quick) {
+    for (const std::string device : {"cpu", "gpu"}) {
+      if (device == "gpu" && !gpu) {
+        EXPECT_EQ(by.count("gpu/" + name), 0u);
+        continue;
+      }
+      const auto& configs = by["" + device + "/" + name];
+      ASSERT_EQ(configs.count("baseline"), 1u) << device << " " << name << " has no baseline row";
+      const auto& base = configs.at("baseline");
+      const std::vector<std::string>& expected = device == "cpu" ? kCpuConfigs : kGpuConfigs;
+      EXPECT_EQ(configs.size(), expected.size() + 1) << device << " " << name;
+      const nlohmann::json& sj = scenes[name][device];
+      for (const std::string& c : expected) {
+        ASSERT_EQ(configs.count(c), 1u) << device << " " << name << " lacks " << c;
+        const auto& r = configs.at(c);
+        for (const char* k : {"rays", "box_tests", "tri_tests", "intersections"})
+          EXPECT_EQ(r.at(std::string("baseline_") + k), base.at(k)) << name << " " << c << " " << k;
+        EXPECT_EQ(r.at("rays"), base.at("rays"));
+        const double rel = number(r.at("intersections")) / number(base.at("intersections"));
+        EXPECT_NEAR(number(r.at("relative_intersections")), rel, 1e-8);
+        EXPECT_NEAR(number(r.at("relative_box_tests")), number(r.at("box_tests")) / number(base.at("box_tests")), 1e-8);
+        EXPECT_NEAR(number(r.at("relative_tri_tests")), number(r.at("tri_tests")) / number(base.at("tri_tests")), 1e-8);
+        EXPECT_LE(rel, 1.0) << "culling added work: " << name << " " << c;
+        if (device == "cpu") {
+          EXPECT_EQ(r.at("hit_mismatches"), "0") << name << " " << c;
+        } else {
+          EXPECT_EQ(r.at("image_identical"), "true") << name << " " << c;
+        }
+        const auto it = std::find_if(sj["configurations"].begin(), sj["configurations"].end(),
+                                     [&](const nlohmann::json& x) { return x["name"] == c; });
+        ASSERT_NE(it, sj["configurations"].end()) << c;
+        EXPECT_EQ(std::to_string((*it)["total"]["intersections"].get<std::uint64_t>()), r.at("intersections"));
+        EXPECT_EQ(std::to_string((*it)["total"]["box_tests"].get<std::uint64_t>()), r.at("box_tests"));
+      }
+      EXPECT_EQ(std::to_string(sj["baseline"]["total"]["intersections"].get<std::uint64_t>()), base.at("intersections"));
+      // Raw masks with the voxel walk are the tightest: they must cull on hair.
+      if (device == "cpu") {
+        EXPECT_LT(number(configs.at("R4 exact raw dda").at("relative_intersections")), 0.97);
+      }
+    }
+  }
+
+  // intersections.md: the paper's layout; each cell is the CSV's ratios in %, rounded.
+  const std::vector<MdTable> md = parse_markdown_tables(slurp(out / "intersections.md"));
+  ASSERT_EQ(md.size(), gpu ? 3u : 2u);
+  for (std::size_t t = 0; t < md.size(); ++t) {
+    const std::string device = t < 2 ? "cpu" : "gpu";
+    ASSERT_EQ(md[t].rows.size(), quick.size());
+    for (const auto& cells : md[t].rows) {
+      ASSERT_EQ(cells.size(), md[t].header.size());
+      const auto& configs = by[device + "/" + cells[0]];
+      for (std::size_t c = 3; c < cells.size(); ++c) {
+        const std::string label = md[t].header[c];  // "R4 cb-opt lut"
+        const std::string name = label.substr(0, 3) + "exact " + label.substr(3);
+        ASSERT_EQ(configs.count(name), 1u) << label;
+        double a = 0, bx = 0, tr = 0;
+        ASSERT_EQ(std::sscanf(cells[c].c_str(), "%lf / %lf / %lf", &a, &bx, &tr), 3) << cells[c];
+        EXPECT_NEAR(a, 100.0 * number(configs.at(name).at("relative_intersections")), 0.051) << label;
+        EXPECT_NEAR(bx, 100.0 * number(configs.at(name).at("relative_box_tests")), 0.051) << label;
+        EXPECT_NEAR(tr, 100.0 * number(configs.at(name).at("relative_tri_tests")), 0.051) << label;
+      }
+    }
+  }
+
+  // times.csv: every configuration timed in pairs with its baseline; the relative
+  // time is the median of the pairs' ratios.
+  const auto times = csv_records(slurp(out / "times.csv"));
+  ASSERT_EQ(times.size(), quick.size() * (kCpuConfigs.size() + (gpu ? kGpuConfigs.size() : 0)));
+  std::map<std::string, double> relative_time;
+  for (const auto& r : times) {
+    const std::vector<double> b = numbers(r.at("baseline_s")), c = numbers(r.at("config_s"));
+    ASSERT_EQ(b.size(), c.size());
+    ASSERT_EQ(b.size(), std::size_t(number(r.at("pairs"))));
+    ASSERT_GE(b.size(), 1u);
+    std::vector<double> ratios;
+    for (std::size_t i = 0; i < b.size(); ++i) {
+      ASSERT_GT(b[i], 0.0);
+      ASSERT_GT(c[i], 0.0);
+      ratios.push_back(c[i] / b[i]);
+    }
+    EXPECT_NEAR(number(r.at("relative_time")), median_of(ratios), 1e-6 * median_of(ratios));
+    EXPECT_NEAR(number(r.at("baseline_median_s")), median_of(b), 1e-6 * median_of(b));
+    relative_time[r.at("device") + "/" + r.at("scene") + "/" + r.at("configuration")] = number(r.at("relative_time"));
+  }
+  const std::vector<MdTable> tmd = parse_markdown_tables(slurp(out / "times.md"));
+  ASSERT_EQ(tmd.size(), gpu ? 2u : 1u);
+  for (std::size_t t = 0; t < tmd.size(); ++t) {
+    const bool gpu_table = gpu && t == 0;
+    for (const auto& cells : tmd[t].rows) {
+      ASSERT_EQ(cells.size(), tmd[t].header.size());
+      const std::size_t first = 3, last = gpu_table ? cells.size() - 1 : cells.size();
+      if (gpu_table) {
+        EXPECT_EQ(cells.back(), "identical");
+      }
+      for (std::size_t c = first; c < last; ++c) {
+        const std::string label = tmd[t].header[c];
+        const std::string key = std::string(gpu_table ? "gpu/" : "cpu/") + cells[0] + "/" + label.substr(0, 3) +
+                                "exact " + label.substr(3);
+        ASSERT_EQ(relative_time.count(key), 1u) << key;
+        EXPECT_NEAR(number(cells[c]), relative_time[key], 0.0051) << key;
+      }
+    }
+  }
+
+  // The Embree peer: the same rays, every closest hit within 1e-4 relative of ours
+  // save documented edge ties; none disagree otherwise.
+  const auto per_scene = csv_records(slurp(out / "scenes.csv"));
+  ASSERT_EQ(per_scene.size(), quick.size());
+  for (const auto& r : per_scene) {
+    const nlohmann::json& s = scenes[r.at("scene")];
+    EXPECT_GT(number(r.at("peak_rss_bytes")), 0.0);
+    EXPECT_GT(number(r.at("cpu_rays_per_s")), 0.0);
+    EXPECT_GT(number(r.at("bvh_build_s")), 0.0);
+    if (gpu) {
+      EXPECT_GT(number(r.at("gpu_bytes_baseline")), 0.0);
+    }
+    if (embree_available()) {
+      const std::uint64_t rays = s["primary_rays"].get<std::uint64_t>() + s["diffuse_rays"].get<std::uint64_t>();
+      EXPECT_EQ(r.at("embree_rays"), std::to_string(rays));
+      EXPECT_EQ(r.at("embree_other"), "0") << "Embree disagrees: " << s["embree"].dump();
+      EXPECT_EQ(number(r.at("embree_agree")) + number(r.at("embree_edge_ties")), double(rays));
+      EXPECT_GT(number(r.at("embree_rays_per_s")), 0.0);
+    } else {
+      EXPECT_EQ(r.at("embree_rays"), "");
+      EXPECT_TRUE(s["embree"].contains("skipped"));
+    }
+  }
+
+  // Heatmaps per scene (off, on, saved), plots when matplotlib is there.
+  for (const std::string& name : quick) {
+    for (const char* kind : {"off", "on", "saved"})
+      EXPECT_TRUE(is_png(out / "heatmaps" / (name + "-cost-" + kind + ".png"))) << name << " " << kind;
+    if (has_matplotlib()) {
+      for (const char* plot : {"-intersections.png", "-times.png"})
+        EXPECT_TRUE(is_png(out / "plots" / (name + plot))) << name << plot;
+    }
+  }
+  if (!has_matplotlib()) {
+    EXPECT_NE(j["plots"].get<std::string>().find("no plots"), std::string::npos);
+  }
+
+  // The docs file: the hand-written parts kept, the generated part replaced by the
+  // report (command, machine, date, tables) that the run also wrote as report.md.
+  const std::string regenerated = slurp(doc);
+  const std::string report = slurp(out / "report.md");
+  EXPECT_EQ(regenerated, hand_written + kGeneratedBeginForTest + "\n" + report + kGeneratedEndForTest +
+                             "\n\nTrailing notes.\n");
+  EXPECT_NE(report.find("Generated by `subcull bench"), std::string::npos);
+  EXPECT_NE(report.find("Machine: "), std::string::npos);
+  EXPECT_EQ(report.find("stale"), std::string::npos);
+}
+
+class BenchErrors : public ::testing::Test {
+ protected:
+  void SetUp() override { dir_ = temp_dir("bench_errors"); }
+  AppRun bench(std::vector<std::string> args) {
+    args.insert(args.begin(), "bench");
+    return run_app(args, dir_);
+  }
+  std::filesystem::path dir_;
+};
+
+TEST_F(BenchErrors, MissingManifestIsOneLineAndExitTwo) {
+  const AppRun r = bench({(dir_ / "none.json").string(), "--no-gpu"});
+  EXPECT_EQ(r.exit_code, 2);
+  ASSERT_EQ(r.err_lines().size(), 1u) << r.err;
+  EXPECT_NE(r.err.find("none.json"), std::string::npos) << r.err;
+}
+
+TEST_F(BenchErrors, UnknownSceneNamesTheManifestAndTheScene) {
+  const AppRun r = bench({default_manifest_path().string(), "--scenes", "hair-straight,no-such-scene", "--no-gpu"});
+  EXPECT_EQ(r.exit_code, 2);
+  ASSERT_EQ(r.err_lines().size(), 1u) << r.err;
+  EXPECT_NE(r.err.find("no-such-scene"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("manifest.json"), std::string::npos) << r.err;
+}
+
+TEST_F(BenchErrors, BadOptionsAreUsageErrors) {
+  for (const std::vector<std::string>& extra :
+       {std::vector<std::string>{"--size", "0x4"}, {"--res", "4,x"}, {"--reps", "0"}, {"--bvh-width", "3"},
+        {"--no-gpu", "--validation"}, {"--bogus"}}) {
+    std::vector<std::string> args = {default_manifest_path().string(), "--quick"};
+    args.insert(args.end(), extra.begin(), extra.end());
+    const AppRun r = bench(args);
+    EXPECT_EQ(r.exit_code, 2) << extra[0] << ": " << r.err;
+    EXPECT_EQ(r.err_lines().size(), 1u) << extra[0] << ": " << r.err;
+  }
+}
+
+TEST_F(BenchErrors, DocsWithOneMarkerFailsBeforeTheRun) {
+  const std::filesystem::path doc = dir_ / "doc.md";
+  std::ofstream(doc) << "text\n" << kGeneratedBeginForTest << "\nno end\n";
+  const AppRun r = bench({default_manifest_path().string(), "--quick", "--no-gpu", "--docs", doc.string(), "--out",
+                          (dir_ / "out").string()});
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_EQ(r.err_lines().size(), 1u) << r.err;
+  EXPECT_FALSE(std::filesystem::exists(dir_ / "out" / "bench.json"));
+}
+
+TEST_F(BenchErrors, MissingSceneFilesAreReportedAndSkipped) {
+  const std::filesystem::path manifest = dir_ / "manifest.json";
+  std::ofstream(manifest) << R"({"scenes": [{"name": "gone", "files": ["gone.obj"], "tags": ["quick"]}]})";
+  const std::filesystem::path out = dir_ / "out";
+  const AppRun r = bench({manifest.string(), "--quick", "--no-gpu", "--out", out.string()});
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.err.find("gone: skipped: "), std::string::npos) << r.err;
+  const nlohmann::json j = nlohmann::json::parse(slurp(out / "bench.json"));
+  EXPECT_TRUE(j["scenes"].empty());
+  ASSERT_EQ(j["skipped"].size(), 1u);
+  EXPECT_EQ(j["skipped"][0]["scene"], "gone");
+  EXPECT_NE(j["skipped"][0]["reason"].get<std::string>().find("gone.obj: not found"), std::string::npos);
+  EXPECT_NE(slurp(out / "report.md").find("- gone: "), std::string::npos);
+}
+
+}  // namespace
+}  // namespace subcull::test
