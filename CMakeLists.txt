@@ -20,6 +20,7 @@ find_package(TinyGLTF CONFIG REQUIRED)
 find_package(tinyobjloader CONFIG REQUIRED)
 find_package(OpenEXR 3.1 CONFIG REQUIRED)
 find_package(nlohmann_json CONFIG REQUIRED)
+find_package(glfw3 3.3 CONFIG REQUIRED)  # the viewer's window
 find_library(STB_LIBRARY stb REQUIRED)  # Debian's libstb (stb_image_write for PNG)
 find_path(STB_INCLUDE_DIR stb_image_write.h PATH_SUFFIXES stb REQUIRED)
 include(cmake/shaders.cmake)  # Vulkan, glslc; subcull_shaders: the embedded SPIR-V
@@ -35,7 +36,7 @@ endif()
 
 # host/: the library, one static library per stage (host/<stage>/*.cpp), in data-flow
 # order; each stage links the stages it reads from. subcull_host is all of them.
-set(SUBCULL_STAGES common scene bvh trace cull gpu io render stats bench)
+set(SUBCULL_STAGES common scene bvh trace cull gpu io render stats view bench)
 set(SUBCULL_DEPS_scene TinyGLTF::TinyGLTF tinyobjloader::tinyobjloader nlohmann_json::nlohmann_json)
 set(SUBCULL_DEPS_bvh subcull_scene)
 set(SUBCULL_DEPS_trace subcull_bvh)
@@ -44,6 +45,7 @@ set(SUBCULL_DEPS_gpu subcull_cull Vulkan::Vulkan subcull_shaders)
 set(SUBCULL_DEPS_io subcull_trace OpenEXR::OpenEXR nlohmann_json::nlohmann_json ${STB_LIBRARY})
 set(SUBCULL_DEPS_render subcull_cull subcull_io subcull_gpu)
 set(SUBCULL_DEPS_stats subcull_render)
+set(SUBCULL_DEPS_view subcull_render glfw)
 # The bench's optional peer: Intel Embree 3 (Debian libembree-dev).
 find_package(embree 3.13 CONFIG QUIET)
 set(SUBCULL_DEPS_bench subcull_stats)
@@ -67,6 +69,7 @@ foreach(stage IN LISTS SUBCULL_STAGES)
   target_link_libraries(subcull_host INTERFACE subcull_${stage})
 endforeach()
 target_include_directories(subcull_io PRIVATE ${STB_INCLUDE_DIR})
+target_include_directories(subcull_view PRIVATE ${STB_INCLUDE_DIR})
 target_compile_definitions(subcull_bench PRIVATE SUBCULL_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}"
                            $<$<BOOL:${embree_FOUND}>:SUBCULL_HAVE_EMBREE>)
 # default_manifest_path(): scenes/manifest.json of this source tree.

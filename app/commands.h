@@ -11,6 +11,7 @@ int run_info(const std::vector<std::string>& argv);
 int run_trace(const std::vector<std::string>& argv);
 int run_render(const std::vector<std::string>& argv);
 int run_stats(const std::vector<std::string>& argv);
+int run_view(const std::vector<std::string>& argv);   // app/view_command.cpp
 int run_bench(const std::vector<std::string>& argv);  // app/bench_command.cpp
 int run_devices(const std::vector<std::string>& argv);
 

@@ -17,6 +17,7 @@ usage: subcull COMMAND [SCENE] [options]
 
 commands:
   render [SCENE]   render SCENE (default: the built-in procedural scene) to EXR
+  view [SCENE]     the interactive viewer: a window, progressive rendering, a camera to fly
   info [SCENE]     print the scene's and its BVH's statistics
   trace SCENE      closest hits for a binary ray file (see README)
   stats [SCENE]    relative intersections of the culling configurations (CPU)
@@ -50,6 +51,7 @@ int main(int argc, char** argv) {
     if (command == "info") return app::run_info(args);
     if (command == "trace") return app::run_trace(args);
     if (command == "render") return app::run_render(args);
+    if (command == "view") return app::run_view(args);
     if (command == "stats") return app::run_stats(args);
     if (command == "bench") return app::run_bench(args);
     if (command == "devices") return app::run_devices(args);

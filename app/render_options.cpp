@@ -2,10 +2,53 @@
 
 #include <charconv>
 #include <cmath>
+#include <iostream>
 
 #include "cull/voxel_mask.h"
+#include "subcull_layout.h"
 
 namespace subcull::app {
+
+namespace {
+
+const std::vector<OptionSpec> kBvhOptions = {
+    {"bvh-width", "N", "BVH width: 2, 4 or 8 (default 4)", ""},
+    {"leaf-size", "N", "at most N triangles per leaf, 1..16 (default 4)", ""},
+    {"threads", "N", "CPU threads (default: all)", ""},
+};
+
+}  // namespace
+
+std::vector<OptionSpec> with_common(std::vector<OptionSpec> specs) {
+  specs.insert(specs.end(), kBvhOptions.begin(), kBvhOptions.end());
+  specs.push_back({"help", "", "show this help", "h"});
+  return specs;
+}
+
+bool print_help(const Args& args, const std::string& usage, const std::vector<OptionSpec>& specs) {
+  if (!args.has("help")) return false;
+  std::cout << usage << "\n\noptions:\n" << format_options(specs);
+  return true;
+}
+
+BvhBuildOptions bvh_options(const Args& args) {
+  BvhBuildOptions o;
+  o.width = args.get_uint("bvh-width", 4, 2, 8);
+  if (o.width != 2 && o.width != 4 && o.width != 8)
+    throw UsageError("--bvh-width wants 2, 4 or 8");
+  o.max_leaf_size = args.get_uint("leaf-size", 4, 1, gpu::SC_MAX_LEAF_SIZE);
+  o.threads = args.get_uint("threads", 0, 0, 1024);
+  return o;
+}
+
+std::string scene_argument(const Args& args, bool required) {
+  if (args.positionals().size() > 1) throw UsageError("expected one SCENE, got several");
+  if (args.positionals().empty()) {
+    if (required) throw UsageError("missing SCENE");
+    return "default";
+  }
+  return args.positionals()[0];
+}
 
 const std::vector<OptionSpec> kCullOptionSpecs = {
     {"cull", "MODE", "none|lut: subspace culling (never changes the image; default lut)", ""},

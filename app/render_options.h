@@ -1,14 +1,25 @@
-// render_options.h: command-line options that `render` and `view` share, parsed once.
+// render_options.h: command-line options that several commands share, parsed once:
+// SCENE, --help and the BVH options of every command; the camera and culling options
+// of `render` and `view`.
 #pragma once
 #include <cstdint>
 #include <string>
 #include <vector>
 
+#include "bvh/bvh.h"
 #include "cli.h"
 #include "cull/culling.h"
 #include "scene/scene.h"
 
 namespace subcull::app {
+
+// `specs` plus --bvh-width, --leaf-size, --threads and --help.
+std::vector<OptionSpec> with_common(std::vector<OptionSpec> specs);
+// With --help: prints the usage and the options, and returns true.
+bool print_help(const Args& args, const std::string& usage, const std::vector<OptionSpec>& specs);
+BvhBuildOptions bvh_options(const Args& args);
+// The one positional SCENE ("default" when it is optional and absent).
+std::string scene_argument(const Args& args, bool required);
 
 // --camera "px,py,pz,tx,ty,tz,fov_degrees": position, target, vertical field of view.
 // UsageError on anything else.

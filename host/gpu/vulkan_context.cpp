@@ -91,6 +91,36 @@ std::uint32_t compute_queue_family(VkPhysicalDevice device) {
   return UINT32_MAX;
 }
 
+// The first queue family that computes and presents to `surface`; UINT32_MAX when none.
+std::uint32_t present_queue_family(VkPhysicalDevice device, VkSurfaceKHR surface) {
+  std::uint32_t count = 0;
+  vkGetPhysicalDeviceQueueFamilyProperties(device, &count, nullptr);
+  std::vector<VkQueueFamilyProperties> families(count);
+  vkGetPhysicalDeviceQueueFamilyProperties(device, &count, families.data());
+  for (std::uint32_t i = 0; i < count; ++i) {
+    VkBool32 present = VK_FALSE;
+    if ((families[i].queueFlags & VK_QUEUE_COMPUTE_BIT) &&
+        vkGetPhysicalDeviceSurfaceSupportKHR(device, i, surface, &present) == VK_SUCCESS && present)
+      return i;
+  }
+  return UINT32_MAX;
+}
+
+// The first of `names` the device lacks; empty when it has them all.
+std::string missing_device_extension(VkPhysicalDevice device, const std::vector<std::string>& names) {
+  std::uint32_t count = 0;
+  std::vector<VkExtensionProperties> exts;
+  if (vkEnumerateDeviceExtensionProperties(device, nullptr, &count, nullptr) == VK_SUCCESS) {
+    exts.resize(count);
+    if (vkEnumerateDeviceExtensionProperties(device, nullptr, &count, exts.data()) != VK_SUCCESS) exts.clear();
+    exts.resize(std::min<std::size_t>(exts.size(), count));
+  }
+  for (const std::string& n : names)
+    if (std::none_of(exts.begin(), exts.end(), [&](const VkExtensionProperties& e) { return n == e.extensionName; }))
+      return n;
+  return "";
+}
+
 DeviceInfo describe_device(VkPhysicalDevice device, std::uint32_t index) {
   DeviceInfo info;
   info.index = index;
@@ -259,6 +289,11 @@ void VulkanContext::create_instance() {
   if (validation) layers.push_back(kValidationLayer);
   if (debug_utils) extensions.push_back(VK_EXT_DEBUG_UTILS_EXTENSION_NAME);
   if (features_ext) extensions.push_back(VK_EXT_VALIDATION_FEATURES_EXTENSION_NAME);
+  for (const std::string& e : options_.instance_extensions) {
+    if (!has_instance_extension(nullptr, e.c_str()))
+      throw RuntimeError("the Vulkan instance lacks the extension " + e + " (needed for the window)");
+    extensions.push_back(e.c_str());
+  }
 
   VkApplicationInfo app{};
 
@@ -314,6 +349,10 @@ void VulkanContext::create_instance() {
     if (!create) throw RuntimeError("vkCreateDebugUtilsMessengerEXT not found");
     check(create(instance_, &messenger_info, nullptr, &messenger_), "vkCreateDebugUtilsMessengerEXT");
   }
+  if (options_.create_surface) {
+    surface_ = options_.create_surface(instance_);
+    if (surface_ == VK_NULL_HANDLE) throw RuntimeError("could not create the window's Vulkan surface");
+  }
 }
 
 void VulkanContext::choose_device() {
@@ -321,6 +360,16 @@ void VulkanContext::choose_device() {
   if (devices.empty()) throw_no_device("the Vulkan loader found no physical device");
   std::vector<DeviceInfo> infos;
   for (std::uint32_t i = 0; i < devices.size(); ++i) infos.push_back(describe_device(devices[i], i));
+  // Presenting: a device that cannot is not chosen; why, for the error below.
+  std::vector<std::string> cannot_present(devices.size());
+  for (std::uint32_t i = 0; i < devices.size(); ++i) {
+    if (!infos[i].suitable) continue;
+    const std::string missing = missing_device_extension(devices[i], options_.device_extensions);
+    if (!missing.empty())
+      cannot_present[i] = "no " + missing;
+    else if (surface_ && present_queue_family(devices[i], surface_) == UINT32_MAX)
+      cannot_present[i] = "no queue family can compute and present to the window surface";
+  }
 
   int chosen = -1;
   if (options_.device_index >= 0) {
@@ -329,19 +378,29 @@ void VulkanContext::choose_device() {
                        std::to_string(devices.size()) + " devices)");
     const DeviceInfo& d = infos[static_cast<std::size_t>(options_.device_index)];
     if (!d.suitable) throw InputError("Vulkan device " + std::to_string(d.index) + " (" + d.name + ") unusable: " + d.why_not);
+    if (!cannot_present[d.index].empty())
+      throw RuntimeError("Vulkan device " + std::to_string(d.index) + " (" + d.name +
+                         ") cannot present to the window: " + cannot_present[d.index]);
     chosen = options_.device_index;
   } else {
+    auto usable = [&](const DeviceInfo& d) { return d.suitable && cannot_present[d.index].empty(); };
     for (const DeviceInfo& d : infos)
-      if (d.suitable && d.type == VK_PHYSICAL_DEVICE_TYPE_DISCRETE_GPU) {
+      if (usable(d) && d.type == VK_PHYSICAL_DEVICE_TYPE_DISCRETE_GPU) {
         chosen = static_cast<int>(d.index);
         break;
       }
     if (chosen < 0)
       for (const DeviceInfo& d : infos)
-        if (d.suitable) {
+        if (usable(d)) {
           chosen = static_cast<int>(d.index);
           break;
         }
+    if (chosen < 0 && std::any_of(infos.begin(), infos.end(), [](const DeviceInfo& d) { return d.suitable; })) {
+      std::string why;
+      for (const DeviceInfo& d : infos)
+        if (d.suitable) why += (why.empty() ? "" : "; ") + d.name + ": " + cannot_present[d.index];
+      throw RuntimeError("no Vulkan device can present to the window (" + why + ")");
+    }
   }
   if (chosen < 0) {
     std::string why;
@@ -353,7 +412,7 @@ void VulkanContext::choose_device() {
 }
 
 void VulkanContext::create_device() {
-  queue_family_ = compute_queue_family(physical_);
+  queue_family_ = surface_ ? present_queue_family(physical_, surface_) : compute_queue_family(physical_);
 
   VkPhysicalDeviceVulkan11Properties p11{};
 
@@ -428,6 +487,10 @@ void VulkanContext::create_device() {
   dci.pNext = &enable;
   dci.queueCreateInfoCount = 1;
   dci.pQueueCreateInfos = &qci;
+  std::vector<const char*> device_extensions;
+  for (const std::string& e : options_.device_extensions) device_extensions.push_back(e.c_str());
+  dci.enabledExtensionCount = static_cast<std::uint32_t>(device_extensions.size());
+  dci.ppEnabledExtensionNames = device_extensions.data();
   check(vkCreateDevice(physical_, &dci, nullptr, &device_), "vkCreateDevice");
   vkGetDeviceQueue(device_, queue_family_, 0, &queue_);
 
@@ -560,6 +623,8 @@ void VulkanContext::destroy() {
   }
   pool_ = VK_NULL_HANDLE;
   device_ = VK_NULL_HANDLE;
+  if (surface_) vkDestroySurfaceKHR(instance_, surface_, nullptr);
+  surface_ = VK_NULL_HANDLE;
   if (messenger_) {
     auto destroy_messenger = reinterpret_cast<PFN_vkDestroyDebugUtilsMessengerEXT>(
         vkGetInstanceProcAddr(instance_, "vkDestroyDebugUtilsMessengerEXT"));

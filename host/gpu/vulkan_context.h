@@ -39,6 +39,19 @@ struct ContextOptions {
   int device_index = -1;
   // How long a submission may run before it is reported as hung.
   double fence_timeout_seconds = 120.0;
+  // Presenting to a window (the viewer); all empty: the compute-only context.
+  // Instance extensions to enable (e.g. glfwGetRequiredInstanceExtensions()) and device
+  // extensions the device must have (e.g. VK_KHR_swapchain); a device without them
+  // is not chosen.
+  std::vector<std::string> instance_extensions;
+  std::vector<std::string> device_extensions;
+  // Called once the instance exists, before the device is chosen: makes the window
+  // surface (the context owns it from then on and destroys it before the instance).
+  // The queue is then one that can compute and present to it; a device without such
+  // a queue family is not chosen, and when none has one (or the one named by
+  // device_index has none) the constructor throws RuntimeError "... cannot present
+  // to the window ...".
+  std::function<VkSurfaceKHR(VkInstance)> create_surface;
 };
 
 struct DeviceInfo {
@@ -92,6 +105,8 @@ class VulkanContext {
   const DeviceFeatures& features() const { return features_; }
   const VkPhysicalDeviceMemoryProperties& memory_properties() const { return memory_; }
   const ContextOptions& options() const { return options_; }
+  // The window surface made by options().create_surface, or VK_NULL_HANDLE.
+  VkSurfaceKHR surface() const { return surface_; }
 
   // A memory type index with all of `required` (and as many of `preferred` as one
   // offers) among `type_bits`; UINT32_MAX when none.
@@ -150,6 +165,7 @@ class VulkanContext {
   std::unique_ptr<Messages> messages_;
   VkInstance instance_ = VK_NULL_HANDLE;
   VkDebugUtilsMessengerEXT messenger_ = VK_NULL_HANDLE;
+  VkSurfaceKHR surface_ = VK_NULL_HANDLE;
   VkPhysicalDevice physical_ = VK_NULL_HANDLE;
   VkDevice device_ = VK_NULL_HANDLE;
   VkQueue queue_ = VK_NULL_HANDLE;

@@ -105,6 +105,7 @@ glm::vec3 trace_path(const PathContext& pc, std::uint32_t x, std::uint32_t y, st
 RenderResult render_cpu(const Scene& scene, const WideBvh& bvh, const RenderSettings& st, const Progress& progress,
                         const CullData* cull) {
   if (st.width == 0 || st.height == 0 || st.spp == 0) throw InputError("render: empty image or no samples");
+  if (st.first_sample > 0xFFFFFFFFu - st.spp) throw InputError("render: sample index above 2^32");
   const auto start = std::chrono::steady_clock::now();
   RenderResult result;
   result.device = "cpu";
@@ -128,7 +129,8 @@ RenderResult render_cpu(const Scene& scene, const WideBvh& bvh, const RenderSett
       for (std::uint32_t x = 0; x < st.width; ++x) {
         glm::vec3 sum(0.0f);
         std::uint64_t cost = 0;
-        for (std::uint32_t s = 0; s < st.spp; ++s) sum += trace_path(pc, x, y, s, per_thread[t], cost);
+        for (std::uint32_t s = 0; s < st.spp; ++s)
+          sum += trace_path(pc, x, y, st.first_sample + s, per_thread[t], cost);
         result.image.at(x, y) = glm::vec4(sum / float(st.spp), 1.0f);
         result.cost[std::size_t(y) * st.width + x] = float(double(cost) / double(st.spp));
       }

@@ -315,6 +315,7 @@ struct GpuRenderer::Impl {
 
   RenderResult render(const RenderSettings& st, const Progress& progress) {
     if (st.width == 0 || st.height == 0 || st.spp == 0) throw InputError("render: empty image or no samples");
+    if (st.first_sample > 0xFFFFFFFFu - st.spp) throw InputError("render: sample index above 2^32");
     if (st.max_depth > gpu::SC_WF_MAX_DEPTH)
       throw InputError("render: --max-depth " + std::to_string(st.max_depth) + " above " +
                        std::to_string(gpu::SC_WF_MAX_DEPTH));
@@ -344,7 +345,7 @@ struct GpuRenderer::Impl {
       for (std::uint32_t b = 0; b < batches_per_sample; ++b) {
         const auto first = static_cast<std::uint32_t>(std::uint64_t(b) * paths);
         const auto n = static_cast<std::uint32_t>(std::min<std::uint64_t>(paths, pixel_count - first));
-        const std::vector<Stage> stages = run_batch(st, first, n, sample);
+        const std::vector<Stage> stages = run_batch(st, first, n, st.first_sample + sample);
         const std::vector<double> dt = timestamps.intervals(static_cast<std::uint32_t>(stages.size() + 1));
         for (std::size_t i = 0; i < stages.size(); ++i) {
           stage_time[stages[i]].seconds += dt[i];

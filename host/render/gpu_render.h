@@ -60,6 +60,10 @@ class GpuRenderer {
 
   // settings.threads is ignored; max_paths bounds the paths in flight (clamped to
   // [1, 2^22]). InputError for an empty image, no samples or max_depth above 64.
+  // Buffers and pipelines are made (and shaders compiled) by the first call only, so a
+  // viewer can call it once per frame with spp 1 and first_sample counting up: the
+  // image is then each sample on its own, and adding them in order on the host gives
+  // the sums of one render of all of them bit for bit.
   RenderResult render(const RenderSettings& settings, const Progress& progress = {});
 
   std::uint32_t cull_mode() const;    // SC_CULL_*

@@ -19,6 +19,10 @@ struct RenderSettings {
   std::uint32_t width = 640;
   std::uint32_t height = 360;
   std::uint32_t spp = 4;
+  // Traces samples [first_sample, first_sample + spp) with the random numbers a full
+  // render gives them, so frames of one sample each add up to a render of many (the
+  // viewer's progressive accumulation).
+  std::uint32_t first_sample = 0;
   std::uint32_t max_depth = 4;   // bounces after the camera ray (paths of at most max_depth + 1 rays)
   std::uint32_t seed = 1;
   std::uint32_t threads = 0;     // CPU: 0 = all hardware threads

@@ -1,0 +1,103 @@
+#include "view/view_session.h"
+
+#include <chrono>
+
+#include "render/camera_rays.h"
+
+namespace subcull::view {
+
+namespace {
+constexpr std::size_t kKeptRenderers = 2;
+}
+
+ViewSession::ViewSession(gpu::VulkanContext& ctx, const Scene& scene, const WideBvh& bvh,
+                         const SessionSettings& settings)
+    : ctx_(ctx),
+      scene_(scene),
+      bvh_(bvh),
+      settings_(settings),
+      width_(settings.width),
+      height_(settings.height),
+      controller_(settings.camera ? *settings.camera : scene_camera(scene, float(settings.width) / float(settings.height)),
+                  scene.bounds()) {
+  controller_.set_viewport(width_, height_);
+  if (settings.cull.ray_mask != RayMaskMode::none) mode_ = settings.cull.codebook == CodebookKind::frequency ? 2 : 1;
+  res_ = settings.cull.res;
+}
+
+void ViewSession::resize(std::uint32_t width, std::uint32_t height) {
+  width_ = width;
+  height_ = height;
+  controller_.set_viewport(width, height);
+}
+
+void ViewSession::cycle_culling() { mode_ = (mode_ + 1) % 3; }
+void ViewSession::toggle_res() { res_ = res_ == 4 ? 6 : 4; }
+void ViewSession::toggle_heatmap() { heatmap_ = !heatmap_; }
+
+CullConfig ViewSession::culling() const {
+  CullConfig c = settings_.cull;
+  c.ray_mask = mode_ == 0 ? RayMaskMode::none : RayMaskMode::lut;
+  c.codebook = mode_ == 2 ? CodebookKind::frequency : CodebookKind::optimized;
+  c.res = res_;
+  return c;
+}
+
+std::string ViewSession::culling_name() const { return mode_ == 0 ? "off" : culling().name(); }
+
+GpuRenderer& ViewSession::renderer() {
+  const std::string name = culling_name();
+  for (auto it = renderers_.begin(); it != renderers_.end(); ++it)
+    if (it->first == name) {
+      renderers_.splice(renderers_.begin(), renderers_, it);
+      return *renderers_.front().second;
+    }
+  const CullData* cull = nullptr;
+  if (mode_ != 0) {
+    auto it = cull_data_.find(name);
+    if (it == cull_data_.end()) it = cull_data_.emplace(name, build_cull_data(bvh_, culling(), settings_.threads)).first;
+    cull = &it->second;
+  }
+  while (renderers_.size() >= kKeptRenderers) renderers_.pop_back();
+  renderers_.emplace_front(name, std::make_unique<GpuRenderer>(ctx_, scene_, bvh_, cull));
+  return *renderers_.front().second;
+}
+
+FrameStats ViewSession::render_frame() {
+  FrameStats stats;
+  const std::string name = culling_name();
+  if (!started_ || !same_camera(view_camera_, camera()) || view_culling_ != name ||
+      accumulator_.width() != width_ || accumulator_.height() != height_) {
+    if (started_) ++restarts_;
+    started_ = true;
+    accumulator_.restart(width_, height_);
+    view_camera_ = camera();
+    view_culling_ = name;
+    stats.restarted = true;
+  }
+  RenderSettings st;
+  st.width = width_;
+  st.height = height_;
+  st.spp = 1;
+  st.first_sample = accumulator_.samples();
+  st.max_depth = settings_.max_depth;
+  st.seed = settings_.seed;
+  st.max_paths = settings_.max_paths;
+  st.camera = view_camera_;
+  GpuRenderer& r = renderer();
+  const auto start = std::chrono::steady_clock::now();
+  const RenderResult result = r.render(st);
+  stats.render_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  accumulator_.add(result);
+  for (const TraceCounters& c : result.counters) stats.counters += c;
+  stats.samples = accumulator_.samples();
+  ++frames_;
+  return stats;
+}
+
+Image ViewSession::display() const {
+  if (!heatmap_) return accumulator_.average();
+  return subcull::heatmap(accumulator_.cost(), accumulator_.width(), accumulator_.height());
+}
+
+}  // namespace subcull::view

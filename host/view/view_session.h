@@ -1,0 +1,100 @@
+// view_session.h: what the viewer does between two presented frames, without a
+// window: the camera, the culling options the keys switch, one GpuRenderer per
+// culling configuration (the same renderer as `subcull render`), and the progressive
+// accumulation, which restarts whenever the camera, the image size or the culling
+// changes.
+//
+// Each frame traces one sample per pixel with the next sample index, so after N frames
+// of an unchanged view the image is bit for bit a render of N samples. The heatmap
+// (H) shows the accumulated traversal cost and changes nothing else.
+#pragma once
+#include <cstdint>
+#include <list>
+#include <map>
+#include <memory>
+#include <optional>
+#include <string>
+
+#include "bvh/bvh.h"
+#include "cull/culling.h"
+#include "gpu/vulkan_context.h"
+#include "render/gpu_render.h"
+#include "scene/scene.h"
+#include "view/accumulator.h"
+#include "view/camera_controller.h"
+
+namespace subcull::view {
+
+struct SessionSettings {
+  std::uint32_t width = 640, height = 480;
+  std::uint32_t max_depth = 4, seed = 1;
+  std::uint32_t max_paths = 1u << 20;
+  std::uint32_t threads = 0;       // mask builds
+  std::optional<Camera> camera;    // else the scene's, or a fit
+  CullConfig cull;                 // the culling at the start (ray_mask none: off)
+};
+
+struct FrameStats {
+  bool restarted = false;          // this frame began a new accumulation
+  std::uint32_t samples = 0;       // accumulated, this frame's included
+  double render_seconds = 0.0;     // the render call
+  TraceCounters counters;          // all ray kinds of this frame
+  double culled_share() const {
+    return counters.box_hits ? double(counters.children_culled) / double(counters.box_hits) : 0.0;
+  }
+};
+
+class ViewSession {
+ public:
+  // The scene and BVH must outlive the session.
+  ViewSession(gpu::VulkanContext& ctx, const Scene& scene, const WideBvh& bvh, const SessionSettings& settings);
+
+  CameraController& controller() { return controller_; }
+  const Camera& camera() const { return controller_.camera(); }
+  void resize(std::uint32_t width, std::uint32_t height);
+  std::uint32_t width() const { return width_; }
+  std::uint32_t height() const { return height_; }
+
+  void cycle_culling();   // C: off -> LUT with the optimized codebook -> with the frequency one -> off
+  void toggle_res();      // R: 4 <-> 6 (applies while culling is on)
+  void toggle_heatmap();  // H
+  bool heatmap() const { return heatmap_; }
+  CullConfig culling() const;  // the configuration in effect
+  std::string culling_name() const;  // "off" or CullConfig::name()
+
+  // Traces one more sample per pixel (first restarting the accumulation if the view
+  // changed since the last frame).
+  FrameStats render_frame();
+  std::uint32_t samples() const { return accumulator_.samples(); }
+  std::uint64_t restarts() const { return restarts_; }  // accumulations begun after the first
+  std::uint64_t frames() const { return frames_; }
+
+  Image average() const { return accumulator_.average(); }
+  Image display() const;  // the average, or the cost heatmap with H
+
+ private:
+  GpuRenderer& renderer();
+
+  gpu::VulkanContext& ctx_;
+  const Scene& scene_;
+  const WideBvh& bvh_;
+  SessionSettings settings_;
+  std::uint32_t width_, height_;
+  CameraController controller_;
+  int mode_ = 0;  // 0 off, 1 LUT + optimized codebook, 2 LUT + frequency codebook
+  int res_ = 4;
+  bool heatmap_ = false;
+
+  std::map<std::string, CullData> cull_data_;  // by configuration name
+  // The renderers of the latest configurations, most recent first (each holds its
+  // own scene copy and path state on the device, so only two are kept).
+  std::list<std::pair<std::string, std::unique_ptr<GpuRenderer>>> renderers_;
+
+  Accumulator accumulator_;
+  bool started_ = false;
+  Camera view_camera_;  // the view the accumulation is of
+  std::string view_culling_;
+  std::uint64_t restarts_ = 0, frames_ = 0;
+};
+
+}  // namespace subcull::view

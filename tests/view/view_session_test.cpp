@@ -1,0 +1,196 @@
+// view_session_test.cpp: the viewer's progressive rendering on lavapipe with
+// validation: one-sample frames add up to a render of all the samples bit for bit (on
+// the GPU through GpuRenderer and the Accumulator, and on the CPU twin); synthetic
+// mouse events and the C / R / H switches restart the accumulation exactly when the
+// view changes, and culling never changes the picture.
+#include <cstring>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "render/render_test_support.h"
+#include "view/accumulator.h"
+#include "view/view_session.h"
+
+namespace subcull::view {
+namespace {
+
+using test::RenderGpuTest;
+
+const Scene& default_scene() {
+  static const Scene scene = make_default_scene();
+  return scene;
+}
+const WideBvh& default_bvh() {
+  static const WideBvh bvh = build_wide_bvh(default_scene());
+  return bvh;
+}
+
+// A sphere over a ground quad under a sky: small, and with enough boxes to cull.
+const Scene& ball_scene() {
+  static const Scene scene = [] {
+    Scene s;
+    s.source = "ball";
+    Material grey;
+    grey.base_color = glm::vec3(0.6f);
+    s.materials = {grey};
+    test::add_sphere(s, glm::vec3(0.0f, 0.5f, 0.0f), 0.5f, 0, 16, 32);
+    const std::uint32_t a = test::add_vertex(s, {-3, 0, -3}), b = test::add_vertex(s, {3, 0, -3}),
+                        c = test::add_vertex(s, {3, 0, 3}), d = test::add_vertex(s, {-3, 0, 3});
+    test::add_triangle(s, a, c, b, 0);
+    test::add_triangle(s, a, d, c, 0);
+    s.environment = glm::vec3(1.0f);
+    s.camera = test::look_at({0.5f, 1.2f, 2.5f}, {0.0f, 0.4f, 0.0f}, 0.8f);
+    return s;
+  }();
+  return scene;
+}
+const WideBvh& ball_bvh() {
+  static const WideBvh bvh = build_wide_bvh(ball_scene());
+  return bvh;
+}
+
+bool same_costs(const std::vector<float>& a, const std::vector<float>& b) {
+  return a.size() == b.size() && std::memcmp(a.data(), b.data(), a.size() * sizeof(float)) == 0;
+}
+
+RenderSettings settings(std::uint32_t w, std::uint32_t h, std::uint32_t spp) {
+  RenderSettings st;
+  st.width = w;
+  st.height = h;
+  st.spp = spp;
+  st.max_depth = 3;
+  st.seed = 9;
+  return st;
+}
+
+TEST_F(RenderGpuTest, OneSampleFramesAddUpToOneRenderBitForBit) {
+  GpuRenderer renderer(ctx(), default_scene(), default_bvh());
+  const RenderResult whole = renderer.render(settings(40, 24, 3));
+  Accumulator acc;
+  acc.restart(40, 24);
+  std::vector<Image> frames;
+  for (std::uint32_t s = 0; s < 3; ++s) {
+    RenderSettings st = settings(40, 24, 1);
+    st.first_sample = s;
+    const RenderResult r = renderer.render(st);
+    frames.push_back(r.image);
+    acc.add(r);
+  }
+  EXPECT_EQ(acc.samples(), 3u);
+  EXPECT_TRUE(test::bit_identical(acc.average(), whole.image)) << "the accumulation differs from the render";
+  EXPECT_TRUE(same_costs(acc.cost(), whole.cost));
+  // The sample index matters: each frame is another sample.
+  EXPECT_FALSE(test::bit_identical(frames[0], frames[1]));
+  EXPECT_FALSE(test::bit_identical(frames[1], frames[2]));
+  // A frame of another size is refused.
+  EXPECT_THROW(acc.add(renderer.render(settings(8, 8, 1))), RuntimeError);
+  RenderSettings bad = settings(8, 8, 2);
+  bad.first_sample = 0xFFFFFFFFu;
+  EXPECT_THROW(renderer.render(bad), InputError);
+}
+
+TEST(ViewAccumulation, CpuFramesAddUpToOneCpuRender) {
+  RenderSettings st = settings(24, 16, 2);
+  st.threads = 2;
+  const RenderResult whole = render_cpu(ball_scene(), ball_bvh(), st);
+  Accumulator acc;
+  acc.restart(24, 16);
+  for (std::uint32_t s = 0; s < 2; ++s) {
+    RenderSettings one = st;
+    one.spp = 1;
+    one.first_sample = s;
+    acc.add(render_cpu(ball_scene(), ball_bvh(), one));
+  }
+  EXPECT_TRUE(test::bit_identical(acc.average(), whole.image));
+  EXPECT_TRUE(same_costs(acc.cost(), whole.cost));
+}
+
+TEST_F(RenderGpuTest, SessionRestartsWhenTheViewChangesAndOnlyThen) {
+  SessionSettings ss;
+  ss.width = 32;
+  ss.height = 24;
+  ss.max_depth = 3;
+  ss.seed = 9;
+  ss.cull.ray_mask = RayMaskMode::none;
+  ViewSession session(ctx(), ball_scene(), ball_bvh(), ss);
+  const Camera start = session.camera();
+  EXPECT_TRUE(same_camera(start, *ball_scene().camera));
+  EXPECT_EQ(session.culling_name(), "off");
+
+  FrameStats f = session.render_frame();
+  EXPECT_TRUE(f.restarted);
+  EXPECT_EQ(f.samples, 1u);
+  EXPECT_EQ(f.counters.rays > 0, true);
+  f = session.render_frame();
+  EXPECT_FALSE(f.restarted);
+  EXPECT_EQ(f.samples, 2u);
+  {
+    GpuRenderer reference(ctx(), ball_scene(), ball_bvh());
+    RenderSettings st = settings(32, 24, 2);
+    st.camera = start;
+    EXPECT_TRUE(test::bit_identical(session.average(), reference.render(st).image))
+        << "two viewer frames differ from a 2-sample render";
+  }
+
+  // H and R (while culling is off) change nothing that is traced: no restart.
+  session.toggle_heatmap();
+  EXPECT_FALSE(test::bit_identical(session.display(), session.average()));
+  session.toggle_res();
+  EXPECT_EQ(session.culling_name(), "off");
+  f = session.render_frame();
+  EXPECT_FALSE(f.restarted);
+  EXPECT_EQ(f.samples, 3u);
+  session.toggle_heatmap();
+  EXPECT_TRUE(test::bit_identical(session.display(), session.average()));
+  EXPECT_EQ(session.restarts(), 0u);
+
+  // A left drag, as the window's callbacks deliver it: the camera orbits, and the
+  // accumulation starts again.
+  CameraController& cam = session.controller();
+  cam.cursor(10.0, 10.0);
+  cam.button(MouseButton::left, true, false);
+  cam.cursor(30.0, 14.0);
+  cam.button(MouseButton::left, false, false);
+  EXPECT_FALSE(same_camera(session.camera(), start));
+  f = session.render_frame();
+  EXPECT_TRUE(f.restarted);
+  EXPECT_EQ(f.samples, 1u);
+  EXPECT_EQ(session.restarts(), 1u);
+  EXPECT_EQ(f.counters.children_culled, 0u);
+  const Image moved = session.average();
+
+  // C: culling on (R 6, as toggled above): a restart, children culled, and the very
+  // same picture.
+  session.cycle_culling();
+  EXPECT_EQ(session.culling_name(), "R6 exact cb-opt lut");
+  f = session.render_frame();
+  EXPECT_TRUE(f.restarted);
+  EXPECT_EQ(session.restarts(), 2u);
+  EXPECT_GT(f.counters.children_culled, 0u);
+  EXPECT_GT(f.culled_share(), 0.0);
+  EXPECT_TRUE(test::bit_identical(session.average(), moved)) << "culling changed the image";
+  session.toggle_res();  // now R 4: another configuration
+  EXPECT_EQ(session.culling_name(), "R4 exact cb-opt lut");
+  f = session.render_frame();
+  EXPECT_TRUE(f.restarted);
+  session.cycle_culling();
+  EXPECT_EQ(session.culling_name(), "R4 exact cb-freq lut");
+  session.cycle_culling();
+  EXPECT_EQ(session.culling_name(), "off");
+  f = session.render_frame();
+  EXPECT_TRUE(f.restarted);
+  EXPECT_TRUE(test::bit_identical(session.average(), moved));
+  EXPECT_EQ(session.restarts(), 4u);
+
+  // A new window size: a restart at that size.
+  session.resize(20, 10);
+  f = session.render_frame();
+  EXPECT_TRUE(f.restarted);
+  EXPECT_EQ(session.average().width, 20u);
+  EXPECT_EQ(session.average().height, 10u);
+  EXPECT_EQ(session.frames(), 8u);
+}
+
+}  // namespace
+}  // namespace subcull::view
