@@ -16,7 +16,7 @@ constexpr float kClearance = 1.01f;  // strands stay this far out (in head radii
 constexpr float kGroundY = -2.4f;
 constexpr std::uint32_t kStraightStrands = 1500;  // x 15 segments x 2 = 45,000 triangles
 constexpr std::uint32_t kStraightVertices = 16;
-constexpr std::uint32_t kCurlyStrands = 700;      // x 31 segments x 2 = 43,400 triangles
+constexpr std::uint32_t kCurlyStrands = 800;      // x 31 segments x 2 = 49,600 triangles
 constexpr std::uint32_t kCurlyVertices = 32;
 
 glm::vec3 any_perpendicular(glm::vec3 v) {
@@ -41,7 +41,7 @@ glm::vec3 scalp_point(scene_detail::Pcg32& rng) {
 void fall_path(glm::vec3 root, float length, float stiffness, std::uint32_t n, glm::vec3* out) {
   const float step = length / static_cast<float>(n - 1);
   glm::vec3 p = root * kHeadRadius;
-  glm::vec3 dir = root;
+  glm::vec3 dir = glm::normalize(root + glm::vec3(0.0f, -0.6f, 0.0f));  // combed down a little
   for (std::uint32_t i = 0; i < n; ++i) {
     out[i] = p;
     // Gravity bends the direction down, less near the root (the hair's stiffness).
@@ -96,7 +96,7 @@ Strands make_procedural_strands(HairStyle style, std::uint32_t strands, std::uin
       const float angle = phase + 2.0f * kPi * turns * along;
       glm::vec3 q = path[i] + r * (std::cos(angle) * axis + std::sin(angle) * other);
       const float d = glm::length(q);
-      if (d < kClearance * kHeadRadius) q = q / d * (kClearance * kHeadRadius);
+      if (i > 0 && d < kClearance * kHeadRadius) q = q / d * (kClearance * kHeadRadius);
       q.y = std::max(q.y, kGroundY + 0.02f);
       p[i] = q;
     }

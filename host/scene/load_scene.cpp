@@ -8,6 +8,7 @@
 #include <system_error>
 
 #include "scene/hair.h"
+#include "scene/manifest.h"
 #include "scene/scene_internal.h"
 
 namespace subcull {
@@ -160,7 +161,15 @@ Scene load_scene(const std::filesystem::path& path, const LoadOptions& options) 
 
   std::error_code ec;
   const auto status = std::filesystem::status(path, ec);
-  if (ec || !std::filesystem::exists(status)) fail(path, "no such file");
+  if (ec || !std::filesystem::exists(status)) {
+    // Not a file: perhaps a scene of the project's manifest ("ponytail-7m").
+    const std::filesystem::path manifest_path = default_manifest_path();
+    if (!path.has_parent_path() && path.has_filename() && std::filesystem::is_regular_file(manifest_path, ec)) {
+      const Manifest manifest = load_manifest(manifest_path);
+      if (const ManifestEntry* entry = manifest.find(path.string())) return load_manifest_scene(*entry, options);
+    }
+    fail(path, "no such file");
+  }
   if (!std::filesystem::is_regular_file(status)) fail(path, "not a regular file");
 
   const std::string ext = lowercase(path.extension().string());

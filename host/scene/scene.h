@@ -58,7 +58,8 @@ struct LoadOptions {
 };
 
 // Loads .gltf, .glb, .obj or .tfx (TressFX strands as ribbons, see scene/hair.h) by
-// extension, or a built-in scene by name (is_builtin_scene()).
+// extension, a built-in scene by name (is_builtin_scene()), or, when no such file
+// exists, the scene of that name in the project's scenes/manifest.json (scene/manifest.h).
 // Throws InputError with one line "FILE: problem" on anything fatal: a missing or
 // malformed file, indices out of range, an unsupported required extension, a scene
 // with no valid triangle. Degenerate or non-finite triangles and missing textures
