@@ -54,8 +54,9 @@ vec3 box_normalized(vec3 origin, vec3 dir, vec3 lo, vec3 inv_extent, float t) {
   return r;
 }
 
-// False when the child's codebook mask and the ray's LUT row share no voxel.
-bool keep_child(SlabRay slab, vec3 dir, BvhChild child, float t_entry, WordBuf codebook,
+// False when the child's codebook mask and the ray's LUT row share no voxel. t_near and
+// t_far: the child's slab distances (slab_distances()).
+bool keep_child(SlabRay slab, vec3 dir, BvhChild child, vec3 t_near, vec3 t_far, float t_entry, WordBuf codebook,
                 WordBuf lut) {
   const uint code = child.meta & SC_META_CODE_MASK;
   if (code == SC_CODE_ALL_SET) return true;  // nothing to cull: skip the lookup
@@ -67,16 +68,12 @@ bool keep_child(SlabRay slab, vec3 dir, BvhChild child, float t_entry, WordBuf c
   precise float box_exit = SC_INF;
   int entry_axis = 0, exit_axis = 0;
   for (int a = 0; a < 3; ++a) {
-    const float near_plane = slab.near_is_hi[a] ? hi[a] : lo[a];
-    const float far_plane = slab.near_is_hi[a] ? lo[a] : hi[a];
-    precise float tn = (near_plane - slab.origin[a]) * slab.inv_dir[a];
-    precise float tf = (far_plane - slab.origin[a]) * slab.inv_dir[a];
-    if (tn > box_entry) {
-      box_entry = tn;
+    if (t_near[a] > box_entry) {
+      box_entry = t_near[a];
       entry_axis = a;
     }
-    if (tf < box_exit) {
-      box_exit = tf;
+    if (t_far[a] < box_exit) {
+      box_exit = t_far[a];
       exit_axis = a;
     }
   }
@@ -102,8 +99,16 @@ bool keep_child(SlabRay slab, vec3 dir, BvhChild child, float t_entry, WordBuf c
     const uint pattern = (context * SC_CODEBOOK_SIZE + code) * MASK_WORDS;
     const uint row_base = row * MASK_WORDS;
     uint shared_bits = 0u;
+#if SC_FAST
+    Word64Buf lut64 = Word64Buf(lut), codebook64 = Word64Buf(codebook);
+    for (uint w = 0u; w < MASK_WORDS / 2u; ++w) {
+      const uvec2 m = unpackUint2x32(lut64.v[row_base / 2u + w] & codebook64.v[pattern / 2u + w]);
+      shared_bits |= m.x | m.y;
+    }
+#else
     for (uint w = 0u; w < MASK_WORDS; ++w)
       shared_bits |= lut.v[row_base + w] & codebook.v[pattern + w];
+#endif
     return shared_bits != 0u;
   }
   return true;

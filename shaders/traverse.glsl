@@ -1,9 +1,12 @@
 // traverse.glsl: the wide-BVH traversal (closest hit / any hit, optional subspace
 // culling), shared by every kernel that traces rays: trace.comp (ray batches) and
-// wf_trace.comp (the wavefront renderer's extend and connect stages). The exact mirror
-// of the C++ reference traversal (host/trace/traversal.h): the same slab test, child
-// order, stack discipline, triangle test and counters, so hits and counters agree bit
-// for bit.
+// wf_trace.comp (the wavefront renderer's extend and connect stages). The twin of the
+// C++ reference traversal (host/trace/traversal.h): the same slab test, the same nodes
+// visited in the same order, the same triangle test and counters, so hits and counters
+// agree bit for bit. Its shape is for SIMD-on-CPU drivers like lavapipe (where every
+// lane's memory access is a scalar load): children tested in straight-line slots and
+// sorted in registers, the nearest child visited without a stack round trip, and
+// children, triangles, masks and stack entries read as 64-bit words.
 //
 // Needs, before inclusion: #version 460, GL_GOOGLE_include_directive,
 // GL_EXT_buffer_reference(_uvec2), GL_KHR_shader_subgroup_basic and _arithmetic, and
@@ -12,7 +15,7 @@
 //
 // Declares the specialization constants of subcull_layout.h (SC_SPEC_*): culling mode
 // (with SC_CULL_NONE the mask code is dead after specialization and the driver drops
-// it), R, F, stack size, any hit, tolerance, subgroup reduction.
+// it), R, F, stack size, any hit, tolerance, subgroup reduction, the BVH's width.
 #ifndef SUBCULL_TRAVERSE_GLSL
 #define SUBCULL_TRAVERSE_GLSL
 
@@ -23,7 +26,12 @@ layout(constant_id = 3) const uint STACK_SIZE = 64u;   // SC_SPEC_STACK_SIZE
 layout(constant_id = 4) const bool ANY_HIT = false;    // SC_SPEC_ANY_HIT
 layout(constant_id = 5) const float CULL_TOLERANCE = 0.03125;  // SC_SPEC_TOLERANCE
 layout(constant_id = 6) const bool SUBGROUP_REDUCE = true;     // SC_SPEC_SUBGROUP
-const uint MASK_WORDS = (RES * RES * RES + 31u) / 32u;
+layout(constant_id = 7) const uint NODE_WIDTH = 4u;            // SC_SPEC_WIDTH
+// 32-bit words per mask in the codebook and LUT rows: R^3 bits rounded up to 64-bit
+// words (device_bvh.cpp packs them so), so the fast variant reads them 64 bits at a time.
+const uint MASK_WORDS = (RES * RES * RES + 63u) / 64u * 2u;
+// Slots of the child sort: the node width rounded up to a sorting network's size.
+const uint SORT_WIDTH = NODE_WIDTH <= 2u ? 2u : (NODE_WIDTH <= 4u ? 4u : 8u);
 
 #define SC_INF uintBitsToFloat(0x7F800000u)
 // kSlabFarScale = 1 + 3 * 2^-23 (traversal.h), as bits.
@@ -33,6 +41,8 @@ layout(buffer_reference, std430, buffer_reference_align = 16) readonly buffer Ch
 layout(buffer_reference, std430, buffer_reference_align = 16) readonly buffer TriangleBuf { Triangle v[]; };
 layout(buffer_reference, std430, buffer_reference_align = 4) readonly buffer WordBuf { uint v[]; };
 #if SC_FAST
+// The same buffers read as 64-bit words (children, triangles, codebook, LUT).
+layout(buffer_reference, std430, buffer_reference_align = 8) readonly buffer Word64Buf { uint64_t v[]; };
 layout(buffer_reference, std430, buffer_reference_align = 8) buffer CounterBuf { uint64_t v[]; };
 #else
 layout(buffer_reference, std430, buffer_reference_align = 8) buffer CounterBuf { uint v[]; };
@@ -59,23 +69,39 @@ SlabRay make_slab_ray(Ray ray) {
   return r;
 }
 
-// intersect_box() of traversal.h; comparisons are false for NaN, so a NaN slab leaves
-// the interval unchanged.
-bool intersect_box(SlabRay r, vec3 lo, vec3 hi, float tmin, float tmax, out float t_entry,
-                   out float t_exit) {
-  precise float t0 = tmin;
-  precise float t1 = tmax;
+// The entry and exit distances of the three slabs, t_far before kSlabFarScale (the
+// culling lookup needs it unscaled, as RayCuller computes it).
+void slab_distances(SlabRay r, vec3 lo, vec3 hi, out vec3 t_near, out vec3 t_far) {
   for (int a = 0; a < 3; ++a) {
     const float near_plane = r.near_is_hi[a] ? hi[a] : lo[a];
     const float far_plane = r.near_is_hi[a] ? lo[a] : hi[a];
-    precise float t_near = (near_plane - r.origin[a]) * r.inv_dir[a];
-    precise float t_far = (far_plane - r.origin[a]) * r.inv_dir[a] * SC_SLAB_FAR_SCALE;
-    t0 = t_near > t0 ? t_near : t0;
-    t1 = t_far < t1 ? t_far : t1;
+    precise float tn = (near_plane - r.origin[a]) * r.inv_dir[a];
+    precise float tf = (far_plane - r.origin[a]) * r.inv_dir[a];
+    t_near[a] = tn;
+    t_far[a] = tf;
+  }
+}
+
+// intersect_box() of traversal.h from the slab distances; comparisons are false for
+// NaN, so a NaN slab leaves the interval unchanged.
+bool intersect_slabs(vec3 t_near, vec3 t_far, float tmin, float tmax, out float t_entry, out float t_exit) {
+  precise float t0 = tmin;
+  precise float t1 = tmax;
+  for (int a = 0; a < 3; ++a) {
+    precise float tf = t_far[a] * SC_SLAB_FAR_SCALE;
+    t0 = t_near[a] > t0 ? t_near[a] : t0;
+    t1 = tf < t1 ? tf : t1;
   }
   t_entry = t0;
   t_exit = t1;
   return t0 <= t1;
+}
+
+bool intersect_box(SlabRay r, vec3 lo, vec3 hi, float tmin, float tmax, out float t_entry,
+                   out float t_exit) {
+  vec3 t_near, t_far;
+  slab_distances(r, lo, hi, t_near, t_far);
+  return intersect_slabs(t_near, t_far, tmin, tmax, t_entry, t_exit);
 }
 
 #include "triangle_test.glsl"
@@ -118,8 +144,87 @@ TraversalCounts no_traversal() {
   return c;
 }
 
+// Loads on lavapipe: every 32- or 64-bit component a lane reads is one scalar load in a
+// per-lane loop, so the fast variant reads children, triangles and stack entries as
+// 64-bit words (half the loads of 32-bit ones).
+#if SC_FAST
+
+void load_child(ChildBuf children, uint index, out vec3 lo, out vec3 hi, out uint ref, out uint meta) {
+  Word64Buf w = Word64Buf(children);
+  const uvec2 a = unpackUint2x32(w.v[4u * index]);
+  const uvec2 b = unpackUint2x32(w.v[4u * index + 1u]);
+  const uvec2 c = unpackUint2x32(w.v[4u * index + 2u]);
+  const uvec2 d = unpackUint2x32(w.v[4u * index + 3u]);
+  lo = uintBitsToFloat(uvec3(a, b.x));
+  ref = b.y;
+  hi = uintBitsToFloat(uvec3(c, d.x));
+  meta = d.y;
+}
+
+void load_triangle(TriangleBuf triangles, uint index, out vec3 v0, out vec3 v1, out vec3 v2, out uint prim) {
+  Word64Buf w = Word64Buf(triangles);
+  const uvec2 a = unpackUint2x32(w.v[6u * index]);
+  const uvec2 b = unpackUint2x32(w.v[6u * index + 1u]);
+  const uvec2 c = unpackUint2x32(w.v[6u * index + 2u]);
+  const uvec2 d = unpackUint2x32(w.v[6u * index + 3u]);
+  const uvec2 e = unpackUint2x32(w.v[6u * index + 4u]);
+  const uint f = unpackUint2x32(w.v[6u * index + 5u]).x;
+  v0 = uintBitsToFloat(uvec3(a, b.x));
+  prim = b.y;
+  v1 = uintBitsToFloat(uvec3(c, d.x));
+  v2 = uintBitsToFloat(uvec3(e, f));
+}
+#define SC_STACK_ENTRY uint64_t
+#define SC_STACK_PACK(ref, t) packUint2x32(uvec2(ref, floatBitsToUint(t)))
+#define SC_STACK_REF(e) unpackUint2x32(e).x
+#define SC_STACK_T(e) uintBitsToFloat(unpackUint2x32(e).y)
+#else
+void load_child(ChildBuf children, uint index, out vec3 lo, out vec3 hi, out uint ref, out uint meta) {
+  const BvhChild child = children.v[index];
+  lo = child.lo;
+  hi = child.hi;
+  ref = child.ref;
+  meta = child.meta;
+}
+
+void load_triangle(TriangleBuf triangles, uint index, out vec3 v0, out vec3 v1, out vec3 v2, out uint prim) {
+  const Triangle tri = triangles.v[index];
+  v0 = tri.v0;
+  v1 = tri.v1;
+  v2 = tri.v2;
+  prim = tri.prim;
+}
+#define SC_STACK_ENTRY uvec2
+#define SC_STACK_PACK(ref, t) uvec2(ref, floatBitsToUint(t))
+#define SC_STACK_REF(e) (e).x
+#define SC_STACK_T(e) uintBitsToFloat((e).y)
+#endif
+
+// One slot of a node's child sort: the child's entry t, its sort key (the child's index
+// if it was kept, SC_MAX_WIDTH + index if not: absent, missed or culled slots keep
+// t = +inf and sort after every kept child) and its ref. The slots are separate
+// variables (every index below is a literal), so the driver keeps them in registers.
+void sort_slots(inout float ta, inout uint ka, inout uint ra, inout float tb, inout uint kb, inout uint rb) {
+  if (tb < ta || (tb == ta && kb < ka)) {
+    const float t = ta;
+    ta = tb;
+    tb = t;
+    const uint k = ka;
+    ka = kb;
+    kb = k;
+    const uint r = ra;
+    ra = rb;
+    rb = r;
+  }
+}
+#define SC_SORT(a, b) sort_slots(slot_t[a], slot_k[a], slot_r[a], slot_t[b], slot_k[b], slot_r[b])
+
 // Closest hit, or with ANY_HIT the first hit found (t, prim, u, v of that triangle;
 // prim == SC_NO_HIT and t = +inf on a miss). Hit.prim is the scene triangle index.
+//
+// The same visits as the C++ traversal (traversal.h): children by entry distance, ties
+// in child order (the sort's keys make the order total, so a sorting network gives
+// the stable sort's result), the nearest visited next, the others pushed farthest first.
 Hit traverse_bvh(Ray ray, uint root, ChildBuf children, TriangleBuf triangles, WordBuf codebook, WordBuf lut,
                  inout TraversalCounts c) {
   Hit hit;
@@ -131,33 +236,44 @@ Hit traverse_bvh(Ray ray, uint root, ChildBuf children, TriangleBuf triangles, W
   const WatertightRay wray = make_watertight_ray(ray.origin, ray.dir);
   float tmax = ray.tmax;
 
-  uint stack_ref[STACK_SIZE];
-  float stack_t[STACK_SIZE];
+  SC_STACK_ENTRY stack[STACK_SIZE];
   uint size = 0u;
-  stack_ref[size] = root;
-  stack_t[size] = ray.tmin;
-  ++size;
+  // The next node, when it comes straight from its parent (the nearest kept child)
+  // rather than from the stack: its entry t passed the box test against the current
+  // tmax, so the stack's "closer hit since the push" check could not reject it.
+  uint next_ref = root;
+  bool has_next = true;
   bool done = false;
-  while (size > 0u && !done) {
-    --size;
-    const uint ref = stack_ref[size];
-    if (stack_t[size] > tmax) continue;  // a closer hit was found since the push
+  uint nodes = 0u, box_tests = 0u, box_hits = 0u, culled = 0u, tri_tests = 0u, tri_hits = 0u;
+  while ((has_next || size > 0u) && !done) {
+    uint ref = next_ref;
+    if (has_next) {
+      has_next = false;
+    } else {
+      --size;
+      const SC_STACK_ENTRY e = stack[size];
+      ref = SC_STACK_REF(e);
+      if (SC_STACK_T(e) > tmax) continue;  // a closer hit was found since the push
+    }
 
     if (is_leaf(ref)) {
       const uint first = leaf_first(ref);
       const uint end = first + leaf_count(ref);
+      tri_tests += end - first;
       for (uint i = first; i < end; ++i) {
-        const Triangle tri = triangles.v[i];
-        ++c.tri_tests;
+        vec3 v0, v1, v2;
+        uint prim;
+        load_triangle(triangles, i, v0, v1, v2, prim);
         float t, u, v;
-        if (!intersect_triangle(wray, tri.v0, tri.v1, tri.v2, ray.tmin, tmax, t, u, v)) continue;
-        ++c.tri_hits;
+        if (!intersect_triangle(wray, v0, v1, v2, ray.tmin, tmax, t, u, v)) continue;
+        ++tri_hits;
         tmax = t;
         hit.t = t;
-        hit.prim = tri.prim;
+        hit.prim = prim;
         hit.u = u;
         hit.v = v;
         if (ANY_HIT) {
+          tri_tests -= end - 1u - i;  // the leaf's later triangles are not tested
           done = true;
           break;
         }
@@ -165,47 +281,81 @@ Hit traverse_bvh(Ray ray, uint root, ChildBuf children, TriangleBuf triangles, W
       continue;
     }
 
-    ++c.nodes;
+    ++nodes;
     const uint first = inner_first(ref);
     const uint count = inner_count(ref);
-    uint kept_ref[SC_MAX_WIDTH];
-    float kept_t[SC_MAX_WIDTH];
-    uint kept_count = 0u;
-    for (uint i = 0u; i < count; ++i) {
-      const BvhChild child = children.v[first + i];
-      ++c.box_tests;
-      float t_entry, t_exit;
-      if (!intersect_box(slab, child.lo, child.hi, ray.tmin, tmax, t_entry, t_exit)) continue;
-      ++c.box_hits;
-      if (CULL_MODE == SC_CULL_LUT) {
-        if (!keep_child(slab, ray.dir, child, t_entry, codebook, lut)) {
-          ++c.culled;
-          continue;
-        }
-      }
-      // Stable insertion by entry distance.
-      uint j = kept_count++;
-      for (; j > 0u && kept_t[j - 1u] > t_entry; --j) {
-        kept_ref[j] = kept_ref[j - 1u];
-        kept_t[j] = kept_t[j - 1u];
-      }
-      kept_ref[j] = child.ref;
-      kept_t[j] = t_entry;
+    box_tests += count;
+    float slot_t[SC_MAX_WIDTH];
+    uint slot_k[SC_MAX_WIDTH];
+    uint slot_r[SC_MAX_WIDTH];
+    uint kept = 0u;
+#define SC_TEST_CHILD(s)                                                                    \
+    if (s < SORT_WIDTH) {                                                                   \
+      slot_t[s] = SC_INF;                                                                   \
+      slot_k[s] = SC_MAX_WIDTH + s;                                                         \
+      slot_r[s] = 0u;                                                                       \
+      if (s < count) {                                                                      \
+        BvhChild child;                                                                     \
+        load_child(children, first + s, child.lo, child.hi, child.ref, child.meta);         \
+        vec3 t_near, t_far;                                                                 \
+        slab_distances(slab, child.lo, child.hi, t_near, t_far);                            \
+        float t_entry, t_exit;                                                              \
+        if (intersect_slabs(t_near, t_far, ray.tmin, tmax, t_entry, t_exit)) {              \
+          ++box_hits;                                                                       \
+          if (CULL_MODE != SC_CULL_LUT ||                                                   \
+              keep_child(slab, ray.dir, child, t_near, t_far, t_entry, codebook, lut)) {    \
+            slot_t[s] = t_entry;                                                            \
+            slot_k[s] = s;                                                                  \
+            slot_r[s] = child.ref;                                                          \
+            ++kept;                                                                         \
+          } else {                                                                          \
+            ++culled;                                                                       \
+          }                                                                                 \
+        }                                                                                   \
+      }                                                                                     \
     }
-    // Farthest first, so the nearest is popped next. BvhStats::max_stack bounds the
-    // depth; the check only guards memory should a tree break that bound.
-    if (size + kept_count > STACK_SIZE) {
+    SC_TEST_CHILD(0u) SC_TEST_CHILD(1u) SC_TEST_CHILD(2u) SC_TEST_CHILD(3u)
+    SC_TEST_CHILD(4u) SC_TEST_CHILD(5u) SC_TEST_CHILD(6u) SC_TEST_CHILD(7u)
+#undef SC_TEST_CHILD
+    if (kept == 0u) continue;
+    if (SORT_WIDTH == 2u) {
+      SC_SORT(0, 1);
+    } else if (SORT_WIDTH == 4u) {
+      SC_SORT(0, 1); SC_SORT(2, 3); SC_SORT(0, 2); SC_SORT(1, 3); SC_SORT(1, 2);
+    } else {
+      // Batcher's odd-even merge sort of 8.
+      SC_SORT(0, 1); SC_SORT(2, 3); SC_SORT(4, 5); SC_SORT(6, 7);
+      SC_SORT(0, 2); SC_SORT(1, 3); SC_SORT(4, 6); SC_SORT(5, 7);
+      SC_SORT(1, 2); SC_SORT(5, 6);
+      SC_SORT(0, 4); SC_SORT(1, 5); SC_SORT(2, 6); SC_SORT(3, 7);
+      SC_SORT(2, 4); SC_SORT(3, 5);
+      SC_SORT(1, 2); SC_SORT(3, 4); SC_SORT(5, 6);
+    }
+    // BvhStats::max_stack bounds the depth; the check only guards memory should a
+    // tree break that bound.
+    if (size + kept - 1u > STACK_SIZE) {
       c.overflow = true;
       break;
     }
-    for (uint j = kept_count; j-- > 0u;) {
-      stack_ref[size] = kept_ref[j];
-      stack_t[size] = kept_t[j];
-      ++size;
+#define SC_PUSH(s)                                                   \
+    if (s < SORT_WIDTH && s < kept) {                                \
+      stack[size] = SC_STACK_PACK(slot_r[s], slot_t[s]);             \
+      ++size;                                                        \
     }
+    SC_PUSH(7u) SC_PUSH(6u) SC_PUSH(5u) SC_PUSH(4u) SC_PUSH(3u) SC_PUSH(2u) SC_PUSH(1u)
+#undef SC_PUSH
+    next_ref = slot_r[0];
+    has_next = true;
   }
+  c.nodes += nodes;
+  c.box_tests += box_tests;
+  c.box_hits += box_hits;
+  c.culled += culled;
+  c.tri_tests += tri_tests;
+  c.tri_hits += tri_hits;
   return hit;
 }
+
 
 // Adds one ray's counts (or nothing, for an invocation without a ray) to the counters
 // of `ray_kind`, reduced over the subgroup. Every invocation must call it.

@@ -19,7 +19,9 @@ static_assert(kCodebookSize == SC_CODEBOOK_SIZE && kAllSetIndex == SC_CODE_ALL_S
 static_assert(kMaskContexts - 1 <= SC_META_CONTEXT_MASK, "mask contexts must fit meta bits 8..15");
 
 // Words of one packed mask row (ceil(R^3 / 32)).
-std::uint32_t mask_words(std::uint32_t res) { return (res * res * res + 31u) / 32u; }
+// 32-bit words per packed mask: R^3 bits in whole 64-bit words (MASK_WORDS of
+// traverse.glsl), so the kernels can read rows 64 bits at a time.
+std::uint32_t mask_words(std::uint32_t res) { return (res * res * res + 63u) / 64u * 2u; }
 
 void pack_mask(const VoxelMask& mask, std::uint32_t words, std::vector<std::uint32_t>& out) {
   for (std::uint32_t k = 0; k < words; ++k)
@@ -63,6 +65,7 @@ DeviceBvh::DeviceBvh(VulkanContext& ctx, const WideBvh& bvh, const CullData* cul
   root_ = bvh.root;
   center_ = bvh.bounds.center();
   stack_size_ = stack_entries(bvh);
+  width_ = bvh.width;
 
   // Culling data.
   std::vector<BvhChild> children = bvh.children;
@@ -120,7 +123,8 @@ SpecConstants DeviceBvh::constants(bool any_hit, bool subgroup_reduce) const {
       .set(SC_SPEC_STACK_SIZE, stack_size_)
       .set(SC_SPEC_ANY_HIT, any_hit)
       .set(SC_SPEC_TOLERANCE, tolerance_)
-      .set(SC_SPEC_SUBGROUP, subgroup_reduce);
+      .set(SC_SPEC_SUBGROUP, subgroup_reduce)
+      .set(SC_SPEC_WIDTH, width_);
   return sc;
 }
 

@@ -58,6 +58,7 @@ class DeviceBvh {
   std::uint32_t root_ = 0;
   glm::vec3 center_{0.0f};
   Buffer children_, triangles_, codebook_, lut_;
+  std::uint32_t width_ = 4;  // children per node at most (SC_SPEC_WIDTH)
 };
 
 // The tolerance as a float f with (double(e) < tolerance) == (e < f) for every float e.

@@ -106,6 +106,7 @@ SC_CONST uint SC_SPEC_STACK_SIZE = 3u;  // uint: traversal stack entries
 SC_CONST uint SC_SPEC_ANY_HIT = 4u;     // bool
 SC_CONST uint SC_SPEC_TOLERANCE = 5u;   // float: mask tolerance (voxels), rounded up
 SC_CONST uint SC_SPEC_SUBGROUP = 6u;    // bool: subgroup reduction of the counters
+SC_CONST uint SC_SPEC_WIDTH = 7u;       // uint: children per node at most (the BVH's width)
 // TraceParams.flags
 SC_CONST uint SC_TRACE_WRITE_COST = 1u;
 // The counter buffer: SC_RAY_KIND_COUNT * SC_COUNTER_COUNT 64-bit counters, then one

@@ -119,6 +119,37 @@ TEST_P(GpuTraceCulling, DefaultSceneMatchesCpu) {
 INSTANTIATE_TEST_SUITE_P(Res, GpuTraceCulling, ::testing::Values(4, 6),
                          [](const ::testing::TestParamInfo<int>& p) { return "R" + std::to_string(p.param); });
 
+// The kernel sorts a node's children with a sorting network sized by the BVH's width
+// (a specialization constant): widths 2 and 8 visit nodes in the CPU's order too, with
+// culling off and on.
+TEST_F(GpuTrace, Width2And8MatchCpu) {
+  for (const std::uint32_t width : {2u, 8u}) {
+    TestScene ts;
+    ProceduralOptions small;
+    small.strands = 600;
+    ts.scene = make_default_scene(small);
+    BvhBuildOptions options;
+    options.width = width;
+    ts.bvh = build_wide_bvh(ts.scene, options);
+    ASSERT_EQ(ts.bvh.width, width);
+    const std::vector<gpu::Ray> rays = test::random_rays(ts, 5000, 51);
+    for (const CullData* cull : {static_cast<const CullData*>(nullptr), &ts.cull(4)}) {
+      const std::string what = "width " + std::to_string(width) + (cull ? "/R4" : "/none");
+      gpu::GpuTracer tracer(ctx(), ts.bvh, cull);
+      const CpuResult cpu = cpu_trace(ts.bvh, cull, rays);
+      TraceCounters counters;
+      const std::vector<gpu::Hit> hits = gpu_trace(tracer, rays, counters);
+      expect_hits_match(what, cpu.hits, hits, rays, on_lavapipe());
+      EXPECT_EQ(counters, cpu.counters) << what;
+      const CpuResult cpu_any = cpu_trace(ts.bvh, cull, rays, true);
+      TraceCounters any_counters;
+      const std::vector<gpu::Hit> any_hits = gpu_trace(tracer, rays, any_counters, true);
+      expect_occlusion_match(what + "/any", cpu_any.hits, any_hits);
+      EXPECT_EQ(any_counters, cpu_any.counters) << what;
+    }
+  }
+}
+
 // The kernel for devices without doubles, 64-bit atomics and subgroup arithmetic:
 // the same counters (32-bit pair atomics, one per invocation), the same triangles.
 // Its float edge fallback (exact products by Dekker's method) decides the sign of an

@@ -2,8 +2,11 @@
 // off and by LUT (R = 4, 6), with the counters (a benchmark: it prints, it does not
 // assert; the tests check correctness).
 //
-//   subcull_gpu_bench [SCENE|default] [RAYS] [REPEATS]
+//   subcull_gpu_bench [SCENE|default] [RAYS] [REPEATS] [gpu]
 //
+// With "gpu" the CPU columns are skipped (the CPU counters are still computed once, to
+// check the GPU's). The configurations run interleaved within each repeat, so their
+// ratios come from the same stretch of machine time.
 // Rays: half camera-like (one eye outside the bounds to random points inside), half
 // incoherent (tests/gpu/gpu_rays.h random_rays). CPU: the reference traversal on one
 // thread and on all threads. GPU: after warm-up (lavapipe compiles at the first
@@ -13,6 +16,8 @@
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
+#include <memory>
+#include <sys/resource.h>
 #include <string>
 #include <vector>
 
@@ -28,6 +33,15 @@ namespace {
 
 double now() {
   return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
+}
+
+// User + system CPU time of the whole process: lavapipe runs the kernels on CPU threads,
+// so around a dispatch this is the kernel's CPU time, steadier than its wall time on a
+// shared machine.
+double process_cpu_seconds() {
+  rusage u{};
+  getrusage(RUSAGE_SELF, &u);
+  return double(u.ru_utime.tv_sec + u.ru_stime.tv_sec) + 1e-6 * double(u.ru_utime.tv_usec + u.ru_stime.tv_usec);
 }
 
 double median(std::vector<double> v) {
@@ -71,34 +85,55 @@ int main(int argc, char** argv) {
     std::printf("device %s; CPU threads %u; medians of %d runs\n\n", ctx.describe().c_str(), resolve_threads(0),
                 repeats);
     std::printf("| config | CPU 1T Mrays/s | CPU %uT Mrays/s | GPU kernel Mrays/s | GPU wall Mrays/s | intersections | "
-                "rel. intersections |\n|---|---|---|---|---|---|---|\n",
+                "rel. intersections | rel. kernel time | GPU M box tests/s | kernel CPU s | rel. kernel CPU |\n|---|---|---|---|---|---|---|---|---|---|---|\n",
                 resolve_threads(0));
 
-    std::uint64_t baseline_intersections = 0;
-    for (int res : {0, 4, 6}) {
-      const CullData* cull = res ? &ts.cull(res) : nullptr;
-      const std::string name = cull ? cull->config.name() : "baseline (none)";
-      gpu::GpuTracer tracer(ctx, ts.bvh, cull);
-      tracer.warm_up();
-      std::vector<double> cpu1, cpun, kernel, wall;
+    const bool gpu_only = argc > 4 && std::string(argv[4]) == "gpu";
+    struct Config {
+      const CullData* cull;
+      std::string name;
+      std::unique_ptr<gpu::GpuTracer> tracer;
+      std::vector<double> cpu1, cpun, kernel, wall, kernel_cpu;
       TraceCounters cpu_counters, gpu_counters;
-      std::vector<gpu::Hit> hits(rays.size());
-      for (int r = 0; r < repeats; ++r) {
-        cpu1.push_back(cpu_seconds(ts.bvh, cull, rays, 1, cpu_counters));
-        cpun.push_back(cpu_seconds(ts.bvh, cull, rays, 0, cpu_counters));
-        gpu_counters = {};
-        const double start = now();
-        tracer.trace(rays, hits, gpu_counters);
-        wall.push_back(now() - start);
-        kernel.push_back(tracer.last_gpu_seconds());
+    };
+    std::vector<Config> configs;
+    for (int res : {0, 4, 6}) {
+      Config c;
+      c.cull = res ? &ts.cull(res) : nullptr;
+      c.name = c.cull ? c.cull->config.name() : "baseline (none)";
+      c.tracer = std::make_unique<gpu::GpuTracer>(ctx, ts.bvh, c.cull);
+      c.tracer->warm_up();
+      if (gpu_only) cpu_seconds(ts.bvh, c.cull, rays, 0, c.cpu_counters);
+      configs.push_back(std::move(c));
+    }
+    std::vector<gpu::Hit> hits(rays.size());
+    for (int r = 0; r < repeats; ++r) {
+      for (Config& c : configs) {
+        if (!gpu_only) {
+          c.cpu1.push_back(cpu_seconds(ts.bvh, c.cull, rays, 1, c.cpu_counters));
+          c.cpun.push_back(cpu_seconds(ts.bvh, c.cull, rays, 0, c.cpu_counters));
+        }
+        c.gpu_counters = {};
+        const double start = now(), start_cpu = process_cpu_seconds();
+        c.tracer->trace(rays, hits, c.gpu_counters);
+        c.wall.push_back(now() - start);
+        c.kernel_cpu.push_back(process_cpu_seconds() - start_cpu);
+        c.kernel.push_back(c.tracer->last_gpu_seconds());
       }
-      if (!(gpu_counters == cpu_counters)) std::printf("WARNING: GPU and CPU counters differ for %s\n", name.c_str());
-      if (!cull) baseline_intersections = gpu_counters.intersections();
-      const double m = double(rays.size()) * 1e-6;
-      std::printf("| %s | %.3f | %.3f | %.3f | %.3f | %llu | %.3f |\n", name.c_str(), m / median(cpu1),
-                  m / median(cpun), m / median(kernel), m / median(wall),
-                  static_cast<unsigned long long>(gpu_counters.intersections()),
-                  double(gpu_counters.intersections()) / double(baseline_intersections));
+    }
+    const std::uint64_t baseline_intersections = configs[0].gpu_counters.intersections();
+    const double baseline_kernel = median(configs[0].kernel);
+    const double baseline_cpu = median(configs[0].kernel_cpu);
+    const double m = double(rays.size()) * 1e-6;
+    for (const Config& c : configs) {
+      if (!(c.gpu_counters == c.cpu_counters)) std::printf("WARNING: GPU and CPU counters differ for %s\n", c.name.c_str());
+      const double cpu1 = gpu_only ? 0.0 : m / median(c.cpu1), cpun = gpu_only ? 0.0 : m / median(c.cpun);
+      std::printf("| %s | %.3f | %.3f | %.3f | %.3f | %llu | %.3f | %.3f | %.1f | %.3f | %.3f |\n", c.name.c_str(), cpu1, cpun,
+                  m / median(c.kernel), m / median(c.wall),
+                  static_cast<unsigned long long>(c.gpu_counters.intersections()),
+                  double(c.gpu_counters.intersections()) / double(baseline_intersections),
+                  median(c.kernel) / baseline_kernel, double(c.gpu_counters.box_tests) * 1e-6 / median(c.kernel),
+                  median(c.kernel_cpu), median(c.kernel_cpu) / baseline_cpu);
     }
     return 0;
   } catch (const InputError& e) {
