@@ -20,6 +20,10 @@ foreach(stage IN ITEMS scene bvh trace cull gpu io render stats view bench app)
                        PROPERTIES TIMEOUT 900)
 endforeach()
 
+# The viewer's input test sends X11 events to its window.
+find_package(X11 REQUIRED)
+target_link_libraries(subcull_tests_view PRIVATE X11::X11)
+
 # GPU vs CPU throughput benchmark (prints a table; not a test).
 add_executable(subcull_gpu_bench gpu/bench/gpu_trace_bench.cpp)
 target_compile_options(subcull_gpu_bench PRIVATE ${SUBCULL_WARNINGS})

@@ -8,7 +8,7 @@ packages=(
   libglm-dev libtinygltf-dev libtinyobjloader-dev nlohmann-json3-dev libstb-dev
   libopenexr-dev libgtest-dev
   mesa-vulkan-drivers libvulkan-dev vulkan-tools vulkan-validationlayers
-  glslang-tools glslang-dev glslc spirv-tools libglfw3-dev xvfb xauth
+  glslang-tools glslang-dev glslc spirv-tools libglfw3-dev libx11-dev xvfb xauth
   libembree-dev python3-matplotlib
 )
 

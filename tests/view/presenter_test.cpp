@@ -42,24 +42,31 @@ class PresenterTest : public ::testing::Test {
     glfwWindowHint(GLFW_CLIENT_API, GLFW_NO_API);
     window_ = glfwCreateWindow(64, 48, "presenter test", nullptr, nullptr);
     ASSERT_NE(window_, nullptr);
+    try {
+      ctx_ = make_context({}, -1);
+    } catch (const RuntimeError& e) {
+      if (std::string(e.what()).find("no Vulkan device/driver") != std::string::npos) GTEST_SKIP() << e.what();
+      throw;
+    }
+  }
+  // A validated context on the window's surface, with the swapchain extension and
+  // `extra` device extensions.
+  std::unique_ptr<gpu::VulkanContext> make_context(const std::vector<std::string>& extra, int device_index) {
     gpu::ContextOptions o;
     o.validation = true;
+    o.device_index = device_index;
     std::uint32_t count = 0;
     const char** names = glfwGetRequiredInstanceExtensions(&count);
     for (std::uint32_t i = 0; i < count; ++i) o.instance_extensions.push_back(names[i]);
     o.device_extensions.push_back(VK_KHR_SWAPCHAIN_EXTENSION_NAME);
+    o.device_extensions.insert(o.device_extensions.end(), extra.begin(), extra.end());
     GLFWwindow* window = window_;
     o.create_surface = [window](VkInstance instance) {
       VkSurfaceKHR s = VK_NULL_HANDLE;
       if (glfwCreateWindowSurface(instance, window, nullptr, &s) != VK_SUCCESS) throw RuntimeError("no surface");
       return s;
     };
-    try {
-      ctx_ = std::make_unique<gpu::VulkanContext>(o);
-    } catch (const RuntimeError& e) {
-      if (std::string(e.what()).find("no Vulkan device/driver") != std::string::npos) GTEST_SKIP() << e.what();
-      throw;
-    }
+    return std::make_unique<gpu::VulkanContext>(o);
   }
   void TearDown() override {
     if (ctx_) {
@@ -118,6 +125,42 @@ TEST_F(PresenterTest, ShowsTheToneMappedBytesAndSurvivesResizeAndMinimize) {
   ASSERT_TRUE(presenter.resize(100, 70));
   ASSERT_EQ(presenter.show(b, true), Presenter::Shown::yes);
   EXPECT_EQ(presenter.shown_rgba(), expected_rgba(b));
+}
+
+}  // namespace
+}  // namespace subcull::view
+
+namespace subcull::view {
+namespace {
+
+// A device that cannot present (here: one that lacks a device extension the window
+// needs, the same path as a queue without present support) is never chosen, and the
+// error is one line that says so.
+TEST_F(PresenterTest, ADeviceThatCannotPresentIsOneClearError) {
+  const std::string device = ctx_->device_info().name;
+  try {
+    make_context({"VK_SUBCULL_not_an_extension"}, -1);
+    ADD_FAILURE() << "a device without the extension was chosen";
+  } catch (const RuntimeError& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find("no Vulkan device can present to the window"), std::string::npos) << what;
+    EXPECT_NE(what.find(device + ": no VK_SUBCULL_not_an_extension"), std::string::npos) << what;
+    EXPECT_EQ(what.find('\n'), std::string::npos) << what;
+  }
+  try {
+    make_context({"VK_SUBCULL_not_an_extension"}, 0);
+    ADD_FAILURE() << "device 0 was chosen without the extension";
+  } catch (const RuntimeError& e) {
+    EXPECT_NE(std::string(e.what()).find("Vulkan device 0 (" + device + ") cannot present to the window"),
+              std::string::npos)
+        << e.what();
+  }
+  // The working context picked a queue family that presents to its surface.
+  VkBool32 present = VK_FALSE;
+  ASSERT_EQ(vkGetPhysicalDeviceSurfaceSupportKHR(ctx_->physical_device(), ctx_->queue_family(), ctx_->surface(),
+                                                 &present),
+            VK_SUCCESS);
+  EXPECT_TRUE(present);
 }
 
 }  // namespace
