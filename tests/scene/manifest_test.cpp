@@ -201,9 +201,10 @@ TEST(Manifest, LightsBecomeEmissiveQuads) {
   // The sun's quad: above the triangle (towards +y), facing down at it, away by 3 radii.
   const float radius = 0.5f * std::sqrt(2.0f);
   EXPECT_NEAR(area[sun], (0.5f * radius) * (0.5f * radius), 1e-5f);
+  const auto corners = triangle_corners(s);
   for (std::size_t t = 0; t < s.triangle_count(); ++t) {
     if (s.material_ids[t] != sun) continue;
-    for (const glm::vec3& p : triangle_corners(s)[t]) EXPECT_NEAR(p.y, 0.5f + 3.0f * radius, 1e-5f);
+    for (const glm::vec3& p : corners[t]) EXPECT_NEAR(p.y, 0.5f + 3.0f * radius, 1e-5f);
   }
   // With lights and no camera, the camera frames the geometry, not the far sun.
   ASSERT_TRUE(s.camera.has_value());
