@@ -88,10 +88,11 @@ int run_view(const std::vector<std::string>& argv) {
   const Scene scene = load_scene(scene_path);
   const WideBvh bvh = build_wide_bvh(scene, bo);
   const view::ViewerReport r = viewer.run(scene, bvh);
-  std::printf("view: frames %llu, samples %u, restarts %llu, size %ux%u, culling %s, ms/frame %.1f, fps %.3f, "
-              "M rays/s %.3f, culled %.2f%%, validation errors %u, warnings %u, camera %s\n",
+  std::printf("view: frames %llu, samples %u, restarts %llu, size %ux%u, culling %s, ms/frame %.1f, render ms/frame "
+              "%.1f, fps %.3f, M rays/s %.3f, culled %.2f%%, validation errors %u, warnings %u, camera %s\n",
               (unsigned long long)r.frames, r.samples, (unsigned long long)r.restarts, r.width, r.height,
-              r.culling.c_str(), r.seconds_per_frame * 1e3, r.seconds_per_frame > 0.0 ? 1.0 / r.seconds_per_frame : 0.0,
+              r.culling.c_str(), r.seconds_per_frame * 1e3, r.render_seconds_per_frame * 1e3,
+              r.seconds_per_frame > 0.0 ? 1.0 / r.seconds_per_frame : 0.0,
               r.rays_per_second * 1e-6, 100.0 * r.culled_share, r.validation_errors, r.validation_warnings,
               view::format_camera(r.camera).c_str());
   if (r.validation_errors > 0)

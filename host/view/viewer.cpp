@@ -155,7 +155,7 @@ ViewerReport Viewer::run(const Scene& scene, const WideBvh& bvh) {
   });
 
   ViewerReport report;
-  double measured_seconds = 0.0, first_seconds = 0.0;
+  double measured_seconds = 0.0, first_seconds = 0.0, measured_render = 0.0, first_render = 0.0;
   std::uint64_t measured_rays = 0, first_rays = 0, measured_culled = 0, measured_hits = 0;
   std::uint32_t screenshots = 0;
   int fb_width = -1, fb_height = -1;
@@ -195,9 +195,11 @@ ViewerReport Viewer::run(const Scene& scene, const WideBvh& bvh) {
       ++report.frames;
       if (report.frames == 1) {
         first_seconds = seconds;
+        first_render = frame.render_seconds;
         first_rays = frame.counters.rays;
       } else {
         measured_seconds += seconds;
+        measured_render += frame.render_seconds;
         measured_rays += frame.counters.rays;
       }
       measured_culled += frame.counters.children_culled;
@@ -243,9 +245,11 @@ ViewerReport Viewer::run(const Scene& scene, const WideBvh& bvh) {
   report.culling = session.culling_name();
   if (report.frames > 1) {
     report.seconds_per_frame = measured_seconds / double(report.frames - 1);
+    report.render_seconds_per_frame = measured_render / double(report.frames - 1);
     report.rays_per_second = measured_seconds > 0.0 ? double(measured_rays) / measured_seconds : 0.0;
   } else {
     report.seconds_per_frame = first_seconds;
+    report.render_seconds_per_frame = first_render;
     report.rays_per_second = first_seconds > 0.0 ? double(first_rays) / first_seconds : 0.0;
   }
   report.culled_share = measured_hits ? double(measured_culled) / double(measured_hits) : 0.0;

@@ -41,6 +41,7 @@ struct ViewerReport {
   std::string culling;         // at the end
   // Over the frames after the first (the first compiles shaders), or the first alone.
   double seconds_per_frame = 0.0;
+  double render_seconds_per_frame = 0.0;  // of it in GpuRenderer::render (the rest: accumulate, tone map, present)
   double rays_per_second = 0.0;
   double culled_share = 0.0;   // children culled / box hits
   std::uint32_t validation_errors = 0, validation_warnings = 0;
