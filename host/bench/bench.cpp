@@ -215,7 +215,8 @@ SceneBench bench_scene(const Scene& scene, const std::string& name, const BenchS
     const std::vector<CullConfig> configs = bench_cpu_configs(res);
     for (std::size_t i = 0; i + 1 < configs.size(); i += 2) {
       CullData cull = build_cull_data(bvh, configs[i], threads);  // the LUT row's masks
-      log(short_label(configs[i]).substr(0, short_label(configs[i]).rfind(' ')) + ": masks " +
+      const std::string storage = short_label(configs[i]);  // "R4 raw lut"
+      log(storage.substr(0, storage.rfind(' ')) + ": masks " +
           std::to_string(cull.mask_seconds + cull.codebook_seconds) + " s");
       for (RayMaskMode ray : {RayMaskMode::lut, RayMaskMode::dda}) {
         // The DDA row shares the LUT row's masks and codebook (the build does not
@@ -272,7 +273,8 @@ SceneBench bench_scene(const Scene& scene, const std::string& name, const BenchS
     b.embree.ours_median_seconds = t.baseline_median;
     const HitAgreement& a = b.embree.agreement;
     log("Embree: " + std::to_string(a.agree) + " of " + std::to_string(a.rays) + " hits agree, " +
-        std::to_string(a.edge_ties) + " edge ties, " + std::to_string(a.other) + " other");
+        std::to_string(a.distance_ties) + " distance ties, " + std::to_string(a.edge_ties) + " edge ties, " +
+        std::to_string(a.other) + " other");
   }
 
   // GPU renders: the baseline, then each R with both codebooks, timed in pairs.

@@ -148,6 +148,19 @@ bool ill_conditioned(const Scene& scene, const gpu::Ray& ray, std::uint32_t prim
   return std::abs(nearest_edge) <= HitAgreement::kTieBarycentric;
 }
 
+// The float error of a hit distance on `prim`, in units of t: kTieUlps ulps of the
+// farthest vertex's distance from the ray origin (the watertight test works on vertices
+// relative to the origin, so its error scales with them, not with t).
+double distance_error(const Scene& scene, const gpu::Ray& ray, std::uint32_t prim) {
+  const glm::uvec3 tri = scene.triangles[prim];
+  const glm::dvec3 o(ray.origin);
+  const double reach = std::max({glm::length(glm::dvec3(scene.positions[tri.x]) - o),
+                                 glm::length(glm::dvec3(scene.positions[tri.y]) - o),
+                                 glm::length(glm::dvec3(scene.positions[tri.z]) - o)});
+  const double ulp = 1.0 / 16777216.0;  // 2^-24
+  return HitAgreement::kTieUlps * ulp * reach / std::max(1e-30, glm::length(glm::dvec3(ray.dir)));
+}
+
 }  // namespace
 
 HitAgreement compare_hits(const Scene& scene, std::span<const gpu::Ray> rays, std::span<const gpu::Hit> ours,
@@ -177,7 +190,12 @@ HitAgreement compare_hits(const Scene& scene, std::span<const gpu::Ray> rays, st
     }
     // The nearer hit is the one the other side did not report.
     const gpu::Hit& nearer = !hy || (hx && x.t < y.t) ? x : y;
-    if (nearer.prim < scene.triangles.size() && ill_conditioned(scene, rays[i], nearer.prim)) {
+    if (nearer.prim >= scene.triangles.size()) {
+      ++a.other;
+      if (a.other_examples.size() < 8) a.other_examples.push_back(i);
+    } else if (hx && hy && std::abs(double(x.t) - double(y.t)) <= distance_error(scene, rays[i], nearer.prim)) {
+      ++a.distance_ties;
+    } else if (ill_conditioned(scene, rays[i], nearer.prim)) {
       ++a.edge_ties;
     } else {
       ++a.other;

@@ -105,8 +105,8 @@ std::size_t stats_rays(const SceneBench& s) { return s.primary_rays + s.diffuse_
 
 std::string agreement_text(const EmbreeResult& e) {
   const HitAgreement& a = e.agreement;
-  return fixed(100.0 * a.agree_share(), 3) + "% (" + std::to_string(a.edge_ties) + " edge ties, " +
-         std::to_string(a.other) + " other)";
+  return fixed(100.0 * a.agree_share(), 3) + "% (" + std::to_string(a.distance_ties) + " distance ties, " +
+         std::to_string(a.edge_ties) + " edge ties, " + std::to_string(a.other) + " other)";
 }
 
 }  // namespace
@@ -261,7 +261,7 @@ std::string scenes_markdown(const BenchRun& run) {
          "culling one; rays per second of the baselines (CPU and Embree: the stats rays on "
       << run.settings.threads
       << " threads, medians; GPU: the render's tracing stages); Embree's closest hits against ours "
-         "(t within 1e-4 relative).\n\n";
+         "(t within 1e-4 relative; ties as in README, subcull bench).\n\n";
   out << md_row({"scene", "triangles", "BVH build s", "R4 cb-opt masks s (of BVH)", "peak RSS MiB",
                  "GPU MiB (baseline / culling)", "CPU M rays/s", "GPU M rays/s", "Embree M rays/s",
                  "Embree hits agree"});
@@ -290,7 +290,7 @@ std::string scenes_csv(const BenchRun& run) {
   std::string out = csv_row({"scene", "triangles", "bvh_build_s", "r4_cb_opt_mask_build_s", "peak_rss_bytes",
                              "peak_rss_per_scene", "gpu_bytes_baseline", "gpu_bytes_max", "cpu_rays_per_s",
                              "gpu_rays_per_s", "embree_rays_per_s", "embree_rays", "embree_agree",
-                             "embree_edge_ties", "embree_other", "seconds"});
+                             "embree_distance_ties", "embree_edge_ties", "embree_other", "seconds"});
   for (const SceneBench& s : run.scenes) {
     std::string masks;
     for (const CpuResult& r : s.cpu)
@@ -306,6 +306,7 @@ std::string scenes_csv(const BenchRun& run) {
          s.embree.ran ? exact(double(stats_rays(s)) / s.embree.median_seconds) : "",
          s.embree.ran ? std::to_string(s.embree.agreement.rays) : "",
          s.embree.ran ? std::to_string(s.embree.agreement.agree) : "",
+         s.embree.ran ? std::to_string(s.embree.agreement.distance_ties) : "",
          s.embree.ran ? std::to_string(s.embree.agreement.edge_ties) : "",
          s.embree.ran ? std::to_string(s.embree.agreement.other) : "", exact(s.seconds)});
   }
@@ -415,6 +416,7 @@ nlohmann::json to_json(const BenchRun& run) {
                       {"both_miss", a.both_miss},
                       {"both_hit", a.both_hit},
                       {"agree", a.agree},
+                      {"distance_ties", a.distance_ties},
                       {"edge_ties", a.edge_ties},
                       {"other", a.other},
                       {"other_examples", a.other_examples},

@@ -227,7 +227,7 @@ TEST(BenchQuick, TablesParseEveryRowHasItsBaselineAndPeersAgree) {
   }
 
   // The Embree peer: the same rays, every closest hit within 1e-4 relative of ours
-  // save documented edge ties; none disagree otherwise.
+  // save documented ties (distance and edge ties); none disagree otherwise.
   const auto per_scene = csv_records(slurp(out / "scenes.csv"));
   ASSERT_EQ(per_scene.size(), quick.size());
   for (const auto& r : per_scene) {
@@ -242,7 +242,9 @@ TEST(BenchQuick, TablesParseEveryRowHasItsBaselineAndPeersAgree) {
       const std::uint64_t rays = s["primary_rays"].get<std::uint64_t>() + s["diffuse_rays"].get<std::uint64_t>();
       EXPECT_EQ(r.at("embree_rays"), std::to_string(rays));
       EXPECT_EQ(r.at("embree_other"), "0") << "Embree disagrees: " << s["embree"].dump();
-      EXPECT_EQ(number(r.at("embree_agree")) + number(r.at("embree_edge_ties")), double(rays));
+      EXPECT_EQ(number(r.at("embree_agree")) + number(r.at("embree_distance_ties")) +
+                    number(r.at("embree_edge_ties")),
+                double(rays));
       EXPECT_GT(number(r.at("embree_rays_per_s")), 0.0);
     } else {
       EXPECT_EQ(r.at("embree_rays"), "");

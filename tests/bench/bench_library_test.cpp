@@ -22,11 +22,11 @@ namespace {
 
 constexpr float kInf = std::numeric_limits<float>::infinity();
 
-// One triangle in the z = 0 plane: (0,0,0), (1,0,0), (0,1,0).
-Scene one_triangle() {
+// One triangle in the z = 0 plane: (0,0,0), (size,0,0), (0,size,0).
+Scene one_triangle(float size = 1.0f) {
   Scene s;
   s.source = "one triangle";
-  s.positions = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}};
+  s.positions = {{0, 0, 0}, {size, 0, 0}, {0, size, 0}};
   s.triangles = {{0, 1, 2}};
   s.material_ids = {0};
   s.source_index = {0};
@@ -58,9 +58,25 @@ TEST(CompareHits, ClassifiesAgreementsTiesAndDisagreements) {
   EXPECT_EQ(a.both_miss, 1u);
   EXPECT_EQ(a.agree, 2u);      // rays 0 and 5
   EXPECT_EQ(a.edge_ties, 3u);  // rays 3, 4 and 6
+  EXPECT_EQ(a.distance_ties, 0u);
   EXPECT_EQ(a.other, 2u);      // rays 1 and 2
   EXPECT_EQ(a.other_examples, (std::vector<std::size_t>{1, 2}));
   EXPECT_NEAR(a.max_relative_difference, 5e-5, 1e-6);
+}
+
+// A diffuse ray starting just above a large ground triangle: a tiny t whose float error, set by the
+// vertices' distance from the origin (~60 here: 16 ulps = 6e-5), exceeds 1e-4 of t.
+TEST(CompareHits, NearOriginHitsOnLargeTrianglesAreDistanceTies) {
+  const Scene s = one_triangle(80.0f);
+  const gpu::Ray ray{{20.0f, 20.0f, 0.01f}, 0.0f, {0.0f, 0.0f, -1.0f}, kInf};
+  const std::vector<gpu::Ray> rays = {ray, ray, ray};
+  const std::vector<gpu::Hit> ours = {hit_at(0.01f), hit_at(0.01f), hit_at(0.01f)};
+  const std::vector<gpu::Hit> theirs = {hit_at(0.0100005f), hit_at(0.0100015f), hit_at(0.0102f)};
+  const HitAgreement a = compare_hits(s, rays, ours, theirs);
+  EXPECT_EQ(a.agree, 1u);          // 5e-5 relative
+  EXPECT_EQ(a.distance_ties, 1u);  // 1.5e-4 relative, 1.5e-6 absolute: inside the error
+  EXPECT_EQ(a.other, 1u);          // 2e-4 absolute: far outside it
+  EXPECT_EQ(a.ties(), 1u);
 }
 
 TEST(EmbreePeer, SameClosestHitsAsOursOnTheDefaultScene) {
@@ -81,7 +97,7 @@ TEST(EmbreePeer, SameClosestHitsAsOursOnTheDefaultScene) {
   peer.trace(rays, theirs, 2);
   const HitAgreement a = compare_hits(scene, rays, ours, theirs);
   EXPECT_EQ(a.other, 0u);
-  EXPECT_EQ(a.agree + a.edge_ties, a.rays);
+  EXPECT_EQ(a.agree + a.ties(), a.rays);
   EXPECT_GT(a.both_hit, rays.size() / 4);  // the check is not vacuous
   // Embree's triangle indices are the Scene's: where both hit at the same t, almost
   // always the same triangle (a shared edge can pick either).
