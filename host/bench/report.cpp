@@ -535,15 +535,23 @@ std::vector<std::filesystem::path> write_heatmaps(const SceneBench& s, const std
   if (s.cost_off.empty() || s.cost_on.size() != s.cost_off.size()) return written;
   std::filesystem::create_directories(dir / "heatmaps");
   const std::string stem = file_stem(s.name);
-  float top = 0.0f;
-  for (std::size_t i = 0; i < s.cost_off.size(); ++i) top = std::max({top, s.cost_off[i], s.cost_on[i]});
+  // Scaled to the 99th percentile (a few pixels cost many times the rest and would
+  // leave everything else dark); off and on share the scale of off.
+  auto percentile99 = [](std::vector<float> v) {
+    if (v.empty()) return 0.0f;
+    const std::size_t k = (v.size() * 99) / 100;
+    std::nth_element(v.begin(), v.begin() + std::ptrdiff_t(k), v.end());
+    return v[k];
+  };
   std::vector<float> saved(s.cost_off.size());
   for (std::size_t i = 0; i < saved.size(); ++i) saved[i] = std::max(0.0f, s.cost_off[i] - s.cost_on[i]);
+  const float top = percentile99(s.cost_off), saved_top = percentile99(saved);
   const std::pair<const char*, const std::vector<float>*> maps[] = {
       {"-cost-off.png", &s.cost_off}, {"-cost-on.png", &s.cost_on}, {"-cost-saved.png", &saved}};
   for (const auto& [suffix, values] : maps) {
     const std::filesystem::path p = dir / "heatmaps" / (stem + suffix);
-    write_png(p, heatmap(*values, s.width, s.height, values == &saved ? 0.0f : top));
+    // heatmap() maps max_value <= 0 to the image's own maximum.
+    write_png(p, heatmap(*values, s.width, s.height, values == &saved ? saved_top : top));
     written.push_back(p);
   }
   return written;

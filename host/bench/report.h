@@ -60,8 +60,9 @@ std::string utc_now();
 // A file-name-safe form of a scene name ([A-Za-z0-9._-], others as '_').
 std::string file_stem(const std::string& name);
 
-// DIR/heatmaps/STEM-cost-off.png, -cost-on.png (one scale: the larger maximum) and
-// -cost-saved.png (off - on, its own scale). Returns the paths written.
+// DIR/heatmaps/STEM-cost-off.png, -cost-on.png (one scale: the 99th percentile of off)
+// and -cost-saved.png (off - on, scaled to its own 99th percentile). Returns the paths
+// written.
 std::vector<std::filesystem::path> write_heatmaps(const SceneBench& scene, const std::filesystem::path& dir);
 
 // Writes text to a file; RuntimeError naming it on failure.
