@@ -133,7 +133,7 @@ float default_follow_radius(const Strands& strands) {
 Strands add_follow_hairs(const Strands& guides, const HairOptions& options) {
   const std::uint32_t n = guides.vertices_per_strand;
   const std::uint32_t k = options.follow;
-  if (k == 0 || guides.strand_count() == 0) return guides;
+  if (k == 0 || n < 2 || guides.strand_count() == 0) return guides;
   const float radius = options.follow_radius > 0.0f ? options.follow_radius : default_follow_radius(guides);
   const float tip = options.tip_separation;
   const float jitter = options.jitter * radius;
