@@ -1,9 +1,10 @@
 // procedural.cpp: the built-in "default" scene, a ball of fur over a ground plane.
 //
-// Deterministic for a seed on a given build: it uses its own PCG32 generator, not the
-// std distributions (whose output differs between standard libraries).
+// Deterministic for a seed on a given build: it uses the PCG32 generator of pcg32.h, not
+// the std distributions (whose output differs between standard libraries).
 #include <cmath>
 
+#include "scene/pcg32.h"
 #include "scene/scene_internal.h"
 
 namespace subcull {
@@ -15,28 +16,7 @@ constexpr float kGroundY = -1.0f;
 constexpr int kSphereStacks = 32;  // 32 x 32: 1984 triangles
 constexpr int kSphereSlices = 32;
 
-// PCG32 (O'Neill, pcg-random.org), the minimal XSH-RR variant.
-class Pcg32 {
- public:
-  explicit Pcg32(std::uint64_t seed, std::uint64_t stream = 0x5ca1ab1e) : inc_(stream << 1 | 1u) {
-    next();
-    state_ += seed;
-    next();
-  }
-  std::uint32_t next() {
-    const std::uint64_t old = state_;
-    state_ = old * 6364136223846793005ull + inc_;
-    const auto xorshifted = static_cast<std::uint32_t>(((old >> 18u) ^ old) >> 27u);
-    const auto rot = static_cast<std::uint32_t>(old >> 59u);
-    return (xorshifted >> rot) | (xorshifted << ((32u - rot) & 31u));
-  }
-  // Uniform in [0, 1).
-  float uniform() { return static_cast<float>(next() >> 8) * (1.0f / 16777216.0f); }
-
- private:
-  std::uint64_t state_ = 0;
-  std::uint64_t inc_;
-};
+using scene_detail::Pcg32;
 
 std::uint32_t vertex_count(const Scene& scene) {
   return static_cast<std::uint32_t>(scene.positions.size());
