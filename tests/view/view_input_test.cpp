@@ -165,35 +165,42 @@ int samples_in(const std::string& t) {
   return std::regex_search(t, m, std::regex("\\| (\\d+) spp \\|")) ? std::stoi(m[1]) : -1;
 }
 
+// A small OBJ scene: a ground quad and three boxes; its masks build in no time.
+void write_boxes(const fs::path& file) {
+  std::ofstream obj(file);
+  obj << "v -2 0 -2\nv 2 0 -2\nv 2 0 2\nv -2 0 2\nf 1 3 2\nf 1 4 3\n";
+  int base = 5;
+  for (int b = 0; b < 3; ++b) {
+    const float x = float(b) - 1.0f, s = 0.3f;
+    for (int i = 0; i < 8; ++i)
+      obj << "v " << x + (i & 1 ? s : -s) << " " << (i & 2 ? 2 * s : 0.0f) << " " << (i & 4 ? s : -s) << "\n";
+    const int f[6][4] = {{0, 2, 3, 1}, {4, 5, 7, 6}, {0, 1, 5, 4}, {2, 6, 7, 3}, {0, 4, 6, 2}, {1, 3, 7, 5}};
+    for (const auto& q : f)
+      obj << "f " << base + q[0] << " " << base + q[1] << " " << base + q[2] << " " << base + q[3] << "\n";
+    base += 8;
+  }
+}
+
+// Opens the display and waits (up to a minute) for the viewer's window.
+Window wait_window(Display* d, ViewerProcess& v, const std::string& prefix) {
+  for (int i = 0; i < 1200 && v.poll() == ViewerProcess::kRunning; ++i) {
+    if (const Window w = find_window(d, prefix)) return w;
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+  return 0;
+}
+
 TEST(ViewInput, KeysAndMouseThroughTheWindow) {
   SUBCULL_REQUIRE_XVFB();
   const fs::path dir = temp_dir("view_input");
-  // A small OBJ scene: its masks build in no time.
-  {
-    std::ofstream obj(dir / "boxes.obj");
-    obj << "v -2 0 -2\nv 2 0 -2\nv 2 0 2\nv -2 0 2\nf 1 3 2\nf 1 4 3\n";
-    int base = 5;
-    for (int b = 0; b < 3; ++b) {
-      const float x = float(b) - 1.0f, s = 0.3f;
-      for (int i = 0; i < 8; ++i)
-        obj << "v " << x + (i & 1 ? s : -s) << " " << (i & 2 ? 2 * s : 0.0f) << " " << (i & 4 ? s : -s) << "\n";
-      const int f[6][4] = {{0, 2, 3, 1}, {4, 5, 7, 6}, {0, 1, 5, 4}, {2, 6, 7, 3}, {0, 4, 6, 2}, {1, 3, 7, 5}};
-      for (const auto& q : f)
-        obj << "f " << base + q[0] << " " << base + q[1] << " " << base + q[2] << " " << base + q[3] << "\n";
-      base += 8;
-    }
-  }
+  write_boxes(dir / "boxes.obj");
   const std::string camera = "0.5,1.5,4,0,0.3,0,40";
   ViewerProcess viewer({"view", "boxes.obj", "--size", "64x48", "--max-depth", "2", "--cull", "none", "--camera", camera,
                         "--validation"},
                        dir);
   Display* d = XOpenDisplay(nullptr);
   ASSERT_NE(d, nullptr);
-  Window w = 0;
-  for (int i = 0; i < 1200 && !w && viewer.poll() == ViewerProcess::kRunning; ++i) {
-    w = find_window(d, "subcull view: boxes.obj");
-    if (!w) std::this_thread::sleep_for(std::chrono::milliseconds(50));
-  }
+  const Window w = wait_window(d, viewer, "subcull view: boxes.obj");
   if (!w && viewer.err().find("no Vulkan device") != std::string::npos) GTEST_SKIP() << viewer.err();
   ASSERT_NE(w, Window(0)) << viewer.err();
 
@@ -260,6 +267,60 @@ TEST(ViewInput, KeysAndMouseThroughTheWindow) {
   ASSERT_TRUE(std::regex_search(out, m, std::regex("camera ([-0-9.e]+),([-0-9.e]+),([-0-9.e]+),"))) << out;
   const glm::vec3 end(std::stof(m[1]), std::stof(m[2]), std::stof(m[3]));
   EXPECT_GT(glm::length(end - glm::vec3(0.5f, 1.5f, 4.0f)), 0.05f) << "the drag did not move the camera: " << out;
+}
+
+// The window resized and then closed by the window system (WM_DELETE_WINDOW): a new
+// swapchain of the new size, a restart, and a clean exit.
+TEST(ViewInput, ResizingAndClosingTheWindow) {
+  SUBCULL_REQUIRE_XVFB();
+  const fs::path dir = temp_dir("view_resize_close");
+  write_boxes(dir / "boxes.obj");
+  ViewerProcess viewer({"view", "boxes.obj", "--size", "64x48", "--max-depth", "1", "--cull", "none", "--validation"},
+                       dir);
+  Display* d = XOpenDisplay(nullptr);
+  ASSERT_NE(d, nullptr);
+  const Window w = wait_window(d, viewer, "subcull view: boxes.obj");
+  if (!w && viewer.err().find("no Vulkan device") != std::string::npos) GTEST_SKIP() << viewer.err();
+  ASSERT_NE(w, Window(0)) << viewer.err();
+  ASSERT_FALSE(wait_title(d, w, viewer, std::regex("\\| ([2-9]\\d|\\d{3,}) spp \\|")).empty()) << viewer.err();
+
+  const int before = samples_in(title(d, w));
+  XResizeWindow(d, w, 90, 40);
+  XFlush(d);
+  XWindowAttributes a{};
+  for (int i = 0; i < 200 && (a.width != 90 || a.height != 40); ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    XGetWindowAttributes(d, w, &a);
+  }
+  ASSERT_EQ(a.width, 90);
+  // A restart: frames go on at the new size (the summary says which).
+  bool restarted = false;
+  for (int i = 0; i < 1200 && !restarted && viewer.poll() == ViewerProcess::kRunning; ++i) {
+    const int now = samples_in(title(d, w));
+    restarted = now >= 0 && now < before;
+    if (!restarted) std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  ASSERT_TRUE(restarted) << viewer.err();
+
+  XEvent e{};
+  e.xclient.type = ClientMessage;
+  e.xclient.message_type = XInternAtom(d, "WM_PROTOCOLS", False);
+  e.xclient.format = 32;
+  e.xclient.data.l[0] = long(XInternAtom(d, "WM_DELETE_WINDOW", False));
+  e.xclient.data.l[1] = CurrentTime;
+  send(d, w, e);
+  for (int i = 0; i < 1200 && viewer.poll() == ViewerProcess::kRunning; ++i)
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  XCloseDisplay(d);
+  ASSERT_EQ(viewer.poll(), 0) << viewer.err();
+  const std::string out = viewer.out(), err = viewer.err();
+  EXPECT_EQ(err.find("vulkan error"), std::string::npos) << err;
+  EXPECT_EQ(err.find("vulkan warning"), std::string::npos) << err;
+  EXPECT_NE(out.find("validation errors 0, warnings 0"), std::string::npos) << out;
+  EXPECT_NE(out.find("size 90x40"), std::string::npos) << out;
+  std::smatch m;
+  ASSERT_TRUE(std::regex_search(out, m, std::regex("restarts (\\d+)"))) << out;
+  EXPECT_EQ(std::stoi(m[1]), 1) << out;  // the resize
 }
 
 }  // namespace
