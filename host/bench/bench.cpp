@@ -222,8 +222,8 @@ SceneBench bench_scene(const Scene& scene, const std::string& name, const BenchS
         // The DDA row shares the LUT row's masks and codebook (the build does not
         // depend on the ray mask); only the traversal's ray mask changes.
         cull.config.ray_mask = ray;
-        const bool heat = ray == RayMaskMode::lut && res == 4 && cull.config.compressed &&
-                          cull.config.codebook == CodebookKind::optimized;
+        const bool heat = ray == RayMaskMode::lut && res == settings.resolutions.front() &&
+                          cull.config.compressed && cull.config.codebook == CodebookKind::optimized;
         const TraceOutput out = trace_stats_rays(bvh, cull, rays, heat, threads);
         CpuResult row = cpu_row(cull, out, base);
         if (ray == RayMaskMode::dda) row.lut_seconds = 0.0;

@@ -15,7 +15,8 @@
 // - Embree (when built with it and asked): the same stats rays, closest hit, on the
 //   same threads; rays/s beside ours and hit agreement (compare_hits()).
 // - Per-pixel traversal cost (box + triangle tests of a pixel's primary ray and its
-//   diffuse bounce) with culling off and with R4 cb-opt lut, for the heatmaps.
+//   diffuse bounce) with culling off and with cb-opt lut at the first R (R4 by
+//   default), for the heatmaps.
 // - Host peak RSS during the scene, BVH and mask build times.
 //
 // Times: each configuration is timed in pairs with the baseline, back to back,

@@ -1,5 +1,6 @@
 #include "bench/process_memory.h"
 
+#include <malloc.h>
 #include <sys/resource.h>
 
 #include <fstream>
@@ -9,6 +10,9 @@
 namespace subcull {
 
 bool reset_peak_rss() {
+  // Hand freed heap pages back first, so the new mark starts from what is in use, not
+  // from what earlier work left in the allocator.
+  malloc_trim(0);
   std::ofstream out("/proc/self/clear_refs");
   if (!out) return false;
   out << "5";

@@ -4,9 +4,10 @@
 
 namespace subcull {
 
-// Resets the kernel's peak-RSS mark of this process (Linux: "5" into
-// /proc/self/clear_refs) so peak_rss_bytes() measures from now on; false when the
-// kernel does not allow it (then the peak is the process's since it started).
+// Returns freed heap memory to the system (malloc_trim) and resets the kernel's
+// peak-RSS mark of this process (Linux: "5" into /proc/self/clear_refs), so
+// peak_rss_bytes() measures from what is in use now; false when the kernel does not
+// allow the reset (then the peak is the process's since it started).
 bool reset_peak_rss();
 // VmHWM of /proc/self/status, else getrusage's ru_maxrss; bytes.
 std::uint64_t peak_rss_bytes();
