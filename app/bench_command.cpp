@@ -16,7 +16,9 @@
 #include "bench/report.h"
 #include "cli.h"
 #include "commands.h"
+#include "render_options.h"
 #include "common/error.h"
+#include "common/text.h"
 #include "gpu/vulkan_context.h"
 #include "io/stats_json.h"
 #include "scene/manifest.h"
@@ -50,30 +52,6 @@ const std::vector<OptionSpec> kBenchOptions = {
     {"threads", "N", "CPU and Embree threads (default 2)", ""},
     {"help", "", "show this help", "h"},
 };
-
-std::vector<std::string> split(const std::string& list) {
-  std::vector<std::string> words;
-  std::size_t pos = 0;
-  while (pos <= list.size()) {
-    const std::size_t comma = std::min(list.find(',', pos), list.size());
-    words.push_back(list.substr(pos, comma - pos));
-    pos = comma + 1;
-  }
-  return words;
-}
-
-std::vector<int> parse_resolutions(const std::string& list) {
-  std::vector<int> out;
-  for (const std::string& item : split(list)) {
-    int value = 0;
-    const auto [end, ec] = std::from_chars(item.data(), item.data() + item.size(), value);
-    if (item.empty() || ec != std::errc() || end != item.data() + item.size() || value < 2 || value > kMaxGridRes)
-      throw UsageError("--res wants resolutions in 2.." + std::to_string(kMaxGridRes) +
-                       " separated by commas, got '" + list + "'");
-    out.push_back(value);
-  }
-  return out;
-}
 
 std::string command_line(const std::vector<std::string>& argv) {
   std::string s = "subcull bench";
@@ -151,7 +129,7 @@ int run_bench(const std::vector<std::string>& argv) {
   // The scenes: --scenes, else the "quick" ones, else all but "large" (unless --large).
   std::vector<const ManifestEntry*> selected;
   if (args.has("scenes")) {
-    for (const std::string& name : split(args.get("scenes"))) {
+    for (const std::string& name : split_list(args.get("scenes"))) {
       const ManifestEntry* e = manifest.find(name);
       if (!e) {
         std::string known;

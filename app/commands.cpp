@@ -338,25 +338,7 @@ int run_stats(const std::vector<std::string>& argv) {
                        "prints the intersections of each relative to the baseline.", specs))
     return 0;
   const auto [w, h] = args.get_size("size", 448, 448);
-  std::vector<int> resolutions;
-  {
-    std::string list = args.get("res", "4,6");
-    std::size_t pos = 0;
-    while (pos <= list.size()) {
-      const std::size_t comma = std::min(list.find(',', pos), list.size());
-      const std::string item = list.substr(pos, comma - pos);
-      // from_chars, not stoi: an out-of-range number is bad usage (exit 2), not a
-      // std::out_of_range (exit 1).
-      int value = 0;
-      const auto [end, ec] = std::from_chars(item.data(), item.data() + item.size(), value);
-      if (item.empty() || item.find_first_not_of("0123456789") != std::string::npos ||
-          ec != std::errc() || end != item.data() + item.size() || value < 2 || value > kMaxGridRes)
-        throw UsageError("--res wants resolutions in 2.." + std::to_string(kMaxGridRes) +
-                         " separated by commas, got '" + list + "'");
-      resolutions.push_back(value);
-      pos = comma + 1;
-    }
-  }
+  const std::vector<int> resolutions = parse_resolutions(args.get("res", "4,6"));
   const std::uint32_t seed = args.get_uint("seed", 1, 0, 0xFFFFFFFFu);
   const BvhBuildOptions bo = bvh_options(args);
   const Scene scene = load(scene_argument(args, false));

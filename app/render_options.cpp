@@ -4,6 +4,8 @@
 #include <cmath>
 #include <iostream>
 
+#include "common/error.h"
+#include "common/text.h"
 #include "cull/voxel_mask.h"
 #include "subcull_layout.h"
 
@@ -93,6 +95,21 @@ CullOptions parse_cull_options(const Args& args) {
   o.config.res = int(o.res);
   o.config.codebook = o.codebook == "freq" ? CodebookKind::frequency : CodebookKind::optimized;
   return o;
+}
+
+std::vector<int> parse_resolutions(const std::string& list) {
+  std::vector<int> out;
+  for (const std::string& item : split_list(list)) {
+    // from_chars, not stoi: an out-of-range number is bad usage (exit 2), not a
+    // std::out_of_range (exit 1).
+    int value = 0;
+    const auto [end, ec] = std::from_chars(item.data(), item.data() + item.size(), value);
+    if (item.empty() || ec != std::errc() || end != item.data() + item.size() || value < 2 || value > kMaxGridRes)
+      throw UsageError("--res wants resolutions in 2.." + std::to_string(kMaxGridRes) +
+                       " separated by commas, got '" + list + "'");
+    out.push_back(value);
+  }
+  return out;
 }
 
 }  // namespace subcull::app

@@ -35,4 +35,8 @@ struct CullOptions {
 extern const std::vector<OptionSpec> kCullOptionSpecs;  // the three options' help lines
 CullOptions parse_cull_options(const Args& args);
 
+// --res LIST of `stats` and `bench`: mask resolutions separated by commas, each in
+// 2..kMaxGridRes. UsageError on anything else.
+std::vector<int> parse_resolutions(const std::string& list);
+
 }  // namespace subcull::app

@@ -6,6 +6,7 @@
 
 #include "common/error.h"
 #include "common/parallel.h"
+#include "common/text.h"
 #include "io/stats_json.h"
 #include "render/camera_rays.h"
 #include "render/cpu_render.h"
@@ -63,20 +64,6 @@ std::vector<CullConfig> default_configs(int res) {
   return configs;
 }
 
-namespace {
-
-std::vector<std::string> split_list(const std::string& list) {
-  std::vector<std::string> words;
-  std::size_t pos = 0;
-  while (pos <= list.size()) {
-    const std::size_t comma = std::min(list.find(',', pos), list.size());
-    words.push_back(list.substr(pos, comma - pos));
-    pos = comma + 1;
-  }
-  return words;
-}
-
-}  // namespace
 
 std::vector<CullConfig> selected_configs(int res, int face_res, const std::string& ray_masks,
                                          const std::string& object_masks,
