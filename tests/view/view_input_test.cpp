@@ -190,6 +190,20 @@ Window wait_window(Display* d, ViewerProcess& v, const std::string& prefix) {
   return 0;
 }
 
+// Waits for the viewer to end, closes the display, and checks that it exited 0 with no
+// validation message; `out` gets its stdout.
+void expect_clean_exit(ViewerProcess& viewer, Display* d, std::string& out) {
+  for (int i = 0; i < 1200 && viewer.poll() == ViewerProcess::kRunning; ++i)
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  XCloseDisplay(d);
+  ASSERT_EQ(viewer.poll(), 0) << viewer.err();
+  out = viewer.out();
+  const std::string err = viewer.err();
+  EXPECT_EQ(err.find("vulkan error"), std::string::npos) << err;
+  EXPECT_EQ(err.find("vulkan warning"), std::string::npos) << err;
+  EXPECT_NE(out.find("validation errors 0, warnings 0"), std::string::npos) << out;
+}
+
 TEST(ViewInput, KeysAndMouseThroughTheWindow) {
   SUBCULL_REQUIRE_XVFB();
   const fs::path dir = temp_dir("view_input");
@@ -252,14 +266,8 @@ TEST(ViewInput, KeysAndMouseThroughTheWindow) {
 
   // Esc: the viewer ends, cleanly.
   key(d, w, XK_Escape);
-  for (int i = 0; i < 1200 && viewer.poll() == ViewerProcess::kRunning; ++i)
-    std::this_thread::sleep_for(std::chrono::milliseconds(50));
-  XCloseDisplay(d);
-  ASSERT_EQ(viewer.poll(), 0) << viewer.err();
-  const std::string out = viewer.out(), err = viewer.err();
-  EXPECT_EQ(err.find("vulkan error"), std::string::npos) << err;
-  EXPECT_EQ(err.find("vulkan warning"), std::string::npos) << err;
-  EXPECT_NE(out.find("validation errors 0, warnings 0"), std::string::npos) << out;
+  std::string out;
+  ASSERT_NO_FATAL_FAILURE(expect_clean_exit(viewer, d, out));
   EXPECT_NE(out.find("culling R6 exact cb-opt lut"), std::string::npos) << out;
   std::smatch m;
   ASSERT_TRUE(std::regex_search(out, m, std::regex("restarts (\\d+)"))) << out;
@@ -309,14 +317,8 @@ TEST(ViewInput, ResizingAndClosingTheWindow) {
   e.xclient.data.l[0] = long(XInternAtom(d, "WM_DELETE_WINDOW", False));
   e.xclient.data.l[1] = CurrentTime;
   send(d, w, e);
-  for (int i = 0; i < 1200 && viewer.poll() == ViewerProcess::kRunning; ++i)
-    std::this_thread::sleep_for(std::chrono::milliseconds(50));
-  XCloseDisplay(d);
-  ASSERT_EQ(viewer.poll(), 0) << viewer.err();
-  const std::string out = viewer.out(), err = viewer.err();
-  EXPECT_EQ(err.find("vulkan error"), std::string::npos) << err;
-  EXPECT_EQ(err.find("vulkan warning"), std::string::npos) << err;
-  EXPECT_NE(out.find("validation errors 0, warnings 0"), std::string::npos) << out;
+  std::string out;
+  ASSERT_NO_FATAL_FAILURE(expect_clean_exit(viewer, d, out));
   EXPECT_NE(out.find("size 90x40"), std::string::npos) << out;
   std::smatch m;
   ASSERT_TRUE(std::regex_search(out, m, std::regex("restarts (\\d+)"))) << out;
