@@ -29,6 +29,69 @@ bool maskable(const glm::vec3& lo, const glm::vec3& hi) {
   return hi.x > lo.x && hi.y > lo.y && hi.z > lo.z;
 }
 
+namespace {
+
+// ceil(v) clamped to lo..hi + 1 (lo >= -1) and floor(v) clamped to lo - 1..hi (lo >=
+// 0), by truncation instead of libm calls: v may be huge or NaN (from a near-zero
+// axis component), and NaN keeps the whole range.
+int ceil_in(double v, int lo, int hi) {
+  if (!(v > lo)) return lo;
+  if (v > hi) return hi + 1;
+  const int i = int(v);  // toward zero: the ceiling for v in (-1, 0]
+  return i + (double(i) < v ? 1 : 0);
+}
+int floor_in(double v, int lo, int hi) {
+  if (!(v < hi)) return hi;
+  if (v < lo) return lo - 1;
+  return int(v);  // v >= 0
+}
+
+// Bits lo..hi of a row (empty when lo > hi).
+std::uint32_t run_bits(int lo, int hi) {
+  return lo > hi ? 0u : ((2u << hi) - 1u) & ~((1u << lo) - 1u);
+}
+
+// One separating axis n, tested on a row of cells: a cell with centre c passes when
+// dot(n, c) lies within the triangle's projection grown by the voxel's radius.
+struct AxisTest {
+  double along = 0.0;  // n's component along the row
+  double inv = 0.0;    // 1 / along
+  double lo = 0.0, hi = 0.0;
+  bool zero = true;    // a zero axis separates nothing
+
+  AxisTest() = default;
+  AxisTest(const dvec3& n, const dvec3 (&p)[3], double half, int row_dir) {
+    const double r = half * (std::abs(n.x) + std::abs(n.y) + std::abs(n.z));
+    zero = r == 0.0;
+    const double d0 = glm::dot(n, p[0]), d1 = glm::dot(n, p[1]), d2 = glm::dot(n, p[2]);
+    along = n[row_dir];
+    inv = along != 0.0 ? 1.0 / along : 0.0;
+    lo = std::min({d0, d1, d2}) - r;
+    hi = std::max({d0, d1, d2}) + r;
+  }
+  // Narrows the cells [first, last] of a row to those that pass; `rest` is dot(n, c)
+  // without the component along the row. The passing cells are one run.
+  void clip(double rest, int& first, int& last) const {
+    if (zero) return;
+    if (along == 0.0) {
+      if (rest < lo || rest > hi) last = first - 1;
+      return;
+    }
+    const double a = (lo - rest) * inv - 0.5, b = (hi - rest) * inv - 0.5;
+    const int f = first, l = last;
+    first = std::max(f, ceil_in(along > 0.0 ? a : b, f, l));
+    last = std::min(l, floor_in(along > 0.0 ? b : a, f, l));
+  }
+};
+
+void set_row(VoxelMask& mask, int res, int y, int z, std::uint32_t bits) {
+  const int offset = voxel_index(res, 0, y, z), word = offset >> 6, shift = offset & 63;
+  mask.words[word] |= std::uint64_t(bits) << shift;
+  if (shift + res > 64) mask.words[word + 1] |= std::uint64_t(bits) >> (64 - shift);
+}
+
+}  // namespace
+
 void add_triangle(VoxelMask& mask, const glm::vec3& lo, const glm::vec3& hi, int res,
                   double tolerance, const glm::vec3& v0, const glm::vec3& v1,
                   const glm::vec3& v2) {
@@ -37,59 +100,66 @@ void add_triangle(VoxelMask& mask, const glm::vec3& lo, const glm::vec3& hi, int
   const double grow = tolerance + kRounding;
   const double half = 0.5 + grow;
 
-  // Candidate voxels: those the triangle's bounds touch (the three box-axis tests).
+  // The three box axes: the voxels the triangle's bounds touch.
   int first[3], last[3];
+  bool in_one_cell[3];  // the triangle lies within one grown cell on this axis
+  int inside = 0;
   for (int a = 0; a < 3; ++a) {
     const double mn = std::min({p[0][a], p[1][a], p[2][a]});
     const double mx = std::max({p[0][a], p[1][a], p[2][a]});
-    first[a] = std::max(0, int(std::ceil(mn - grow)) - 1);
-    last[a] = std::min(res - 1, int(std::floor(mx + grow)));
+    first[a] = std::max(0, ceil_in(mn - grow, -1, res) - 1);
+    last[a] = std::min(res - 1, floor_in(mx + grow, 0, res));
     if (first[a] > last[a]) return;
+    in_one_cell[a] = first[a] == last[a] && mn >= first[a] - grow && mx <= first[a] + 1 + grow;
+    inside += in_one_cell[a];
   }
 
-  // The other ten separating axes: the normal and the nine edge x box-axis products.
-  // For each, the triangle's projection [tmin, tmax] and the voxel's radius; a voxel
-  // with centre c is separated when dot(axis, c) lies outside [tmin - r, tmax + r].
-  struct Axis {
-    dvec3 n;
-    double lo, hi;
-  };
-  Axis axes[10];
-  int count = 0;
+  // The other ten axes are the normal and u x e for each box axis u and edge e. u x e
+  // is normal to u: it tests the triangle's shadow along u against the voxel's square,
+  // and per row of that shadow the cells passing the three edge axes form one run.
+  // Only the normal needs a run per (y, z) row. When the triangle lies within one
+  // grown cell along u, its shadow along u decides alone (each cell the shadow meets
+  // holds a point of the triangle); within one cell on two axes, so do the bounds.
+  std::uint32_t x_by_y[kMaxGridRes], x_by_z[kMaxGridRes], y_by_z[kMaxGridRes];
+  for (int i = 0; i < res; ++i) {
+    x_by_y[i] = x_by_z[i] = run_bits(first[0], last[0]);
+    y_by_z[i] = run_bits(first[1], last[1]);
+  }
   const dvec3 e[3] = {p[1] - p[0], p[2] - p[1], p[0] - p[2]};
-  auto add_axis = [&](const dvec3& n) {
-    const double r = half * (std::abs(n.x) + std::abs(n.y) + std::abs(n.z));
-    if (r == 0.0) return;  // a zero axis separates nothing
-    const double d0 = glm::dot(n, p[0]), d1 = glm::dot(n, p[1]), d2 = glm::dot(n, p[2]);
-    axes[count++] = {n, std::min({d0, d1, d2}) - r, std::max({d0, d1, d2}) + r};
+  // The runs along `run_axis`, per row along `row_axis`, of the shadow along `u`.
+  auto shadow_runs = [&](int u, int run_axis, int row_axis, std::uint32_t* runs) {
+    dvec3 axis(0.0);
+    axis[u] = 1.0;
+    AxisTest tests[3];
+    double down[3];  // each axis's component along the rows
+    for (int k = 0; k < 3; ++k) {
+      const dvec3 n = glm::cross(axis, e[k]);
+      tests[k] = AxisTest(n, p, half, run_axis);
+      down[k] = n[row_axis];
+    }
+    for (int r = first[row_axis]; r <= last[row_axis]; ++r) {
+      int f = first[run_axis], l = last[run_axis];
+      for (int k = 0; k < 3; ++k) tests[k].clip(down[k] * (r + 0.5), f, l);
+      runs[r] = run_bits(f, l);
+    }
   };
-  add_axis(glm::cross(e[0], e[1]));
-  for (const dvec3& edge : e) {
-    add_axis(dvec3(0.0, -edge.z, edge.y));  // x cross edge
-    add_axis(dvec3(edge.z, 0.0, -edge.x));  // y cross edge
-    add_axis(dvec3(-edge.y, edge.x, 0.0));  // z cross edge
+  if (inside < 2) {
+    if (inside == 0 || in_one_cell[2]) shadow_runs(2, 0, 1, x_by_y);
+    if (inside == 0 || in_one_cell[1]) shadow_runs(1, 0, 2, x_by_z);
+    if (inside == 0 || in_one_cell[0]) shadow_runs(0, 1, 2, y_by_z);
   }
-
-  // For a fixed row (y, z) every axis test is linear in x, so the voxels that pass
-  // all of them form one run [x0, x1]: solve for it instead of testing each voxel.
+  const dvec3 normal = glm::cross(e[0], e[1]);
+  const AxisTest plane(normal, p, half, 0);
   for (int z = first[2]; z <= last[2]; ++z)
     for (int y = first[1]; y <= last[1]; ++y) {
-      double x0 = first[0], x1 = last[0];
-      for (int k = 0; k < count && x0 <= x1; ++k) {
-        const dvec3& n = axes[k].n;
-        const double rest = n.y * (y + 0.5) + n.z * (z + 0.5) + n.x * 0.5;
-        if (n.x > 0.0) {
-          x0 = std::max(x0, std::ceil((axes[k].lo - rest) / n.x));
-          x1 = std::min(x1, std::floor((axes[k].hi - rest) / n.x));
-        } else if (n.x < 0.0) {
-          x0 = std::max(x0, std::ceil((axes[k].hi - rest) / n.x));
-          x1 = std::min(x1, std::floor((axes[k].lo - rest) / n.x));
-        } else if (rest < axes[k].lo || rest > axes[k].hi) {
-          x1 = x0 - 1.0;
-        }
+      if (!(y_by_z[z] >> y & 1u)) continue;
+      std::uint32_t bits = x_by_y[y] & x_by_z[z];
+      if (inside == 0 && bits) {
+        int f = first[0], l = last[0];
+        plane.clip(normal.y * (y + 0.5) + normal.z * (z + 0.5), f, l);
+        bits &= run_bits(f, l);
       }
-      if (!(x0 <= x1)) continue;  // (x0 may be huge: do not convert it)
-      for (int x = int(x0); x <= int(x1); ++x) mask.set(voxel_index(res, x, y, z));
+      if (bits) set_row(mask, res, y, z, bits);
     }
 }
 

@@ -1,4 +1,4 @@
-// Object masks: the run-per-row voxelization against a plain per-voxel separating-axis
+// Object masks: the separable voxelization against a plain per-voxel separating-axis
 // test, points of the triangle always covered, and the mapped (approximated) masks.
 #include <random>
 
@@ -39,23 +39,52 @@ VoxelMask reference_mask(const glm::vec3& lo, const glm::vec3& hi, int res, doub
   return m;
 }
 
-TEST(ObjectMask, RowRunsEqualThePerVoxelSeparatingAxisTest) {
-  std::mt19937 rng(5);
+// Random triangles of every kind the voxelizer special-cases: large ones, small ones
+// inside one cell on one, two or three axes, slivers, axis-aligned and degenerate
+// (collinear or repeated vertices) ones.
+struct TriangleCase {
+  glm::vec3 lo, hi, a, b, c;
+};
+
+TriangleCase random_case(std::mt19937& rng, int kind) {
   std::uniform_real_distribution<float> u(0.0f, 1.0f);
+  TriangleCase t;
+  t.lo = glm::vec3(u(rng) * 10 - 5, u(rng) * 10 - 5, u(rng) * 10 - 5);
+  t.hi = t.lo + glm::vec3(0.01f + u(rng), 0.01f + u(rng), 0.01f + u(rng));
+  auto inside = [&] { return t.lo + glm::vec3(u(rng), u(rng), u(rng)) * (t.hi - t.lo); };
+  t.a = inside();
+  const float size = kind == 0 ? 1.0f : kind == 1 ? 0.3f : kind == 2 ? 0.05f : 0.01f;
+  auto near_a = [&] {
+    const glm::vec3 p = t.a + (glm::vec3(u(rng), u(rng), u(rng)) - 0.5f) * size * (t.hi - t.lo);
+    return glm::clamp(p, t.lo, t.hi);
+  };
+  t.b = kind == 0 ? inside() : near_a();
+  t.c = kind == 0 ? inside() : near_a();
+  switch (rng() % 6) {
+    case 0: t.c.z = t.b.z = t.a.z; break;                    // in a z plane
+    case 1: t.c = t.a + 0.37f * (t.b - t.a); break;          // collinear
+    case 2: t.c = t.b; break;                                // two equal vertices
+    case 3: t.c = glm::mix(t.a, t.b, 0.5f) + 1e-4f * (t.hi - t.lo); break;  // sliver
+    default: break;
+  }
+  return t;
+}
+
+TEST(ObjectMask, SeparableTestEqualsThePerVoxelSeparatingAxisTest) {
+  std::mt19937 rng(5);
   int differing = 0, trials = 0;
   for (int res : {2, 4, 6})
-    for (int n = 0; n < 20000; ++n) {
-      const glm::vec3 lo(u(rng) * 10 - 5, u(rng) * 10 - 5, u(rng) * 10 - 5);
-      const glm::vec3 hi = lo + glm::vec3(0.01f + u(rng), 0.01f + u(rng), 0.01f + u(rng));
-      auto inside = [&] { return lo + glm::vec3(u(rng), u(rng), u(rng)) * (hi - lo); };
-      const glm::vec3 a = inside(), b = inside(), c = inside();
+    for (int n = 0; n < 40000; ++n) {
+      const TriangleCase t = random_case(rng, n % 4);
       VoxelMask fast;
-      add_triangle(fast, lo, hi, res, 1.0 / 32.0, a, b, c);
-      const VoxelMask slow = reference_mask(lo, hi, res, 1.0 / 32.0, a, b, c);
+      add_triangle(fast, t.lo, t.hi, res, 1.0 / 32.0, t.a, t.b, t.c);
+      const VoxelMask slow = reference_mask(t.lo, t.hi, res, 1.0 / 32.0, t.a, t.b, t.c);
+      // Rounding may only add voxels that touch the grown boundary within 1e-6.
+      const VoxelMask loose = reference_mask(t.lo, t.hi, res, 1.0 / 32.0 + 1e-6, t.a, t.b, t.c);
       ++trials;
       if (!(fast == slow)) ++differing;
-      // A voxel in a difference can only be one touching the grown boundary exactly.
-      EXPECT_TRUE(slow.subset_of(fast)) << "R=" << res << " trial " << n;
+      ASSERT_TRUE(slow.subset_of(fast)) << "R=" << res << " trial " << n;
+      ASSERT_TRUE(fast.subset_of(loose)) << "R=" << res << " trial " << n;
     }
   EXPECT_LE(differing, trials / 10000) << differing << " of " << trials << " masks differ";
 }
