@@ -207,14 +207,42 @@ void add_mapped_mask(VoxelMask& mask, const glm::vec3& lo, const glm::vec3& hi, 
 
 namespace {
 
+// ORs into `mask` (the grid of `box`) the voxels the triangles below `ref` overlap.
+// A descendant box within one grown voxel sets just that voxel, as each of its
+// triangles would: most of the tree below a large box needs no triangle tests.
+void add_subtree(VoxelMask& mask, const gpu::BvhChild& box, int res, double tolerance,
+                 const WideBvh& bvh, std::uint32_t ref) {
+  if (gpu::is_leaf(ref)) {
+    const std::uint32_t first = gpu::leaf_first(ref);
+    for (std::uint32_t t = first; t < first + gpu::leaf_count(ref); ++t) {
+      const gpu::Triangle& tri = bvh.triangles[t];
+      add_triangle(mask, box.lo, box.hi, res, tolerance, tri.v0, tri.v1, tri.v2);
+    }
+    return;
+  }
+  const GridFrame grid(box.lo, box.hi, res);
+  const double grow = tolerance + kRounding;
+  const std::uint32_t first = gpu::inner_first(ref);
+  for (std::uint32_t c = first; c < first + gpu::inner_count(ref); ++c) {
+    const gpu::BvhChild& child = bvh.children[c];
+    const dvec3 g0 = grid(child.lo), g1 = grid(child.hi);
+    int cell[3];
+    bool one_voxel = true;  // the box's grown bounds touch one voxel, as add_triangle counts
+    for (int a = 0; a < 3 && one_voxel; ++a) {
+      cell[a] = std::max(0, ceil_in(g0[a] - grow, -1, res) - 1);
+      one_voxel = cell[a] == std::min(res - 1, floor_in(g1[a] + grow, 0, res));
+    }
+    if (one_voxel)
+      mask.set(voxel_index(res, cell[0], cell[1], cell[2]));
+    else
+      add_subtree(mask, box, res, tolerance, bvh, child.ref);
+  }
+}
+
 VoxelMask exact_mask(const WideBvh& bvh, const gpu::BvhChild& child, int res, double tolerance) {
   if (!maskable(child.lo, child.hi)) return VoxelMask::all_set(res);
   VoxelMask mask;
-  const TriangleRange range = subtree_triangles(bvh, child.ref);
-  for (std::uint32_t t = range.first; t < range.first + range.count; ++t) {
-    const gpu::Triangle& tri = bvh.triangles[t];
-    add_triangle(mask, child.lo, child.hi, res, tolerance, tri.v0, tri.v1, tri.v2);
-  }
+  add_subtree(mask, child, res, tolerance, bvh, child.ref);
   return mask;
 }
 
