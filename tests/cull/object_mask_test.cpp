@@ -4,7 +4,9 @@
 
 #include <gtest/gtest.h>
 
+#include "bvh/bvh.h"
 #include "cull/object_masks.h"
+#include "scene/hair.h"
 
 namespace subcull {
 namespace {
@@ -107,6 +109,26 @@ TEST(ObjectMask, EveryPointOfTheTriangleIsInASetVoxel) {
       const int x = std::clamp(int(g.x), 0, res - 1), y = std::clamp(int(g.y), 0, res - 1),
                 z = std::clamp(int(g.z), 0, res - 1);
       ASSERT_TRUE(m.test(voxel_index(res, x, y, z))) << "R=" << res << " trial " << n;
+    }
+  }
+}
+
+// The tree build prunes descendants inside one voxel; the result must equal every
+// triangle of the subtree voxelized on its own.
+TEST(ObjectMask, TreeMasksEqualTheirTrianglesVoxelizedOneByOne) {
+  const WideBvh bvh = build_wide_bvh(make_hair_scene(HairStyle::curly));
+  for (int res : {4, 6}) {
+    const std::vector<VoxelMask> masks = build_object_masks(bvh, {.res = res});
+    ASSERT_EQ(masks.size(), bvh.children.size());
+    for (std::size_t i = 0; i < masks.size(); ++i) {
+      const gpu::BvhChild& child = bvh.children[i];
+      VoxelMask direct;
+      const TriangleRange range = subtree_triangles(bvh, child.ref);
+      for (std::uint32_t t = range.first; t < range.first + range.count; ++t) {
+        const gpu::Triangle& tri = bvh.triangles[t];
+        add_triangle(direct, child.lo, child.hi, res, 1.0 / 32.0, tri.v0, tri.v1, tri.v2);
+      }
+      ASSERT_EQ(masks[i], direct) << "R=" << res << " record " << i;
     }
   }
 }
