@@ -1,6 +1,7 @@
 #include "cull/codebook.h"
 
 #include <algorithm>
+#include <type_traits>
 #include <unordered_map>
 
 #include "common/error.h"
@@ -17,24 +18,48 @@ struct Item {
   double value = 0.0;   // optimized: cull probability of the mask itself
 };
 
-std::vector<Item> distinct_masks(const CodebookInput& in, int context) {
-  std::unordered_map<VoxelMask, std::size_t, VoxelMaskHash> index;
-  std::vector<Item> items;
+// The distinct masks of each context, in order of first appearance.
+std::array<std::vector<Item>, kMaskContexts> distinct_masks(const CodebookInput& in) {
+  std::array<std::unordered_map<VoxelMask, std::size_t, VoxelMaskHash>, kMaskContexts> index;
+  std::array<std::vector<Item>, kMaskContexts> items;
   for (std::size_t i = 0; i < in.masks.size(); ++i) {
-    if (in.context[i] != context) continue;
-    auto [it, fresh] = index.try_emplace(in.masks[i], items.size());
-    if (fresh) items.push_back({in.masks[i], 0.0, 0, 0.0});
-    items[it->second].weight += double(in.weights[i]);
-    items[it->second].count += 1;
+    const int c = in.context[i];
+    auto [it, fresh] = index[c].try_emplace(in.masks[i], items[c].size());
+    if (fresh) items[c].push_back({in.masks[i], 0.0, 0, 0.0});
+    Item& item = items[c][it->second];
+    item.weight += double(in.weights[i]);
+    item.count += 1;
   }
   return items;
 }
 
-// First superset in table order (the last entry is all set, a superset of all).
-int first_superset(const std::vector<VoxelMask>& table, const VoxelMask& mask) {
-  for (int k = 0; k + 1 < int(table.size()); ++k)
-    if (mask.subset_of(table[k])) return k;
-  return int(table.size()) - 1;
+// The subset test on the words that can hold bits. The builders' hot loops run on
+// R = 4 masks of one word, so the word count is a compile-time constant, picked by
+// with_words().
+template <int Words>
+bool subset(const VoxelMask& a, const VoxelMask& super) {
+  std::uint64_t outside = 0;
+  for (int w = 0; w < Words; ++w) outside |= a.words[w] & ~super.words[w];
+  return outside == 0;
+}
+
+template <typename Body>
+decltype(auto) with_words(int res, Body&& body) {
+  switch ((res * res * res + 63) / 64) {
+    case 1: return body(std::integral_constant<int, 1>{});
+    case 2: return body(std::integral_constant<int, 2>{});
+    case 3: return body(std::integral_constant<int, 3>{});
+    default: return body(std::integral_constant<int, kMaskWords>{});
+  }
+}
+
+// The index of the first pattern of `table` that holds `mask`; table.size() if none.
+int first_superset(std::span<const VoxelMask> table, const VoxelMask& mask, int res) {
+  return with_words(res, [&](auto words) {
+    for (std::size_t k = 0; k < table.size(); ++k)
+      if (subset<words>(mask, table[k])) return int(k);
+    return int(table.size());
+  });
 }
 
 // Duplicates and all-set removed, ordered by `before`, padded with all-set to 255
@@ -115,11 +140,22 @@ std::vector<VoxelMask> optimized_table(std::vector<Item> items, int res, const C
   // pattern that raises sum over masks of weight * (best covering value) the most. The
   // objective is a facility-location function (monotone submodular), so greedy is
   // within 1 - 1/e of the best choice among these candidates.
+  // subsets[i]: the items whose masks lie within item i's, the only ones a pattern
+  // equal to it can cover (in item order, so the sums below are those of a full scan).
+  std::vector<std::vector<std::uint32_t>> subsets(items.size());
+  parallel_for(items.size(), 16, threads, [&](std::size_t b, std::size_t e, std::uint32_t) {
+    with_words(res, [&](auto words) {
+      for (std::size_t i = b; i < e; ++i)
+        for (std::size_t j = 0; j < items.size(); ++j)
+          if (subset<words>(items[j].mask, items[i].mask)) subsets[i].push_back(std::uint32_t(j));
+    });
+  });
   std::vector<double> covered(items.size(), 0.0);
-  auto gain_of = [&](const VoxelMask& p, double v) {
+  auto gain_of = [&](std::size_t c) {
+    const double v = items[c].value;
     double g = 0.0;
-    for (std::size_t i = 0; i < items.size(); ++i)
-      if (v > covered[i] && items[i].mask.subset_of(p)) g += items[i].weight * (v - covered[i]);
+    for (std::uint32_t i : subsets[c])
+      if (v > covered[i]) g += items[i].weight * (v - covered[i]);
     return g;
   };
   struct Candidate {
@@ -128,14 +164,14 @@ std::vector<VoxelMask> optimized_table(std::vector<Item> items, int res, const C
     bool operator<(const Candidate& o) const { return bound < o.bound; }
   };
   std::vector<Candidate> heap;
-  for (std::size_t i = 0; i < items.size(); ++i) heap.push_back({gain_of(items[i].mask, items[i].value), i});
+  for (std::size_t i = 0; i < items.size(); ++i) heap.push_back({gain_of(i), i});
   std::make_heap(heap.begin(), heap.end());
   std::vector<VoxelMask> seeds;
   while (!heap.empty() && seeds.size() < kCodebookSize - 1) {
     std::pop_heap(heap.begin(), heap.end());
     Candidate top = heap.back();
     heap.pop_back();
-    const double g = gain_of(items[top.item].mask, items[top.item].value);
+    const double g = gain_of(top.item);
     if (g <= 0.0) continue;
     if (!heap.empty() && g < heap.front().bound) {  // stale bound: re-insert
       heap.push_back({g, top.item});
@@ -143,8 +179,7 @@ std::vector<VoxelMask> optimized_table(std::vector<Item> items, int res, const C
       continue;
     }
     seeds.push_back(items[top.item].mask);
-    for (std::size_t i = 0; i < items.size(); ++i)
-      if (items[i].mask.subset_of(items[top.item].mask)) covered[i] = std::max(covered[i], items[top.item].value);
+    for (std::uint32_t i : subsets[top.item]) covered[i] = std::max(covered[i], items[top.item].value);
   }
   std::vector<VoxelMask> patterns = order(std::move(seeds));
 
@@ -155,12 +190,9 @@ std::vector<VoxelMask> optimized_table(std::vector<Item> items, int res, const C
     for (std::size_t k = 0; k < patterns.size(); ++k) pattern_value[k] = value(patterns[k]);
     parallel_for(items.size(), 512, threads, [&](std::size_t b, std::size_t e, std::uint32_t) {
       for (std::size_t i = b; i < e; ++i) {
-        int best = int(patterns.size());  // none: the all-set fallback
-        for (std::size_t k = 0; k < patterns.size(); ++k)
-          if (items[i].mask.subset_of(patterns[k])) {
-            best = int(k);  // patterns are in descending value: the first is best
-            break;
-          }
+        // Patterns are in descending value: the first superset is best; none (the
+        // size) means the all-set fallback.
+        const int best = first_superset(patterns, items[i].mask, res);
         assigned[i] = best;
         loss[i] = items[i].weight * (items[i].value - (best < int(patterns.size()) ? pattern_value[best] : 0.0));
       }
@@ -215,7 +247,9 @@ double cull_probability(const VoxelMask& pattern, std::span<const VoxelMask> ray
 }
 
 std::uint8_t Codebook::encode(const VoxelMask& mask, int context) const {
-  return std::uint8_t(first_superset(tables[context], mask));
+  // The last entry is all set: the fallback when no other pattern holds the mask.
+  const std::vector<VoxelMask>& table = tables[context];
+  return std::uint8_t(first_superset(std::span(table).first(table.size() - 1), mask, res));
 }
 
 Codebook build_codebook(const CodebookInput& input, int res, CodebookKind kind,
@@ -226,12 +260,11 @@ Codebook build_codebook(const CodebookInput& input, int res, CodebookKind kind,
     throw InputError("codebook: the optimized builder needs weighted ray masks");
   Codebook book;
   book.res = res;
-  for (int context = 0; context < kMaskContexts; ++context) {
-    std::vector<Item> items = distinct_masks(input, context);
+  std::array<std::vector<Item>, kMaskContexts> items = distinct_masks(input);
+  for (int context = 0; context < kMaskContexts; ++context)
     book.tables[context] = kind == CodebookKind::frequency
-                            ? frequency_table(std::move(items), res)
-                            : optimized_table(std::move(items), res, input, threads);
-  }
+                            ? frequency_table(std::move(items[context]), res)
+                            : optimized_table(std::move(items[context]), res, input, threads);
   return book;
 }
 
