@@ -1,6 +1,7 @@
 #include "cull/codebook.h"
 
 #include <algorithm>
+#include <bit>
 #include <type_traits>
 #include <unordered_map>
 
@@ -92,13 +93,13 @@ std::vector<VoxelMask> frequency_table(std::vector<Item> items, int res) {
   });
 }
 
-std::vector<VoxelMask> optimized_table(std::vector<Item> items, int res, const CodebookInput& in,
+std::vector<VoxelMask> optimized_table(std::vector<Item> items, int res, const RowSets& rows,
                                        std::uint32_t threads) {
   // Values are memoized: patterns recur from round to round.
   std::unordered_map<VoxelMask, double, VoxelMaskHash> memo;
   auto value = [&](const VoxelMask& p) {
     auto [it, fresh] = memo.try_emplace(p, 0.0);
-    if (fresh) it->second = cull_probability(p, in.rays, in.ray_weights);
+    if (fresh) it->second = rows.cull_probability(p);
     return it->second;
   };
   // The refinement looks at the masks that matter most (the rest are encoded after):
@@ -111,7 +112,7 @@ std::vector<VoxelMask> optimized_table(std::vector<Item> items, int res, const C
   });
   if (items.size() > kPreselect) items.resize(kPreselect);
   parallel_for(items.size(), 64, threads, [&](std::size_t b, std::size_t e, std::uint32_t) {
-    for (std::size_t i = b; i < e; ++i) items[i].value = cull_probability(items[i].mask, in.rays, in.ray_weights);
+    for (std::size_t i = b; i < e; ++i) items[i].value = rows.cull_probability(items[i].mask);
   });
   for (const Item& it : items) memo.emplace(it.mask, it.value);
   // Masks no ray can cull through are worth nothing; the rest by weighted value.
@@ -246,6 +247,35 @@ double cull_probability(const VoxelMask& pattern, std::span<const VoxelMask> ray
   return p;
 }
 
+RowSets::RowSets(std::span<const VoxelMask> rows, std::span<const double> weights)
+    : row_words_((rows.size() + 63) / 64),
+      rows_of_voxel_(std::size_t(kMaskWords) * 64 * row_words_, 0),
+      weights_(weights.begin(), weights.end()) {
+  for (std::size_t r = 0; r < rows.size(); ++r)
+    for (int w = 0; w < kMaskWords; ++w)
+      for (std::uint64_t bits = rows[r].words[w]; bits; bits &= bits - 1) {
+        const std::size_t voxel = std::size_t(w) * 64 + std::size_t(std::countr_zero(bits));
+        rows_of_voxel_[voxel * row_words_ + r / 64] |= 1ull << (r % 64);
+      }
+}
+
+double RowSets::cull_probability(const VoxelMask& pattern) const {
+  thread_local std::vector<std::uint64_t> met;
+  met.assign(row_words_, 0);
+  for (int w = 0; w < kMaskWords; ++w)
+    for (std::uint64_t bits = pattern.words[w]; bits; bits &= bits - 1) {
+      const std::uint64_t* rows = &rows_of_voxel_[(std::size_t(w) * 64 + std::size_t(std::countr_zero(bits))) * row_words_];
+      for (std::size_t k = 0; k < row_words_; ++k) met[k] |= rows[k];
+    }
+  double p = 0.0;
+  for (std::size_t k = 0; k < row_words_; ++k) {
+    std::uint64_t missed = ~met[k];
+    if (k + 1 == row_words_ && weights_.size() % 64) missed &= (1ull << (weights_.size() % 64)) - 1;
+    for (; missed; missed &= missed - 1) p += weights_[k * 64 + std::size_t(std::countr_zero(missed))];
+  }
+  return p;
+}
+
 std::uint8_t Codebook::encode(const VoxelMask& mask, int context) const {
   // The last entry is all set: the fallback when no other pattern holds the mask.
   const std::vector<VoxelMask>& table = tables[context];
@@ -261,10 +291,11 @@ Codebook build_codebook(const CodebookInput& input, int res, CodebookKind kind,
   Codebook book;
   book.res = res;
   std::array<std::vector<Item>, kMaskContexts> items = distinct_masks(input);
+  const RowSets rows(input.rays, input.ray_weights);
   for (int context = 0; context < kMaskContexts; ++context)
     book.tables[context] = kind == CodebookKind::frequency
                             ? frequency_table(std::move(items[context]), res)
-                            : optimized_table(std::move(items[context]), res, input, threads);
+                            : optimized_table(std::move(items[context]), res, rows, threads);
   return book;
 }
 

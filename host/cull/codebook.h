@@ -75,4 +75,19 @@ std::vector<std::uint8_t> encode_masks(const Codebook& codebook, const CodebookI
 double cull_probability(const VoxelMask& pattern, std::span<const VoxelMask> rays,
                         std::span<const double> ray_weights);
 
+// The same for many patterns against one set of rows, transposed: per voxel, the bit
+// set of the rows holding it. A pattern misses the rows outside the union of its
+// voxels' sets, found in (set voxels) x (rows / 64) word operations instead of one
+// test per row. Equals cull_probability() exactly: the same rows summed in order.
+class RowSets {
+ public:
+  RowSets(std::span<const VoxelMask> rows, std::span<const double> weights);
+  double cull_probability(const VoxelMask& pattern) const;
+
+ private:
+  std::size_t row_words_ = 0;                // 64-bit words per voxel's row set
+  std::vector<std::uint64_t> rows_of_voxel_;  // [voxel * row_words_ + word]
+  std::vector<double> weights_;
+};
+
 }  // namespace subcull

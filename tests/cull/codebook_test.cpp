@@ -1,0 +1,79 @@
+// The codebook: the transposed row sets against the plain per-row cull probability,
+// and the encoding's contract (a superset of the mask, all-set at 255) for both
+// builders on random masks.
+#include <random>
+
+#include <gtest/gtest.h>
+
+#include "cull/codebook.h"
+#include "cull/ray_mask.h"
+
+namespace subcull {
+namespace {
+
+// A random mask of res^3 bits, each set with probability `density`.
+VoxelMask random_mask(std::mt19937& rng, int res, double density) {
+  std::bernoulli_distribution bit(density);
+  VoxelMask m;
+  for (int v = 0; v < res * res * res; ++v)
+    if (bit(rng)) m.set(v);
+  return m;
+}
+
+TEST(Codebook, RowSetsEqualThePerRowCullProbability) {
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> weight(0.0, 1.0);
+  for (int res : {2, 4, 6})
+    for (std::size_t count : {1u, 63u, 64u, 65u, 1000u}) {
+      std::vector<VoxelMask> rows;
+      std::vector<double> weights;
+      for (std::size_t r = 0; r < count; ++r) {
+        rows.push_back(random_mask(rng, res, 0.15));
+        weights.push_back(weight(rng));  // arbitrary doubles: the order of summing matters
+      }
+      const RowSets sets(rows, weights);
+      for (int n = 0; n < 200; ++n) {
+        const VoxelMask pattern = random_mask(rng, res, n % 2 ? 0.1 : 0.6);
+        ASSERT_EQ(sets.cull_probability(pattern), cull_probability(pattern, rows, weights))
+            << "R=" << res << " rows " << count << " pattern " << n;
+      }
+      EXPECT_EQ(sets.cull_probability(VoxelMask{}), cull_probability(VoxelMask{}, rows, weights));
+    }
+}
+
+TEST(Codebook, EveryCodeHoldsItsMaskAndAllSetIsLast) {
+  std::mt19937 rng(8);
+  for (int res : {4, 6}) {
+    const RayMaskLut lut = build_ray_mask_lut({res, 0});
+    const WeightedRows rows = sample_row_weights(lut);
+    std::vector<VoxelMask> masks;
+    std::vector<float> weights;
+    std::vector<std::uint8_t> context;
+    for (int i = 0; i < 20000; ++i) {
+      // Many repeats (as leaf masks have) and many distinct dense masks (as inner ones).
+      masks.push_back(i % 3 ? random_mask(rng, res, 0.5) : masks.empty() ? VoxelMask{} : masks[rng() % masks.size()]);
+      weights.push_back(float(1 + rng() % 100));
+      context.push_back(std::uint8_t(rng() % kMaskContexts));
+    }
+    masks.push_back(VoxelMask::all_set(res)), weights.push_back(1.0f), context.push_back(0);
+    const CodebookInput input{masks, weights, context, rows.rows, rows.weights};
+    for (CodebookKind kind : {CodebookKind::frequency, CodebookKind::optimized}) {
+      const Codebook book = build_codebook(input, res, kind, 2);
+      for (const std::vector<VoxelMask>& table : book.tables) {
+        ASSERT_EQ(table.size(), std::size_t(kCodebookSize));
+        EXPECT_EQ(table[kAllSetIndex], VoxelMask::all_set(res));
+      }
+      const std::vector<std::uint8_t> codes = encode_masks(book, input, 2);
+      std::size_t culling = 0;  // children whose pattern is not all set
+      for (std::size_t i = 0; i < masks.size(); ++i) {
+        const VoxelMask& pattern = book.pattern(codes[i], context[i]);
+        ASSERT_TRUE(masks[i].subset_of(pattern)) << "R=" << res << " child " << i;
+        culling += !(pattern == VoxelMask::all_set(res));
+      }
+      EXPECT_GT(culling, masks.size() / 10) << "R=" << res;  // the tables are not all-set only
+    }
+  }
+}
+
+}  // namespace
+}  // namespace subcull
