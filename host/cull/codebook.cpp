@@ -17,6 +17,7 @@ struct Item {
   double weight = 0.0;  // summed over the children with this mask
   std::uint64_t count = 0;
   double value = 0.0;   // optimized: cull probability of the mask itself
+  double empty_worth = 0.0;  // optimized: weight times empty voxels, the preselection key
 };
 
 // The distinct masks of each context, in order of first appearance.
@@ -26,7 +27,7 @@ std::array<std::vector<Item>, kMaskContexts> distinct_masks(const CodebookInput&
   for (std::size_t i = 0; i < in.masks.size(); ++i) {
     const int c = in.context[i];
     auto [it, fresh] = index[c].try_emplace(in.masks[i], items[c].size());
-    if (fresh) items[c].push_back({in.masks[i], 0.0, 0, 0.0});
+    if (fresh) items[c].push_back({.mask = in.masks[i]});
     Item& item = items[c][it->second];
     item.weight += double(in.weights[i]);
     item.count += 1;
@@ -106,9 +107,9 @@ std::vector<VoxelMask> optimized_table(std::vector<Item> items, int res, const R
   // a cheap preselection by weighted empty voxels, then by weighted culling value.
   const int full_bits = res * res * res;
   constexpr std::size_t kPreselect = 1 << 11, kMaxItems = 1 << 10;
-  auto empty_worth = [full_bits](const Item& it) { return it.weight * double(full_bits - it.mask.count()); };
+  for (Item& it : items) it.empty_worth = it.weight * double(full_bits - it.mask.count());
   std::sort(items.begin(), items.end(), [&](const Item& a, const Item& b) {
-    return empty_worth(a) != empty_worth(b) ? empty_worth(a) > empty_worth(b) : a.mask.words < b.mask.words;
+    return a.empty_worth != b.empty_worth ? a.empty_worth > b.empty_worth : a.mask.words < b.mask.words;
   });
   if (items.size() > kPreselect) items.resize(kPreselect);
   parallel_for(items.size(), 64, threads, [&](std::size_t b, std::size_t e, std::uint32_t) {
