@@ -1,6 +1,7 @@
 #include "cull/object_masks.h"
 
 #include <algorithm>
+#include <bit>
 #include <cmath>
 
 #include "common/error.h"
@@ -84,10 +85,17 @@ struct AxisTest {
   }
 };
 
+// The bits of row (y, z): voxels (0..res-1, y, z).
 void set_row(VoxelMask& mask, int res, int y, int z, std::uint32_t bits) {
   const int offset = voxel_index(res, 0, y, z), word = offset >> 6, shift = offset & 63;
   mask.words[word] |= std::uint64_t(bits) << shift;
   if (shift + res > 64) mask.words[word + 1] |= std::uint64_t(bits) >> (64 - shift);
+}
+std::uint32_t get_row(const VoxelMask& mask, int res, int y, int z) {
+  const int offset = voxel_index(res, 0, y, z), word = offset >> 6, shift = offset & 63;
+  std::uint64_t bits = mask.words[word] >> shift;
+  if (shift + res > 64) bits |= mask.words[word + 1] << (64 - shift);
+  return std::uint32_t(bits) & ((1u << res) - 1u);
 }
 
 }  // namespace
@@ -176,10 +184,9 @@ void add_mapped_mask(VoxelMask& mask, const glm::vec3& lo, const glm::vec3& hi, 
     const double step = (double(inner_hi[a]) - double(inner_lo[a])) / res * grid.scale[a];
     for (int i = 0; i < res; ++i) {
       const double g0 = base + step * i, g1 = base + step * (i + 1);
-      const int first = std::max(0, int(std::ceil(g0 - grow)) - 1);
-      const int last = std::min(res - 1, int(std::floor(g1 + grow)));
-      const unsigned run = ((1u << (last + 1)) - 1u) & ~((1u << first) - 1u);
-      span[a][i] = first > last ? std::uint8_t(0) : std::uint8_t(run);
+      const int first = std::max(0, ceil_in(g0 - grow, -1, res) - 1);
+      const int last = std::min(res - 1, floor_in(g1 + grow, 0, res));
+      span[a][i] = std::uint8_t(run_bits(first, last));
     }
   }
   // rows[z][y]: outer x bits; planes[z][oy]; out[oz][oy].
@@ -187,8 +194,8 @@ void add_mapped_mask(VoxelMask& mask, const glm::vec3& lo, const glm::vec3& hi, 
                out[kMaxGridRes][kMaxGridRes] = {};
   for (int z = 0; z < res; ++z)
     for (int y = 0; y < res; ++y)
-      for (int x = 0; x < res; ++x)
-        if (inner.test(voxel_index(res, x, y, z))) rows[z][y] |= span[0][x];
+      for (std::uint32_t bits = get_row(inner, res, y, z); bits; bits &= bits - 1)
+        rows[z][y] |= span[0][std::countr_zero(bits)];
   for (int z = 0; z < res; ++z)
     for (int y = 0; y < res; ++y)
       if (rows[z][y])
@@ -200,9 +207,7 @@ void add_mapped_mask(VoxelMask& mask, const glm::vec3& lo, const glm::vec3& hi, 
         for (int oz = 0; oz < res; ++oz)
           if (span[2][z] >> oz & 1u) out[oz][oy] |= planes[z][oy];
   for (int oz = 0; oz < res; ++oz)
-    for (int oy = 0; oy < res; ++oy)
-      for (int ox = 0; ox < res; ++ox)
-        if (out[oz][oy] >> ox & 1u) mask.set(voxel_index(res, ox, oy, oz));
+    for (int oy = 0; oy < res; ++oy) set_row(mask, res, oy, oz, out[oz][oy]);
 }
 
 namespace {
