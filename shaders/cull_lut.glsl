@@ -29,13 +29,17 @@ int cell_coordinate(float x, float f, int n) {
   return clamp(int(clamp(s, 0.0, f)), 0, n - 1);
 }
 
+// The face's two in-plane coordinates, u[(axis + 1) % 3] and u[(axis + 2) % 3], are
+// picked by selects: a CPU driver would turn a per-invocation vector index into a
+// memory round trip per lane.
 int face_cell(int face, vec3 u) {
   const int axis = face >> 1;
-  const int b = (axis + 1) % 3, c = (axis + 2) % 3;
+  const float ub = axis == 0 ? u.y : (axis == 1 ? u.z : u.x);
+  const float uc = axis == 0 ? u.z : (axis == 1 ? u.x : u.y);
   const int n = int(FACE_RES);
   const float f = float(FACE_RES);
-  const int i = cell_coordinate(u[b], f, n);
-  const int j = cell_coordinate(u[c], f, n);
+  const int i = cell_coordinate(ub, f, n);
+  const int j = cell_coordinate(uc, f, n);
   return (face * n + i) * n + j;
 }
 
@@ -64,19 +68,25 @@ bool keep_child(SlabRay slab, vec3 dir, BvhChild child, vec3 t_near, vec3 t_far,
   // maskable(): positive extent on every axis (positive form: NaN keeps).
   if (!(hi.x > lo.x && hi.y > lo.y && hi.z > lo.z)) return true;
 
+  // The entry face is the near plane of the axis with the largest near distance, the
+  // exit face the far plane of the smallest far distance (face = axis * 2 + side; the
+  // near plane is the high one, side 1, when the direction is negative).
   precise float box_entry = -SC_INF;
   precise float box_exit = SC_INF;
-  int entry_axis = 0, exit_axis = 0;
-  for (int a = 0; a < 3; ++a) {
-    if (t_near[a] > box_entry) {
-      box_entry = t_near[a];
-      entry_axis = a;
-    }
-    if (t_far[a] < box_exit) {
-      box_exit = t_far[a];
-      exit_axis = a;
-    }
+  int entry_face = 0, exit_face = 1;
+#define SC_FACES(a, component)                                                  \
+  if (t_near.component > box_entry) {                                           \
+    box_entry = t_near.component;                                               \
+    entry_face = a * 2 + (slab.near_is_hi[a] ? 1 : 0);                          \
+  }                                                                             \
+  if (t_far.component < box_exit) {                                             \
+    box_exit = t_far.component;                                                 \
+    exit_face = a * 2 + (slab.near_is_hi[a] ? 0 : 1);                           \
   }
+  SC_FACES(0, x)
+  SC_FACES(1, y)
+  SC_FACES(2, z)
+#undef SC_FACES
   const bool start_inner = t_entry > box_entry;
   precise float error = segment_error(dir, lo, hi, box_exit) * float(RES);
   // C++: if (!(double(error) < tolerance)) keep. CULL_TOLERANCE is the tolerance
@@ -84,7 +94,6 @@ bool keep_child(SlabRay slab, vec3 dir, BvhChild child, vec3 t_near, vec3 t_far,
   if (error < CULL_TOLERANCE) {
     precise vec3 inv_extent = 1.0 / (hi - lo);
     const int face_cells = 6 * int(FACE_RES * FACE_RES);
-    const int exit_face = exit_axis * 2 + 1 - (slab.near_is_hi[exit_axis] ? 1 : 0);
     const int exit_cell =
         face_cell(exit_face, box_normalized(slab.origin, dir, lo, inv_extent, box_exit));
     const vec3 start = box_normalized(slab.origin, dir, lo, inv_extent, t_entry);
@@ -92,7 +101,6 @@ bool keep_child(SlabRay slab, vec3 dir, BvhChild child, vec3 t_near, vec3 t_far,
     if (start_inner) {
       row = uint(face_cells * face_cells) + uint(inner_cell(start) * face_cells + exit_cell);
     } else {
-      const int entry_face = entry_axis * 2 + (slab.near_is_hi[entry_axis] ? 1 : 0);
       row = uint(face_cell(entry_face, start) * face_cells + exit_cell);
     }
     const uint context = (child.meta >> SC_META_CONTEXT_SHIFT) & SC_META_CONTEXT_MASK;
@@ -101,7 +109,9 @@ bool keep_child(SlabRay slab, vec3 dir, BvhChild child, vec3 t_near, vec3 t_far,
     uint shared_bits = 0u;
 #if SC_FAST
     Word64Buf lut64 = Word64Buf(lut), codebook64 = Word64Buf(codebook);
-    for (uint w = 0u; w < MASK_WORDS / 2u; ++w) {
+    // Word by word until a shared voxel is found (R = 6: four words, most rows meet
+    // the pattern in the first).
+    for (uint w = 0u; w < MASK_WORDS / 2u && shared_bits == 0u; ++w) {
       const uvec2 m = unpackUint2x32(lut64.v[row_base / 2u + w] & codebook64.v[pattern / 2u + w]);
       shared_bits |= m.x | m.y;
     }
