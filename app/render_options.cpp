@@ -55,7 +55,7 @@ std::string scene_argument(const Args& args, bool required) {
 const std::vector<OptionSpec> kCullOptionSpecs = {
     {"cull", "MODE", "none|lut: subspace culling (never changes the image; default lut)", ""},
     {"res", "R", "mask resolution R for --cull lut: 4 or 6 (default 4)", ""},
-    {"codebook", "KIND", "freq|opt: the paper's frequency codebook or the optimized one (default opt)", ""},
+    {"codebook", "KIND", "freq|opt|none: the paper's frequency codebook, the optimized one, or none (raw R^3-bit masks; default opt)", ""},
 };
 
 Camera parse_camera(const std::string& text) {
@@ -90,10 +90,11 @@ CullOptions parse_cull_options(const Args& args) {
   CullOptions o;
   o.mode = args.get_choice("cull", "lut", {"none", "lut"});
   o.res = args.get_uint("res", 4, 2, kMaxGridRes);
-  o.codebook = args.get_choice("codebook", "opt", {"freq", "opt"});
+  o.codebook = args.get_choice("codebook", "opt", {"freq", "opt", "none"});
   o.config.ray_mask = o.mode == "lut" ? RayMaskMode::lut : RayMaskMode::none;
   o.config.res = int(o.res);
   o.config.codebook = o.codebook == "freq" ? CodebookKind::frequency : CodebookKind::optimized;
+  o.config.compressed = o.codebook != "none";
   return o;
 }
 

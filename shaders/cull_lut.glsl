@@ -58,10 +58,11 @@ vec3 box_normalized(vec3 origin, vec3 dir, vec3 lo, vec3 inv_extent, float t) {
   return r;
 }
 
-// False when the child's codebook mask and the ray's LUT row share no voxel. t_near and
-// t_far: the child's slab distances (slab_distances()).
-bool keep_child(SlabRay slab, vec3 dir, BvhChild child, vec3 t_near, vec3 t_far, float t_entry, WordBuf codebook,
-                WordBuf lut) {
+// False when the child's mask (codebook pattern, or with SC_CULL_LUT_RAW its own mask,
+// child record `record`) and the ray's LUT row share no voxel. t_near and t_far: the
+// child's slab distances (slab_distances()).
+bool keep_child(SlabRay slab, vec3 dir, BvhChild child, uint record, vec3 t_near, vec3 t_far, float t_entry,
+                WordBuf codebook, WordBuf lut) {
   const uint code = child.meta & SC_META_CODE_MASK;
   if (code == SC_CODE_ALL_SET) return true;  // nothing to cull: skip the lookup
   const vec3 lo = child.lo, hi = child.hi;
@@ -104,7 +105,7 @@ bool keep_child(SlabRay slab, vec3 dir, BvhChild child, vec3 t_near, vec3 t_far,
       row = uint(face_cell(entry_face, start) * face_cells + exit_cell);
     }
     const uint context = (child.meta >> SC_META_CONTEXT_SHIFT) & SC_META_CONTEXT_MASK;
-    const uint pattern = (context * SC_CODEBOOK_SIZE + code) * MASK_WORDS;
+    const uint pattern = (CULL_MODE == SC_CULL_LUT_RAW ? record : context * SC_CODEBOOK_SIZE + code) * MASK_WORDS;
     const uint row_base = row * MASK_WORDS;
     uint shared_bits = 0u;
 #if SC_FAST

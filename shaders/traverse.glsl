@@ -302,8 +302,9 @@ Hit traverse_bvh(Ray ray, uint root, ChildBuf children, TriangleBuf triangles, W
         float t_entry, t_exit;                                                              \
         if (intersect_slabs(t_near, t_far, ray.tmin, tmax, t_entry, t_exit)) {              \
           ++box_hits;                                                                       \
-          if (CULL_MODE != SC_CULL_LUT ||                                                   \
-              keep_child(slab, ray.dir, child, t_near, t_far, t_entry, codebook, lut)) {    \
+          if (CULL_MODE == SC_CULL_NONE ||                                                  \
+              keep_child(slab, ray.dir, child, first + s, t_near, t_far, t_entry,           \
+                         codebook, lut)) {                                                  \
             slot_t[s] = t_entry;                                                            \
             slot_k[s] = s;                                                                  \
             slot_r[s] = child.ref;                                                          \

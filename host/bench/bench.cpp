@@ -210,7 +210,7 @@ SceneBench bench_scene(const Scene& scene, const std::string& name, const BenchS
   b.cost_off = pixel_cost(rays, base.hits, base.ray_cost);
   std::vector<gpu::Hit> scratch_base, scratch;
   auto run_baseline = [&] { return time_stats_rays(bvh, no_cull, rays, scratch_base, threads); };
-  std::vector<CullData> gpu_culls;  // codebook masks with the LUT, for the GPU part
+  std::vector<CullData> gpu_culls;  // every storage (raw, both codebooks) with the LUT, for the GPU part
   for (int res : settings.resolutions) {
     const std::vector<CullConfig> configs = bench_cpu_configs(res);
     for (std::size_t i = 0; i + 1 < configs.size(); i += 2) {
@@ -238,7 +238,7 @@ SceneBench bench_scene(const Scene& scene, const std::string& name, const BenchS
         b.cpu.push_back(row);
       }
       cull.config.ray_mask = RayMaskMode::lut;
-      if (cull.config.compressed) gpu_culls.push_back(std::move(cull));
+      gpu_culls.push_back(std::move(cull));
     }
   }
   b.cpu_baseline.time.baseline_median = median(b.cpu_baseline.time.baseline_seconds);

@@ -74,30 +74,39 @@ DeviceBvh::DeviceBvh(VulkanContext& ctx, const WideBvh& bvh, const CullData* cul
     const CullConfig& c = cull->config;
     if (c.ray_mask != RayMaskMode::lut)
       throw InputError("GPU culling supports the LUT ray mask only (not '" + c.name() + "')");
-    if (!c.compressed) throw InputError("GPU culling needs compressed (codebook) masks, not raw ones ('" + c.name() + "')");
     if (c.res < 2 || c.res > kMaxGridRes) throw InputError("GPU culling: R must be 2.." + std::to_string(kMaxGridRes));
     const RayMaskLut& lut = cull->lut;
     const std::size_t fc = static_cast<std::size_t>(lut.face_cells());
-    if (cull->codes.size() != bvh.children.size() || lut.res != c.res ||
-        lut.face_face.size() != fc * fc || lut.inner_face.size() != static_cast<std::size_t>(lut.inner_cells()) * fc ||
-        !std::all_of(cull->codebook.tables.begin(), cull->codebook.tables.end(),
-                     [](const std::vector<VoxelMask>& t) { return t.size() == kCodebookSize; }))
+    const bool complete = c.compressed ? cull->codes.size() == bvh.children.size() &&
+                                             std::all_of(cull->codebook.tables.begin(), cull->codebook.tables.end(),
+                                                         [](const std::vector<VoxelMask>& t) { return t.size() == kCodebookSize; })
+                                       : cull->masks.size() == bvh.children.size();
+    if (!complete || lut.res != c.res || lut.face_face.size() != fc * fc ||
+        lut.inner_face.size() != static_cast<std::size_t>(lut.inner_cells()) * fc)
       throw InputError("GPU culling: the cull data does not belong to this BVH or is incomplete");
-    cull_mode_ = SC_CULL_LUT;
+    cull_mode_ = c.compressed ? SC_CULL_LUT : SC_CULL_LUT_RAW;
     res_ = static_cast<std::uint32_t>(c.res);
     face_res_ = static_cast<std::uint32_t>(lut.face_res);
     tolerance_ = tolerance_threshold(c.tolerance);
     const std::uint32_t words = mask_words(res_);
     // The codebook index and its table (the mask context) go into meta, so the
-    // kernel does not recompute the context from the box.
+    // kernel does not recompute the context from the box. Raw masks: the "codebook"
+    // holds each record's own mask, and the code only marks the all-set ones (the
+    // kernel skips their lookup, as the C++ traversal does).
     for (std::size_t i = 0; i < children.size(); ++i) {
-      const auto context = static_cast<std::uint32_t>(mask_context(bvh.children[i]));
+      const auto context = c.compressed ? static_cast<std::uint32_t>(mask_context(bvh.children[i])) : 0u;
+      const std::uint32_t code = c.compressed ? cull->codes[i] : cull->child_all_set(std::uint32_t(i)) ? SC_CODE_ALL_SET : 0u;
       children[i].meta = (children[i].meta & ~(SC_META_CODE_MASK | (SC_META_CONTEXT_MASK << SC_META_CONTEXT_SHIFT))) |
-                         cull->codes[i] | (context << SC_META_CONTEXT_SHIFT);
+                         code | (context << SC_META_CONTEXT_SHIFT);
     }
-    codebook_words.reserve(cull->codebook.tables.size() * kCodebookSize * words);
-    for (const std::vector<VoxelMask>& table : cull->codebook.tables)
-      for (const VoxelMask& m : table) pack_mask(m, words, codebook_words);
+    if (c.compressed) {
+      codebook_words.reserve(cull->codebook.tables.size() * kCodebookSize * words);
+      for (const std::vector<VoxelMask>& table : cull->codebook.tables)
+        for (const VoxelMask& m : table) pack_mask(m, words, codebook_words);
+    } else {
+      codebook_words.reserve(cull->masks.size() * words);
+      for (const VoxelMask& m : cull->masks) pack_mask(m, words, codebook_words);
+    }
     lut_words.reserve((lut.face_face.size() + lut.inner_face.size()) * words);
     for (const VoxelMask& m : lut.face_face) pack_mask(m, words, lut_words);
     for (const VoxelMask& m : lut.inner_face) pack_mask(m, words, lut_words);
@@ -107,7 +116,8 @@ DeviceBvh::DeviceBvh(VulkanContext& ctx, const WideBvh& bvh, const CullData* cul
 
   children_ = make_buffer(ctx, "BVH children", std::span<const BvhChild>(children));
   triangles_ = make_buffer(ctx, "triangles", std::span<const Triangle>(bvh.triangles));
-  codebook_ = make_buffer(ctx, "mask codebook", std::span<const std::uint32_t>(codebook_words));
+  codebook_ = make_buffer(ctx, cull_mode_ == SC_CULL_LUT_RAW ? "object masks" : "mask codebook",
+                          std::span<const std::uint32_t>(codebook_words));
   lut_ = make_buffer(ctx, "ray-mask LUT", std::span<const std::uint32_t>(lut_words));
 }
 

@@ -32,7 +32,7 @@ bool use_fast_kernels(const VulkanContext& ctx, KernelVariant variant);
 class DeviceBvh {
  public:
   // `cull`: nullptr or RayMaskMode::none for no culling; else RayMaskMode::lut with
-  // compressed (codebook) masks (InputError otherwise). Nothing needs to outlive the
+  // codebook or raw masks (InputError otherwise). Nothing needs to outlive the
   // constructor.
   DeviceBvh(VulkanContext& ctx, const WideBvh& bvh, const CullData* cull);
 

@@ -44,7 +44,7 @@ struct GpuTracerOptions {
 class GpuTracer {
  public:
   // `cull`: nullptr or RayMaskMode::none for no culling; else RayMaskMode::lut with
-  // compressed (codebook) masks (InputError otherwise). The BVH and the cull data are
+  // codebook or raw masks (InputError otherwise). The BVH and the cull data are
   // copied to the device; neither needs to outlive the tracer.
   GpuTracer(VulkanContext& ctx, const WideBvh& bvh, const CullData* cull = nullptr,
             const GpuTracerOptions& options = {});

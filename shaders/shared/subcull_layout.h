@@ -87,10 +87,13 @@ SC_CONST uint SC_RAY_KIND_COUNT = 3u;
 // ---- GPU trace kernel (shaders/trace.comp, host/gpu/gpu_tracer.cpp) ------------
 // Culling modes (specialization constant SC_SPEC_CULL_MODE).
 SC_CONST uint SC_CULL_NONE = 0u;
-SC_CONST uint SC_CULL_LUT = 1u;
+SC_CONST uint SC_CULL_LUT = 1u;      // LUT ray masks, codebook object masks
+SC_CONST uint SC_CULL_LUT_RAW = 2u;  // LUT ray masks, uncompressed object masks: the
+                                     // codebook buffer holds one mask per child record
 // BvhChild.meta on the GPU: bits 0..7 the codebook index (SC_CODE_ALL_SET: the
 // all-ones pattern), bits 8..15 the codebook table (the child's mask context,
-// mask_context() in cull/codebook.h), written by the host at upload.
+// mask_context() in cull/codebook.h), written by the host at upload. With raw masks
+// the code is SC_CODE_ALL_SET for an all-ones mask and 0 otherwise.
 SC_CONST uint SC_META_CODE_MASK = 0xFFu;
 SC_CONST uint SC_META_CONTEXT_SHIFT = 8u;
 SC_CONST uint SC_META_CONTEXT_MASK = 0xFFu;
@@ -99,7 +102,7 @@ SC_CONST uint SC_CODEBOOK_SIZE = 256u;
 // Invocations per workgroup of the trace kernel.
 SC_CONST uint SC_TRACE_GROUP_SIZE = 256u;
 // Specialization constant ids of the trace kernel.
-SC_CONST uint SC_SPEC_CULL_MODE = 0u;   // uint: SC_CULL_NONE | SC_CULL_LUT
+SC_CONST uint SC_SPEC_CULL_MODE = 0u;   // uint: SC_CULL_NONE | SC_CULL_LUT | SC_CULL_LUT_RAW
 SC_CONST uint SC_SPEC_RES = 1u;         // uint: R of the masks
 SC_CONST uint SC_SPEC_FACE_RES = 2u;    // uint: F, LUT face cells per edge
 SC_CONST uint SC_SPEC_STACK_SIZE = 3u;  // uint: traversal stack entries

@@ -71,8 +71,8 @@ const std::vector<std::string> kCpuConfigs = {
     "R4 exact raw lut", "R4 exact raw dda", "R4 exact cb-freq lut", "R4 exact cb-freq dda",
     "R4 exact cb-opt lut", "R4 exact cb-opt dda", "R6 exact raw lut", "R6 exact raw dda",
     "R6 exact cb-freq lut", "R6 exact cb-freq dda", "R6 exact cb-opt lut", "R6 exact cb-opt dda"};
-const std::vector<std::string> kGpuConfigs = {"R4 exact cb-freq lut", "R4 exact cb-opt lut",
-                                              "R6 exact cb-freq lut", "R6 exact cb-opt lut"};
+const std::vector<std::string> kGpuConfigs = {"R4 exact raw lut", "R4 exact cb-freq lut", "R4 exact cb-opt lut",
+                                              "R6 exact raw lut", "R6 exact cb-freq lut", "R6 exact cb-opt lut"};
 
 // One run of the CI bench: both quick scenes, validation on, the docs part
 // regenerated into a copy of a small hand-written file. All checks read its files.
@@ -157,6 +157,11 @@ TEST(BenchQuick, TablesParseEveryRowHasItsBaselineAndPeersAgree) {
         EXPECT_EQ(std::to_string((*it)["total"]["box_tests"].get<std::uint64_t>()), r.at("box_tests"));
       }
       EXPECT_EQ(std::to_string(sj["baseline"]["total"]["intersections"].get<std::uint64_t>()), base.at("intersections"));
+      // A codebook pattern holds its child's raw mask: raw masks never cull less.
+      for (const char* r : {"R4", "R6"})
+        EXPECT_LE(number(configs.at(std::string(r) + " exact raw lut").at("intersections")),
+                  number(configs.at(std::string(r) + " exact cb-opt lut").at("intersections")))
+            << device << " " << name << " " << r;
       // Raw masks with the voxel walk are the tightest: they must cull on hair.
       if (device == "cpu") {
         EXPECT_LT(number(configs.at("R4 exact raw dda").at("relative_intersections")), 0.97);

@@ -32,14 +32,15 @@ struct TestScene {
   WideBvh bvh;
   std::map<std::string, std::unique_ptr<CullData>> culls;
 
-  const CullData& cull(int res) {
-    const std::string key = std::to_string(res);
+  // LUT ray masks with exact object masks, through the optimized codebook or raw.
+  const CullData& cull(int res, bool compressed = true) {
+    const std::string key = std::to_string(res) + (compressed ? "cb" : "raw");
     auto it = culls.find(key);
     if (it == culls.end()) {
       CullConfig c;
       c.ray_mask = RayMaskMode::lut;
       c.res = res;
-      c.compressed = true;
+      c.compressed = compressed;
       c.codebook = CodebookKind::optimized;
       it = culls.emplace(key, std::make_unique<CullData>(build_cull_data(bvh, c))).first;
     }

@@ -86,15 +86,17 @@ TEST_F(GpuTrace, DefaultSceneAnyHitMatchesCpu) {
   }
 }
 
-class GpuTraceCulling : public GpuTest, public ::testing::WithParamInterface<int> {};
+// R, and codebook (true) or raw masks.
+class GpuTraceCulling : public GpuTest, public ::testing::WithParamInterface<std::tuple<int, bool>> {};
 
 // Culling on: hits equal the unculled reference (culling is conservative), counters
 // equal the CPU's filtered traversal, and children really are culled.
 TEST_P(GpuTraceCulling, DefaultSceneMatchesCpu) {
   TestScene& ts = test::default_scene();
-  const CullData& cull = ts.cull(GetParam());
+  const auto [res, compressed] = GetParam();
+  const CullData& cull = ts.cull(res, compressed);
   gpu::GpuTracer tracer(ctx(), ts.bvh, &cull);
-  EXPECT_EQ(tracer.cull_mode(), gpu::SC_CULL_LUT);
+  EXPECT_EQ(tracer.cull_mode(), compressed ? gpu::SC_CULL_LUT : gpu::SC_CULL_LUT_RAW);
   for (const RaySet& set : ray_sets(ts, 31)) {
     const std::string what = "default/" + cull.config.name() + "/" + set.name;
     const CpuResult plain = cpu_trace(ts.bvh, nullptr, set.rays);
@@ -116,8 +118,10 @@ TEST_P(GpuTraceCulling, DefaultSceneMatchesCpu) {
   EXPECT_EQ(counters, cpu.counters);
 }
 
-INSTANTIATE_TEST_SUITE_P(Res, GpuTraceCulling, ::testing::Values(4, 6),
-                         [](const ::testing::TestParamInfo<int>& p) { return "R" + std::to_string(p.param); });
+INSTANTIATE_TEST_SUITE_P(Res, GpuTraceCulling, ::testing::Combine(::testing::Values(4, 6), ::testing::Bool()),
+                         [](const ::testing::TestParamInfo<std::tuple<int, bool>>& p) {
+                           return "R" + std::to_string(std::get<0>(p.param)) + (std::get<1>(p.param) ? "Codebook" : "Raw");
+                         });
 
 // The kernel sorts a node's children with a sorting network sized by the BVH's width
 // (a specialization constant): widths 2 and 8 visit nodes in the CPU's order too, with
@@ -219,7 +223,7 @@ TEST_F(GpuTrace, RejectsCullDataItCannotUse) {
   CullData dda;
   dda.config.ray_mask = RayMaskMode::dda;
   EXPECT_THROW(gpu::GpuTracer(ctx(), ts.bvh, &dda), InputError);
-  CullData raw;
+  CullData raw;  // raw masks, but none built
   raw.config.compressed = false;
   EXPECT_THROW(gpu::GpuTracer(ctx(), ts.bvh, &raw), InputError);
   CullData empty;  // lut, compressed, but no tables

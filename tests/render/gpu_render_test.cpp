@@ -29,11 +29,12 @@ const WideBvh& default_bvh() {
 }
 
 CullData cull_data(const WideBvh& bvh, RayMaskMode mode, int res = 4,
-                   CodebookKind codebook = CodebookKind::optimized) {
+                   CodebookKind codebook = CodebookKind::optimized, bool compressed = true) {
   CullConfig c;
   c.ray_mask = mode;
   c.res = res;
   c.codebook = codebook;
+  c.compressed = compressed;
   return build_cull_data(bvh, c);
 }
 
@@ -84,16 +85,22 @@ TEST_F(RenderGpuTest, DefaultSceneCullingOnAndOffAreBitIdentical) {
   const CullData none = cull_data(default_bvh(), RayMaskMode::none);
   const CullData r4 = cull_data(default_bvh(), RayMaskMode::lut, 4);
   const CullData r6 = cull_data(default_bvh(), RayMaskMode::lut, 6, CodebookKind::frequency);
+  const CullData r4_raw = cull_data(default_bvh(), RayMaskMode::lut, 4, CodebookKind::optimized, false);
   const RenderResult off = render_gpu(ctx(), default_scene(), default_bvh(), st, {}, &none);
   const RenderResult on4 = render_gpu(ctx(), default_scene(), default_bvh(), st, {}, &r4);
   const RenderResult on6 = render_gpu(ctx(), default_scene(), default_bvh(), st, {}, &r6);
+  const RenderResult on4_raw = render_gpu(ctx(), default_scene(), default_bvh(), st, {}, &r4_raw);
   print_counters("default, no culling", off);
   print_counters("default, R4 opt", on4);
   print_counters("default, R6 freq", on6);
+  print_counters("default, R4 raw", on4_raw);
   ASSERT_EQ(off.counters[kPrimary].rays, 96u * 54u * 2u);
   EXPECT_GT(off.counters[kShadow].rays, 0u);
   expect_culling_keeps_the_image("default_r4", off, on4);
   expect_culling_keeps_the_image("default_r6", off, on6);
+  expect_culling_keeps_the_image("default_r4_raw", off, on4_raw);
+  // Raw masks are at least as tight as their codebook patterns.
+  EXPECT_LE(on4_raw.counters[kPrimary].intersections(), on4.counters[kPrimary].intersections());
   const test::ChannelStats s = test::channel_stats(off.image);
   EXPECT_GT(s.mean[0], 0.05) << "a dark image";
 }

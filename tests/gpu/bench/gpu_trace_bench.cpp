@@ -1,5 +1,5 @@
 // gpu_trace_bench.cpp: GPU vs CPU closest-hit throughput for the same rays, culling
-// off and by LUT (R = 4, 6), with the counters (a benchmark: it prints, it does not
+// off and by LUT (R = 4, 6; optimized codebook and raw masks), with the counters (a benchmark: it prints, it does not
 // assert; the tests check correctness).
 //
 //   subcull_gpu_bench [SCENE|default] [RAYS] [REPEATS] [gpu]
@@ -97,9 +97,10 @@ int main(int argc, char** argv) {
       TraceCounters cpu_counters, gpu_counters;
     };
     std::vector<Config> configs;
-    for (int res : {0, 4, 6}) {
+    // The baseline, then R 4 and 6 with the optimized codebook and with raw masks.
+    for (const auto& [res, compressed] : {std::pair{0, true}, {4, true}, {4, false}, {6, true}, {6, false}}) {
       Config c;
-      c.cull = res ? &ts.cull(res) : nullptr;
+      c.cull = res ? &ts.cull(res, compressed) : nullptr;
       c.name = c.cull ? c.cull->config.name() : "baseline (none)";
       c.tracer = std::make_unique<gpu::GpuTracer>(ctx, ts.bvh, c.cull);
       c.tracer->warm_up();
