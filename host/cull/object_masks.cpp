@@ -213,8 +213,9 @@ void add_mapped_mask(VoxelMask& mask, const glm::vec3& lo, const glm::vec3& hi, 
 namespace {
 
 // ORs into `mask` (the grid of `box`) the voxels the triangles below `ref` overlap.
-// A descendant box within one grown voxel sets just that voxel, as each of its
-// triangles would: most of the tree below a large box needs no triangle tests.
+// A descendant whose box (grown) touches one voxel sets just that voxel, as each of its
+// triangles would; one whose voxels are all set already can add nothing. Either way
+// most of the tree below a large box needs no triangle tests.
 void add_subtree(VoxelMask& mask, const gpu::BvhChild& box, int res, double tolerance,
                  const WideBvh& bvh, std::uint32_t ref) {
   if (gpu::is_leaf(ref)) {
@@ -231,14 +232,18 @@ void add_subtree(VoxelMask& mask, const gpu::BvhChild& box, int res, double tole
   for (std::uint32_t c = first; c < first + gpu::inner_count(ref); ++c) {
     const gpu::BvhChild& child = bvh.children[c];
     const dvec3 g0 = grid(child.lo), g1 = grid(child.hi);
-    int cell[3];
-    bool one_voxel = true;  // the box's grown bounds touch one voxel, as add_triangle counts
-    for (int a = 0; a < 3 && one_voxel; ++a) {
-      cell[a] = std::max(0, ceil_in(g0[a] - grow, -1, res) - 1);
-      one_voxel = cell[a] == std::min(res - 1, floor_in(g1[a] + grow, 0, res));
+    int lo_cell[3], hi_cell[3];  // the voxels the box's grown bounds touch, as add_triangle counts
+    for (int a = 0; a < 3; ++a) {
+      lo_cell[a] = std::max(0, ceil_in(g0[a] - grow, -1, res) - 1);
+      hi_cell[a] = std::min(res - 1, floor_in(g1[a] + grow, 0, res));
     }
-    if (one_voxel)
-      mask.set(voxel_index(res, cell[0], cell[1], cell[2]));
+    VoxelMask touched;
+    const std::uint32_t row = run_bits(lo_cell[0], hi_cell[0]);
+    for (int z = lo_cell[2]; z <= hi_cell[2]; ++z)
+      for (int y = lo_cell[1]; y <= hi_cell[1]; ++y) set_row(touched, res, y, z, row);
+    if (touched.subset_of(mask)) continue;
+    if (lo_cell[0] == hi_cell[0] && lo_cell[1] == hi_cell[1] && lo_cell[2] == hi_cell[2])
+      mask |= touched;
     else
       add_subtree(mask, box, res, tolerance, bvh, child.ref);
   }
