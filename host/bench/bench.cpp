@@ -238,6 +238,9 @@ SceneBench bench_scene(const Scene& scene, const std::string& name, const BenchS
         b.cpu.push_back(row);
       }
       cull.config.ray_mask = RayMaskMode::lut;
+      // The GPU reads codes and tables only: drop the codebook configurations' masks
+      // (32 bytes per child, 170 MiB each on the 7 M-triangle hair).
+      if (cull.config.compressed) std::vector<VoxelMask>().swap(cull.masks);
       gpu_culls.push_back(std::move(cull));
     }
   }
