@@ -9,8 +9,8 @@
 //   each with the LUT and with the DDA ray masks. Counters, hit mismatches against
 //   the baseline (must be 0), mask build times and bytes, and times.
 // - GPU (when a context is given): wavefront renders of the scene camera, the
-//   baseline and each R with both codebooks (the GPU kernels take codebook masks and
-//   the LUT only), same seed; counters per ray kind, device time, GPU bytes, and
+//   baseline and each R with raw masks and both codebooks (the GPU kernels take the
+//   LUT ray masks only), same seed; counters per ray kind, device time, GPU bytes, and
 //   whether each image is bit-identical to the baseline's.
 // - Embree (when built with it and asked): the same stats rays, closest hit, on the
 //   same threads; rays/s beside ours and hit agreement (compare_hits()).
