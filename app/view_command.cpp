@@ -31,7 +31,7 @@ controls:
   wheel                      zoom
   right drag                 look around; with W A S D / Q E held: fly
   F                          frame the scene
-  C                          culling: off -> LUT (optimized codebook) -> LUT (frequency codebook)
+  C                          culling: off -> LUT (optimized codebook) -> LUT (frequency codebook) -> LUT (raw masks)
   R                          mask resolution 4 <-> 6
   H                          traversal-cost heatmap (box + triangle tests per pixel)
   P                          screenshot: subcull-view-N.exr and .png in the current folder

@@ -21,7 +21,8 @@ ViewSession::ViewSession(gpu::VulkanContext& ctx, const Scene& scene, const Wide
       controller_(settings.camera ? *settings.camera : scene_camera(scene, float(settings.width) / float(settings.height)),
                   scene.bounds()) {
   controller_.set_viewport(width_, height_);
-  if (settings.cull.ray_mask != RayMaskMode::none) mode_ = settings.cull.codebook == CodebookKind::frequency ? 2 : 1;
+  if (settings.cull.ray_mask != RayMaskMode::none)
+    mode_ = !settings.cull.compressed ? 3 : settings.cull.codebook == CodebookKind::frequency ? 2 : 1;
   res_ = settings.cull.res;
 }
 
@@ -31,7 +32,7 @@ void ViewSession::resize(std::uint32_t width, std::uint32_t height) {
   controller_.set_viewport(width, height);
 }
 
-void ViewSession::cycle_culling() { mode_ = (mode_ + 1) % 3; }
+void ViewSession::cycle_culling() { mode_ = (mode_ + 1) % 4; }
 void ViewSession::toggle_res() { res_ = res_ == 4 ? 6 : 4; }
 void ViewSession::toggle_heatmap() { heatmap_ = !heatmap_; }
 
@@ -39,6 +40,7 @@ CullConfig ViewSession::culling() const {
   CullConfig c = settings_.cull;
   c.ray_mask = mode_ == 0 ? RayMaskMode::none : RayMaskMode::lut;
   c.codebook = mode_ == 2 ? CodebookKind::frequency : CodebookKind::optimized;
+  c.compressed = mode_ != 3;
   c.res = res_;
   return c;
 }

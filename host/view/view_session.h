@@ -55,7 +55,7 @@ class ViewSession {
   std::uint32_t width() const { return width_; }
   std::uint32_t height() const { return height_; }
 
-  void cycle_culling();   // C: off -> LUT with the optimized codebook -> with the frequency one -> off
+  void cycle_culling();   // C: off -> LUT with the optimized codebook -> the frequency one -> raw masks -> off
   void toggle_res();      // R: 4 <-> 6 (applies while culling is on)
   void toggle_heatmap();  // H
   bool heatmap() const { return heatmap_; }
@@ -81,7 +81,7 @@ class ViewSession {
   SessionSettings settings_;
   std::uint32_t width_, height_;
   CameraController controller_;
-  int mode_ = 0;  // 0 off, 1 LUT + optimized codebook, 2 LUT + frequency codebook
+  int mode_ = 0;  // 0 off, 1 LUT + optimized codebook, 2 LUT + frequency codebook, 3 LUT + raw masks
   int res_ = 4;
   bool heatmap_ = false;
 

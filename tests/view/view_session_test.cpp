@@ -177,11 +177,17 @@ TEST_F(RenderGpuTest, SessionRestartsWhenTheViewChangesAndOnlyThen) {
   session.cycle_culling();
   EXPECT_EQ(session.culling_name(), "R4 exact cb-freq lut");
   session.cycle_culling();
+  EXPECT_EQ(session.culling_name(), "R4 exact raw lut");
+  f = session.render_frame();
+  EXPECT_TRUE(f.restarted);
+  EXPECT_GT(f.counters.children_culled, 0u);
+  EXPECT_TRUE(test::bit_identical(session.average(), moved)) << "raw masks changed the image";
+  session.cycle_culling();
   EXPECT_EQ(session.culling_name(), "off");
   f = session.render_frame();
   EXPECT_TRUE(f.restarted);
   EXPECT_TRUE(test::bit_identical(session.average(), moved));
-  EXPECT_EQ(session.restarts(), 4u);
+  EXPECT_EQ(session.restarts(), 5u);
 
   // A new window size: a restart at that size.
   session.resize(20, 10);
@@ -189,7 +195,7 @@ TEST_F(RenderGpuTest, SessionRestartsWhenTheViewChangesAndOnlyThen) {
   EXPECT_TRUE(f.restarted);
   EXPECT_EQ(session.average().width, 20u);
   EXPECT_EQ(session.average().height, 10u);
-  EXPECT_EQ(session.frames(), 8u);
+  EXPECT_EQ(session.frames(), 9u);
 }
 
 }  // namespace
