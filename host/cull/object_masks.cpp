@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <bit>
 #include <cmath>
+#include <limits>
 
 #include "common/error.h"
 #include "common/parallel.h"
@@ -13,6 +14,7 @@ namespace {
 
 // Added to every tolerance: absorbs the build's own double rounding.
 constexpr double kRounding = 1e-9;
+constexpr double kInfinity = std::numeric_limits<double>::infinity();
 
 using dvec3 = glm::dvec3;
 
@@ -70,18 +72,30 @@ struct AxisTest {
     lo = std::min({d0, d1, d2}) - r;
     hi = std::max({d0, d1, d2}) + r;
   }
-  // Narrows the cells [first, last] of a row to those that pass; `rest` is dot(n, c)
-  // without the component along the row. The passing cells are one run.
-  void clip(double rest, int& first, int& last) const {
+  // Narrows [from, to], the cell coordinates along a row that pass (a cell x passes
+  // when from <= x <= to), by this axis; `rest` is dot(n, c) without the component
+  // along the row. A NaN bound (from a huge inv) narrows nothing.
+  void narrow(double rest, double& from, double& to) const {
     if (zero) return;
     if (along == 0.0) {
-      if (rest < lo || rest > hi) last = first - 1;
+      if (rest < lo || rest > hi) from = kInfinity;
       return;
     }
     const double a = (lo - rest) * inv - 0.5, b = (hi - rest) * inv - 0.5;
+    from = std::max(from, along > 0.0 ? a : b);
+    to = std::min(to, along > 0.0 ? b : a);
+  }
+  // The cells [first, last] of a row that pass: one run.
+  void clip(double rest, int& first, int& last) const {
+    double from = -kInfinity, to = kInfinity;
+    narrow(rest, from, to);
+    clip_run(from, to, first, last);
+  }
+  // [first, last] narrowed to the integers in [from, to].
+  static void clip_run(double from, double to, int& first, int& last) {
     const int f = first, l = last;
-    first = std::max(f, ceil_in(along > 0.0 ? a : b, f, l));
-    last = std::min(l, floor_in(along > 0.0 ? b : a, f, l));
+    first = std::max(f, ceil_in(from, f, l));
+    last = std::min(l, floor_in(to, f, l));
   }
 };
 
@@ -146,8 +160,11 @@ void add_triangle(VoxelMask& mask, const glm::vec3& lo, const glm::vec3& hi, int
       down[k] = n[row_axis];
     }
     for (int r = first[row_axis]; r <= last[row_axis]; ++r) {
+      // The three bounds first, then one rounding: ceil(max) = max(ceil).
+      double from = -kInfinity, to = kInfinity;
+      for (int k = 0; k < 3; ++k) tests[k].narrow(down[k] * (r + 0.5), from, to);
       int f = first[run_axis], l = last[run_axis];
-      for (int k = 0; k < 3; ++k) tests[k].clip(down[k] * (r + 0.5), f, l);
+      AxisTest::clip_run(from, to, f, l);
       runs[r] = run_bits(f, l);
     }
   };
