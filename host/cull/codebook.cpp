@@ -20,18 +20,23 @@ struct Item {
   double empty_worth = 0.0;  // optimized: weight times empty voxels, the preselection key
 };
 
-// The distinct masks of each context, in order of first appearance.
-std::array<std::vector<Item>, kMaskContexts> distinct_masks(const CodebookInput& in) {
-  std::array<std::unordered_map<VoxelMask, std::size_t, VoxelMaskHash>, kMaskContexts> index;
+// The distinct masks of each context, in order of first appearance (contexts in
+// parallel, each scanning the children in order).
+std::array<std::vector<Item>, kMaskContexts> distinct_masks(const CodebookInput& in, std::uint32_t threads) {
   std::array<std::vector<Item>, kMaskContexts> items;
-  for (std::size_t i = 0; i < in.masks.size(); ++i) {
-    const int c = in.context[i];
-    auto [it, fresh] = index[c].try_emplace(in.masks[i], items[c].size());
-    if (fresh) items[c].push_back({.mask = in.masks[i]});
-    Item& item = items[c][it->second];
-    item.weight += double(in.weights[i]);
-    item.count += 1;
-  }
+  parallel_for(kMaskContexts, 1, threads, [&](std::size_t b, std::size_t e, std::uint32_t) {
+    for (std::size_t c = b; c < e; ++c) {
+      std::unordered_map<VoxelMask, std::size_t, VoxelMaskHash> index;
+      for (std::size_t i = 0; i < in.masks.size(); ++i) {
+        if (in.context[i] != c) continue;
+        auto [it, fresh] = index.try_emplace(in.masks[i], items[c].size());
+        if (fresh) items[c].push_back({.mask = in.masks[i]});
+        Item& item = items[c][it->second];
+        item.weight += double(in.weights[i]);
+        item.count += 1;
+      }
+    }
+  });
   return items;
 }
 
@@ -291,7 +296,7 @@ Codebook build_codebook(const CodebookInput& input, int res, CodebookKind kind,
     throw InputError("codebook: the optimized builder needs weighted ray masks");
   Codebook book;
   book.res = res;
-  std::array<std::vector<Item>, kMaskContexts> items = distinct_masks(input);
+  std::array<std::vector<Item>, kMaskContexts> items = distinct_masks(input, threads);
   const RowSets rows(input.rays, input.ray_weights);
   for (int context = 0; context < kMaskContexts; ++context)
     book.tables[context] = kind == CodebookKind::frequency
