@@ -63,6 +63,19 @@ struct AxisTest {
   bool zero = true;    // a zero axis separates nothing
 
   AxisTest() = default;
+  // The axis (along, across) in the plane of the box axes `row_dir` and `other`: a
+  // shadow's edge axis, whose component along the projection is zero.
+  AxisTest(double n_along, double n_other, const dvec3 (&p)[3], double half, int row_dir, int other) {
+    const double r = half * (std::abs(n_along) + std::abs(n_other));
+    zero = r == 0.0;
+    const double d0 = n_along * p[0][row_dir] + n_other * p[0][other];
+    const double d1 = n_along * p[1][row_dir] + n_other * p[1][other];
+    const double d2 = n_along * p[2][row_dir] + n_other * p[2][other];
+    along = n_along;
+    inv = along != 0.0 ? 1.0 / along : 0.0;
+    lo = std::min({d0, d1, d2}) - r;
+    hi = std::max({d0, d1, d2}) + r;
+  }
   AxisTest(const dvec3& n, const dvec3 (&p)[3], double half, int row_dir) {
     const double r = half * (std::abs(n.x) + std::abs(n.y) + std::abs(n.z));
     zero = r == 0.0;
@@ -148,16 +161,15 @@ void add_triangle(VoxelMask& mask, const glm::vec3& lo, const glm::vec3& hi, int
     y_by_z[i] = run_bits(first[1], last[1]);
   }
   const dvec3 e[3] = {p[1] - p[0], p[2] - p[1], p[0] - p[2]};
-  // The runs along `run_axis`, per row along `row_axis`, of the shadow along `u`.
-  auto shadow_runs = [&](int u, int run_axis, int row_axis, std::uint32_t* runs) {
-    dvec3 axis(0.0);
-    axis[u] = 1.0;
+  // The runs along `run_axis`, per row along `row_axis`, of the shadow along the third
+  // axis u: its edge axes u x e are (-e[row], e[run]) in the (run, row) plane, up to a
+  // sign that does not change the test.
+  auto shadow_runs = [&](int run_axis, int row_axis, std::uint32_t* runs) {
     AxisTest tests[3];
     double down[3];  // each axis's component along the rows
     for (int k = 0; k < 3; ++k) {
-      const dvec3 n = glm::cross(axis, e[k]);
-      tests[k] = AxisTest(n, p, half, run_axis);
-      down[k] = n[row_axis];
+      tests[k] = AxisTest(-e[k][row_axis], e[k][run_axis], p, half, run_axis, row_axis);
+      down[k] = e[k][run_axis];
     }
     for (int r = first[row_axis]; r <= last[row_axis]; ++r) {
       // The three bounds first, then one rounding: ceil(max) = max(ceil).
@@ -169,9 +181,9 @@ void add_triangle(VoxelMask& mask, const glm::vec3& lo, const glm::vec3& hi, int
     }
   };
   if (inside < 2) {
-    if (inside == 0 || in_one_cell[2]) shadow_runs(2, 0, 1, x_by_y);
-    if (inside == 0 || in_one_cell[1]) shadow_runs(1, 0, 2, x_by_z);
-    if (inside == 0 || in_one_cell[0]) shadow_runs(0, 1, 2, y_by_z);
+    if (inside == 0 || in_one_cell[2]) shadow_runs(0, 1, x_by_y);  // along z
+    if (inside == 0 || in_one_cell[1]) shadow_runs(0, 2, x_by_z);  // along y
+    if (inside == 0 || in_one_cell[0]) shadow_runs(1, 2, y_by_z);  // along x
   }
   const dvec3 normal = glm::cross(e[0], e[1]);
   const AxisTest plane(normal, p, half, 0);
