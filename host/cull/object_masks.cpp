@@ -63,28 +63,22 @@ struct AxisTest {
   bool zero = true;    // a zero axis separates nothing
 
   AxisTest() = default;
-  // The axis (along, across) in the plane of the box axes `row_dir` and `other`: a
-  // shadow's edge axis, whose component along the projection is zero.
-  AxisTest(double n_along, double n_other, const dvec3 (&p)[3], double half, int row_dir, int other) {
-    const double r = half * (std::abs(n_along) + std::abs(n_other));
-    zero = r == 0.0;
-    const double d0 = n_along * p[0][row_dir] + n_other * p[0][other];
-    const double d1 = n_along * p[1][row_dir] + n_other * p[1][other];
-    const double d2 = n_along * p[2][row_dir] + n_other * p[2][other];
-    along = n_along;
-    inv = along != 0.0 ? 1.0 / along : 0.0;
-    lo = std::min({d0, d1, d2}) - r;
-    hi = std::max({d0, d1, d2}) + r;
-  }
-  AxisTest(const dvec3& n, const dvec3 (&p)[3], double half, int row_dir) {
-    const double r = half * (std::abs(n.x) + std::abs(n.y) + std::abs(n.z));
-    zero = r == 0.0;
-    const double d0 = glm::dot(n, p[0]), d1 = glm::dot(n, p[1]), d2 = glm::dot(n, p[2]);
-    along = n[row_dir];
-    inv = along != 0.0 ? 1.0 / along : 0.0;
-    lo = std::min({d0, d1, d2}) - r;
-    hi = std::max({d0, d1, d2}) + r;
-  }
+  // A shadow's edge axis: components n_along on box axis `row_dir` (along the row) and
+  // n_other on box axis `other`, zero along the projection.
+  AxisTest(double n_along, double n_other, const dvec3 (&p)[3], double half, int row_dir, int other)
+      : AxisTest(half * (std::abs(n_along) + std::abs(n_other)), n_along,
+                 n_along * p[0][row_dir] + n_other * p[0][other], n_along * p[1][row_dir] + n_other * p[1][other],
+                 n_along * p[2][row_dir] + n_other * p[2][other]) {}
+  AxisTest(const dvec3& n, const dvec3 (&p)[3], double half, int row_dir)
+      : AxisTest(half * (std::abs(n.x) + std::abs(n.y) + std::abs(n.z)), n[row_dir], glm::dot(n, p[0]),
+                 glm::dot(n, p[1]), glm::dot(n, p[2])) {}
+  // From the voxel's radius r on the axis and the vertices' projections d0..d2.
+  AxisTest(double r, double along_row, double d0, double d1, double d2)
+      : along(along_row),
+        inv(along_row != 0.0 ? 1.0 / along_row : 0.0),
+        lo(std::min({d0, d1, d2}) - r),
+        hi(std::max({d0, d1, d2}) + r),
+        zero(r == 0.0) {}
   // Narrows [from, to], the cell coordinates along a row that pass (a cell x passes
   // when from <= x <= to), by this axis; `rest` is dot(n, c) without the component
   // along the row. A NaN bound (from a huge inv) narrows nothing.
