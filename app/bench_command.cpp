@@ -42,7 +42,7 @@ const std::vector<OptionSpec> kBenchOptions = {
     {"reps", "N", "timed pairs (baseline, configuration) per configuration, 1..99 (default 3)", ""},
     {"res", "LIST", "mask resolutions R, comma separated (default 4,6)", ""},
     {"no-gpu", "", "skip the GPU renders", ""},
-    {"device", "N", "Vulkan device index (see subcull devices; default: a discrete GPU if any)", ""},
+    kDeviceOptionSpec,
     {"validation", "", "enable the Vulkan validation layers (an error fails the bench)", ""},
     {"no-embree", "", "skip the Embree peer", ""},
     {"no-plots", "", "skip the plots (tools/bench_plots.py)", ""},

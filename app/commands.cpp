@@ -80,7 +80,7 @@ int run_trace(const std::vector<std::string>& argv) {
       {"hits", "FILE", "output hits: float32 t, uint32 triangle, float32 u, v", ""},
       {"any", "", "any hit (occlusion) instead of closest hit: t = tmax or +inf", ""},
       {"gpu", "", "trace on the Vulkan device (same results as the CPU)", ""},
-      {"device", "N", "Vulkan device index (see subcull devices; default: a discrete GPU if any)", ""},
+      kDeviceOptionSpec,
       {"validation", "", "enable the Vulkan validation layers", ""},
       {"cull", "MODE", "none|lut: subspace culling (never changes a hit; default none)", ""},
       {"res", "R", "mask resolution for --cull lut: 4 or 6 (default 4)", ""},
@@ -194,9 +194,9 @@ int run_render(const std::vector<std::string>& argv) {
       kCullOptionSpecs[2],
       {"camera", "P,T,FOV", "camera \"px,py,pz,tx,ty,tz,fov_degrees\" (default: the scene's)", ""},
       {"cpu", "", "render on the CPU (the reference renderer) instead of the Vulkan device", ""},
-      {"device", "N", "Vulkan device index (see subcull devices; default: a discrete GPU if any)", ""},
+      kDeviceOptionSpec,
       {"validation", "", "enable the Vulkan validation layers (errors fail the render)", ""},
-      {"paths", "N", "GPU paths in flight, at most 2^22 (default 2^20 or the pixel count)", ""},
+      kPathsOptionSpec,
   });
   Args args(argv, specs);
   if (print_help(args, "usage: subcull render [SCENE] [-o out.exr] [options]", specs)) return 0;

@@ -33,6 +33,11 @@ struct CullOptions {
   CullConfig config;     // ray_mask none or lut, res and codebook set
 };
 extern const std::vector<OptionSpec> kCullOptionSpecs;  // the three options' help lines
+// Inline (not extern): other translation units' global option tables use them.
+inline const OptionSpec kDeviceOptionSpec = {
+    "device", "N", "Vulkan device index (see subcull devices; default: a discrete GPU if any)", ""};
+inline const OptionSpec kPathsOptionSpec = {
+    "paths", "N", "GPU paths in flight, at most 2^22 (default 2^20 or the pixel count)", ""};
 CullOptions parse_cull_options(const Args& args);
 
 // --res LIST of `stats` and `bench`: mask resolutions separated by commas, each in

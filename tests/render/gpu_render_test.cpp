@@ -19,14 +19,9 @@ using test::RenderGpuTest;
 constexpr std::uint32_t kPrimary = gpu::SC_RAY_KIND_PRIMARY, kSecondary = gpu::SC_RAY_KIND_SECONDARY,
                         kShadow = gpu::SC_RAY_KIND_SHADOW;
 
-const Scene& default_scene() {
-  static const Scene scene = make_default_scene();
-  return scene;
-}
-const WideBvh& default_bvh() {
-  static const WideBvh bvh = build_wide_bvh(default_scene());
-  return bvh;
-}
+// The built-in scene and its BVH, built once for all GPU tests (gpu_rays.h).
+const Scene& default_scene() { return test::default_scene().scene; }
+const WideBvh& default_bvh() { return test::default_scene().bvh; }
 
 CullData cull_data(const WideBvh& bvh, RayMaskMode mode, int res = 4,
                    CodebookKind codebook = CodebookKind::optimized, bool compressed = true) {

@@ -17,14 +17,9 @@ namespace {
 
 using test::RenderGpuTest;
 
-const Scene& default_scene() {
-  static const Scene scene = make_default_scene();
-  return scene;
-}
-const WideBvh& default_bvh() {
-  static const WideBvh bvh = build_wide_bvh(default_scene());
-  return bvh;
-}
+// The built-in scene and its BVH, built once for all GPU tests (gpu_rays.h).
+const Scene& default_scene() { return test::default_scene().scene; }
+const WideBvh& default_bvh() { return test::default_scene().bvh; }
 
 // A sphere over a ground quad under a sky: small, and with enough boxes to cull.
 const Scene& ball_scene() {
