@@ -3,7 +3,7 @@
 // host/cull/culling.cpp (RayMaskMode::lut, compressed masks).
 //
 // Needs, before inclusion: RES, FACE_RES, MASK_WORDS, CULL_TOLERANCE (specialization
-// constants), the WordBuf buffer reference type, and the SlabRay of trace.comp.
+// constants), the sc_codebook and sc_lut texel buffers and the SlabRay of traverse.glsl.
 #ifndef SUBCULL_CULL_LUT_GLSL
 #define SUBCULL_CULL_LUT_GLSL
 
@@ -61,8 +61,7 @@ vec3 box_normalized(vec3 origin, vec3 dir, vec3 lo, vec3 inv_extent, float t) {
 // False when the child's mask (codebook pattern, or with SC_CULL_LUT_RAW its own mask,
 // child record `record`) and the ray's LUT row share no voxel. t_near and t_far: the
 // child's slab distances (slab_distances()).
-bool keep_child(SlabRay slab, vec3 dir, BvhChild child, uint record, vec3 t_near, vec3 t_far, float t_entry,
-                WordBuf codebook, WordBuf lut) {
+bool keep_child(SlabRay slab, vec3 dir, BvhChild child, uint record, vec3 t_near, vec3 t_far, float t_entry) {
   const uint code = child.meta & SC_META_CODE_MASK;
   if (code == SC_CODE_ALL_SET) return true;  // nothing to cull: skip the lookup
   const vec3 lo = child.lo, hi = child.hi;
@@ -107,19 +106,13 @@ bool keep_child(SlabRay slab, vec3 dir, BvhChild child, uint record, vec3 t_near
     const uint context = (child.meta >> SC_META_CONTEXT_SHIFT) & SC_META_CONTEXT_MASK;
     const uint pattern = (CULL_MODE == SC_CULL_LUT_RAW ? record : context * SC_CODEBOOK_SIZE + code) * MASK_WORDS;
     const uint row_base = row * MASK_WORDS;
+    // 64-bit texels, word by word until a shared voxel is found (R = 6: four words,
+    // most rows meet the pattern in the first).
     uint shared_bits = 0u;
-#if SC_FAST
-    Word64Buf lut64 = Word64Buf(lut), codebook64 = Word64Buf(codebook);
-    // Word by word until a shared voxel is found (R = 6: four words, most rows meet
-    // the pattern in the first).
     for (uint w = 0u; w < MASK_WORDS / 2u && shared_bits == 0u; ++w) {
-      const uvec2 m = unpackUint2x32(lut64.v[row_base / 2u + w] & codebook64.v[pattern / 2u + w]);
-      shared_bits |= m.x | m.y;
+      const uvec2 m = texelFetch(sc_lut, int(row_base / 2u + w)).xy & texelFetch(sc_codebook, int(pattern / 2u + w)).xy;
+      shared_bits = m.x | m.y;
     }
-#else
-    for (uint w = 0u; w < MASK_WORDS; ++w)
-      shared_bits |= lut.v[row_base + w] & codebook.v[pattern + w];
-#endif
     return shared_bits != 0u;
   }
   return true;

@@ -11,8 +11,8 @@
 // traverse.glsl): culling mode, R, F, stack size, any hit, tolerance, subgroup
 // reduction. The traversal itself is traverse.glsl, shared with the wavefront renderer.
 //
-// Buffers come by device address in the push constants (TraceParams), so there are
-// no descriptor sets and no maxStorageBufferRange limit.
+// Rays, hits, counters and costs come by device address in the push constants
+// (TraceParams); the BVH and its masks are the texel buffers of set 0 (SC_BINDING_*).
 #version 460
 #extension GL_GOOGLE_include_directive : require
 #extension GL_EXT_buffer_reference : require
@@ -56,8 +56,7 @@ void main() {
   // No early return: every invocation reaches the subgroup reduction below.
   if (in_range) {
     const Ray ray = RayBuf(pc.params.rays).v[index];
-    const Hit hit = traverse_bvh(ray, pc.params.root, ChildBuf(pc.params.children), TriangleBuf(pc.params.triangles),
-                                 WordBuf(pc.params.codebook), WordBuf(pc.params.lut), c);
+    const Hit hit = traverse_bvh(ray, pc.params.root, c);
     HitBuf(pc.params.hits).v[index] = hit;
     if ((pc.params.flags & SC_TRACE_WRITE_COST) != 0u)
       CostBuf(pc.params.cost).v[index] = c.box_tests + c.tri_tests;

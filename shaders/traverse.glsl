@@ -4,12 +4,13 @@
 // C++ reference traversal (host/trace/traversal.h): the same slab test, the same nodes
 // visited in the same order, the same triangle test and counters, so hits and counters
 // agree bit for bit. Its shape is for SIMD-on-CPU drivers like lavapipe (where every
-// lane's memory access is a scalar load): children tested in straight-line slots and
-// sorted in registers, the nearest child visited without a stack round trip, and
-// children, triangles, masks and stack entries read as 64-bit words.
+// lane's buffer-address load is a scalar load): children tested in straight-line slots
+// and sorted in registers, the nearest child visited without a stack round trip,
+// children and triangles fetched as 128-bit texels, masks as 64-bit texels (set 0,
+// SC_BINDING_* of subcull_layout.h) and stack entries as 64-bit words.
 //
 // Needs, before inclusion: #version 460, GL_GOOGLE_include_directive,
-// GL_EXT_buffer_reference(_uvec2), GL_KHR_shader_subgroup_basic and _arithmetic, and
+// GL_EXT_buffer_reference(_uvec2) (for the counters), GL_KHR_shader_subgroup_basic and _arithmetic, and
 // SC_FAST (1: GL_EXT_shader_explicit_arithmetic_types_int64 and
 // GL_EXT_shader_atomic_int64 enabled, SC_HAS_FLOAT64 1), and shared/subcull_layout.h.
 //
@@ -37,12 +38,12 @@ const uint SORT_WIDTH = NODE_WIDTH <= 2u ? 2u : (NODE_WIDTH <= 4u ? 4u : 8u);
 // kSlabFarScale = 1 + 3 * 2^-23 (traversal.h), as bits.
 #define SC_SLAB_FAR_SCALE uintBitsToFloat(0x3F800003u)
 
-layout(buffer_reference, std430, buffer_reference_align = 16) readonly buffer ChildBuf { BvhChild v[]; };
-layout(buffer_reference, std430, buffer_reference_align = 16) readonly buffer TriangleBuf { Triangle v[]; };
-layout(buffer_reference, std430, buffer_reference_align = 4) readonly buffer WordBuf { uint v[]; };
+// The BVH and its masks (DeviceBvh uploads them; layouts in subcull_layout.h).
+layout(set = 0, binding = SC_BINDING_CHILDREN) uniform usamplerBuffer sc_children;    // 2 texels per child
+layout(set = 0, binding = SC_BINDING_TRIANGLES) uniform usamplerBuffer sc_triangles;  // 3 per triangle
+layout(set = 0, binding = SC_BINDING_CODEBOOK) uniform usamplerBuffer sc_codebook;    // 64-bit texels
+layout(set = 0, binding = SC_BINDING_LUT) uniform usamplerBuffer sc_lut;              // 64-bit texels
 #if SC_FAST
-// The same buffers read as 64-bit words (children, triangles, codebook, LUT).
-layout(buffer_reference, std430, buffer_reference_align = 8) readonly buffer Word64Buf { uint64_t v[]; };
 layout(buffer_reference, std430, buffer_reference_align = 8) buffer CounterBuf { uint64_t v[]; };
 #else
 layout(buffer_reference, std430, buffer_reference_align = 8) buffer CounterBuf { uint v[]; };
@@ -144,56 +145,34 @@ TraversalCounts no_traversal() {
   return c;
 }
 
-// Loads on lavapipe: every 32- or 64-bit component a lane reads is one scalar load in a
-// per-lane loop, so the fast variant reads children, triangles and stack entries as
-// 64-bit words (half the loads of 32-bit ones).
+// Loads on lavapipe: a texel fetch reads a whole 128-bit texel per lane, where a
+// buffer-address load is one scalar load per lane and per component; the stack (a
+// local array) is read in 64-bit entries when the device has 64-bit integers.
+void load_child(uint index, out vec3 lo, out vec3 hi, out uint ref, out uint meta) {
+  const uvec4 a = texelFetch(sc_children, int(2u * index));
+  const uvec4 b = texelFetch(sc_children, int(2u * index + 1u));
+  lo = uintBitsToFloat(a.xyz);
+  ref = a.w;
+  hi = uintBitsToFloat(b.xyz);
+  meta = b.w;
+}
+
+void load_triangle(uint index, out vec3 v0, out vec3 v1, out vec3 v2, out uint prim) {
+  const uvec4 a = texelFetch(sc_triangles, int(3u * index));
+  const uvec4 b = texelFetch(sc_triangles, int(3u * index + 1u));
+  const uvec4 c = texelFetch(sc_triangles, int(3u * index + 2u));
+  v0 = uintBitsToFloat(a.xyz);
+  prim = a.w;
+  v1 = uintBitsToFloat(b.xyz);
+  v2 = uintBitsToFloat(c.xyz);
+}
+
 #if SC_FAST
-
-void load_child(ChildBuf children, uint index, out vec3 lo, out vec3 hi, out uint ref, out uint meta) {
-  Word64Buf w = Word64Buf(children);
-  const uvec2 a = unpackUint2x32(w.v[4u * index]);
-  const uvec2 b = unpackUint2x32(w.v[4u * index + 1u]);
-  const uvec2 c = unpackUint2x32(w.v[4u * index + 2u]);
-  const uvec2 d = unpackUint2x32(w.v[4u * index + 3u]);
-  lo = uintBitsToFloat(uvec3(a, b.x));
-  ref = b.y;
-  hi = uintBitsToFloat(uvec3(c, d.x));
-  meta = d.y;
-}
-
-void load_triangle(TriangleBuf triangles, uint index, out vec3 v0, out vec3 v1, out vec3 v2, out uint prim) {
-  Word64Buf w = Word64Buf(triangles);
-  const uvec2 a = unpackUint2x32(w.v[6u * index]);
-  const uvec2 b = unpackUint2x32(w.v[6u * index + 1u]);
-  const uvec2 c = unpackUint2x32(w.v[6u * index + 2u]);
-  const uvec2 d = unpackUint2x32(w.v[6u * index + 3u]);
-  const uvec2 e = unpackUint2x32(w.v[6u * index + 4u]);
-  const uint f = unpackUint2x32(w.v[6u * index + 5u]).x;
-  v0 = uintBitsToFloat(uvec3(a, b.x));
-  prim = b.y;
-  v1 = uintBitsToFloat(uvec3(c, d.x));
-  v2 = uintBitsToFloat(uvec3(e, f));
-}
 #define SC_STACK_ENTRY uint64_t
 #define SC_STACK_PACK(ref, t) packUint2x32(uvec2(ref, floatBitsToUint(t)))
 #define SC_STACK_REF(e) unpackUint2x32(e).x
 #define SC_STACK_T(e) uintBitsToFloat(unpackUint2x32(e).y)
 #else
-void load_child(ChildBuf children, uint index, out vec3 lo, out vec3 hi, out uint ref, out uint meta) {
-  const BvhChild child = children.v[index];
-  lo = child.lo;
-  hi = child.hi;
-  ref = child.ref;
-  meta = child.meta;
-}
-
-void load_triangle(TriangleBuf triangles, uint index, out vec3 v0, out vec3 v1, out vec3 v2, out uint prim) {
-  const Triangle tri = triangles.v[index];
-  v0 = tri.v0;
-  v1 = tri.v1;
-  v2 = tri.v2;
-  prim = tri.prim;
-}
 #define SC_STACK_ENTRY uvec2
 #define SC_STACK_PACK(ref, t) uvec2(ref, floatBitsToUint(t))
 #define SC_STACK_REF(e) (e).x
@@ -225,8 +204,7 @@ void sort_slots(inout float ta, inout uint ka, inout uint ra, inout float tb, in
 // The same visits as the C++ traversal (traversal.h): children by entry distance, ties
 // in child order (the sort's keys make the order total, so a sorting network gives
 // the stable sort's result), the nearest visited next, the others pushed farthest first.
-Hit traverse_bvh(Ray ray, uint root, ChildBuf children, TriangleBuf triangles, WordBuf codebook, WordBuf lut,
-                 inout TraversalCounts c) {
+Hit traverse_bvh(Ray ray, uint root, inout TraversalCounts c) {
   Hit hit;
   hit.t = SC_INF;
   hit.prim = SC_NO_HIT;
@@ -263,7 +241,7 @@ Hit traverse_bvh(Ray ray, uint root, ChildBuf children, TriangleBuf triangles, W
       for (uint i = first; i < end; ++i) {
         vec3 v0, v1, v2;
         uint prim;
-        load_triangle(triangles, i, v0, v1, v2, prim);
+        load_triangle(i, v0, v1, v2, prim);
         float t, u, v;
         if (!intersect_triangle(wray, v0, v1, v2, ray.tmin, tmax, t, u, v)) continue;
         ++tri_hits;
@@ -296,15 +274,14 @@ Hit traverse_bvh(Ray ray, uint root, ChildBuf children, TriangleBuf triangles, W
       slot_r[s] = 0u;                                                                       \
       if (s < count) {                                                                      \
         BvhChild child;                                                                     \
-        load_child(children, first + s, child.lo, child.hi, child.ref, child.meta);         \
+        load_child(first + s, child.lo, child.hi, child.ref, child.meta);                   \
         vec3 t_near, t_far;                                                                 \
         slab_distances(slab, child.lo, child.hi, t_near, t_far);                            \
         float t_entry, t_exit;                                                              \
         if (intersect_slabs(t_near, t_far, ray.tmin, tmax, t_entry, t_exit)) {              \
           ++box_hits;                                                                       \
           if (CULL_MODE == SC_CULL_NONE ||                                                  \
-              keep_child(slab, ray.dir, child, first + s, t_near, t_far, t_entry,           \
-                         codebook, lut)) {                                                  \
+              keep_child(slab, ray.dir, child, first + s, t_near, t_far, t_entry)) {        \
             slot_t[s] = t_entry;                                                            \
             slot_k[s] = s;                                                                  \
             slot_r[s] = child.ref;                                                          \

@@ -42,8 +42,7 @@ void main() {
   if (in_range) {
     const uint path = UintRef(ANY_HIT ? SCENE.shadow_queue : SCENE.ray_queue).v[index];
     const Ray ray = RayRef(ANY_HIT ? SCENE.shadow_rays : SCENE.rays).v[path];
-    const Hit hit = traverse_bvh(ray, SCENE.root, ChildBuf(SCENE.children), TriangleBuf(SCENE.triangles),
-                                 WordBuf(SCENE.codebook), WordBuf(SCENE.lut), c);
+    const Hit hit = traverse_bvh(ray, SCENE.root, c);
     UintRef(SCENE.path_cost).v[path] += c.box_tests + c.tri_tests;
     if (ANY_HIT) {
       if (hit.prim == SC_NO_HIT) {

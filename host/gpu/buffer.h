@@ -73,8 +73,9 @@ class Buffer {
 
 // A device buffer holding `data` (at least 16 bytes, even for an empty span).
 template <typename T>
-Buffer make_buffer(VulkanContext& ctx, std::string name, std::span<const T> data, bool map_device = true) {
-  Buffer b(ctx, std::move(name), data.size_bytes(), Memory::device, map_device);
+Buffer make_buffer(VulkanContext& ctx, std::string name, std::span<const T> data, bool map_device = true,
+                   VkBufferUsageFlags extra_usage = 0) {
+  Buffer b(ctx, std::move(name), data.size_bytes(), Memory::device, map_device, extra_usage);
   if (!data.empty()) b.upload(data);
   return b;
 }

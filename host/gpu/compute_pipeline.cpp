@@ -35,8 +35,9 @@ VkSpecializationInfo SpecConstants::info() const {
 }
 
 ComputePipeline::ComputePipeline(VulkanContext& ctx, std::string name, std::span<const std::uint32_t> spirv,
-                                 const SpecConstants& constants, std::uint32_t push_constant_bytes)
-    : ctx_(ctx), name_(std::move(name)), push_bytes_(push_constant_bytes) {
+                                 const SpecConstants& constants, std::uint32_t push_constant_bytes,
+                                 const TexelBufferSet* set)
+    : ctx_(ctx), name_(std::move(name)), push_bytes_(push_constant_bytes), set_(set) {
   VkDevice device = ctx.device();
   if (spirv.empty() || spirv[0] != 0x07230203u) throw RuntimeError("pipeline '" + name_ + "': not SPIR-V");
 
@@ -54,6 +55,9 @@ ComputePipeline::ComputePipeline(VulkanContext& ctx, std::string name, std::span
     lci.sType = VK_STRUCTURE_TYPE_PIPELINE_LAYOUT_CREATE_INFO;
     lci.pushConstantRangeCount = push_constant_bytes ? 1 : 0;
     lci.pPushConstantRanges = &range;
+    const VkDescriptorSetLayout set_layout = set ? set->layout() : VK_NULL_HANDLE;
+    lci.setLayoutCount = set ? 1 : 0;
+    lci.pSetLayouts = &set_layout;
     check(vkCreatePipelineLayout(device, &lci, nullptr, &layout_), "vkCreatePipelineLayout");
 
     const VkSpecializationInfo spec = constants.info();
@@ -81,17 +85,24 @@ ComputePipeline::~ComputePipeline() {
   if (layout_) vkDestroyPipelineLayout(ctx_.device(), layout_, nullptr);
 }
 
+void ComputePipeline::bind(VkCommandBuffer cmd, const void* push) const {
+  vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, pipeline_);
+  if (set_) {
+    const VkDescriptorSet set = set_->set();
+    vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, layout_, 0, 1, &set, 0, nullptr);
+  }
+  if (push_bytes_) vkCmdPushConstants(cmd, layout_, VK_SHADER_STAGE_COMPUTE_BIT, 0, push_bytes_, push);
+}
+
 void ComputePipeline::dispatch(VkCommandBuffer cmd, const void* push, std::uint32_t groups_x,
                                std::uint32_t groups_y, std::uint32_t groups_z) const {
-  vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, pipeline_);
-  if (push_bytes_) vkCmdPushConstants(cmd, layout_, VK_SHADER_STAGE_COMPUTE_BIT, 0, push_bytes_, push);
+  bind(cmd, push);
   vkCmdDispatch(cmd, groups_x, groups_y, groups_z);
 }
 
 void ComputePipeline::dispatch_indirect(VkCommandBuffer cmd, const void* push, VkBuffer args,
                                         VkDeviceSize offset) const {
-  vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, pipeline_);
-  if (push_bytes_) vkCmdPushConstants(cmd, layout_, VK_SHADER_STAGE_COMPUTE_BIT, 0, push_bytes_, push);
+  bind(cmd, push);
   vkCmdDispatchIndirect(cmd, args, offset);
 }
 

@@ -1,5 +1,6 @@
 // compute_pipeline.h: compute pipelines from embedded SPIR-V, with specialization
-// constants and push constants (no descriptor sets: buffers go by device address),
+// constants, push constants (buffers go by device address) and at most one descriptor
+// set (the traversal's texel buffers, texel_buffers.h),
 // 2D dispatch grids beyond maxComputeWorkGroupCount[0], and timestamp queries.
 #pragma once
 #include <cstdint>
@@ -9,6 +10,7 @@
 
 #include <vulkan/vulkan.h>
 
+#include "gpu/texel_buffers.h"
 #include "gpu/vulkan_context.h"
 
 namespace subcull::gpu {
@@ -31,8 +33,11 @@ class SpecConstants {
 
 class ComputePipeline {
  public:
+  // `set`: nullptr, or the descriptor set (set 0) every dispatch binds; it must
+  // outlive the pipeline.
   ComputePipeline(VulkanContext& ctx, std::string name, std::span<const std::uint32_t> spirv,
-                  const SpecConstants& constants, std::uint32_t push_constant_bytes);
+                  const SpecConstants& constants, std::uint32_t push_constant_bytes,
+                  const TexelBufferSet* set = nullptr);
   ~ComputePipeline();
   ComputePipeline(const ComputePipeline&) = delete;
   ComputePipeline& operator=(const ComputePipeline&) = delete;
@@ -41,7 +46,7 @@ class ComputePipeline {
   VkPipelineLayout layout() const { return layout_; }
   const std::string& name() const { return name_; }
 
-  // Binds the pipeline, pushes `push` (push_constant_bytes) and dispatches.
+  // Binds the pipeline (and its set), pushes `push` (push_constant_bytes) and dispatches.
   void dispatch(VkCommandBuffer cmd, const void* push, std::uint32_t groups_x, std::uint32_t groups_y = 1,
                 std::uint32_t groups_z = 1) const;
   // The same with the group counts read by the device from a VkDispatchIndirectCommand
@@ -52,6 +57,8 @@ class ComputePipeline {
   VulkanContext& ctx_;
   std::string name_;
   std::uint32_t push_bytes_ = 0;
+  const TexelBufferSet* set_ = nullptr;
+  void bind(VkCommandBuffer cmd, const void* push) const;
   VkPipelineLayout layout_ = VK_NULL_HANDLE;
   VkPipeline pipeline_ = VK_NULL_HANDLE;
 };

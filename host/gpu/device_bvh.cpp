@@ -114,11 +114,21 @@ DeviceBvh::DeviceBvh(VulkanContext& ctx, const WideBvh& bvh, const CullData* cul
     for (BvhChild& child : children) child.meta = (child.meta & ~SC_META_CODE_MASK) | SC_CODE_ALL_SET;
   }
 
-  children_ = make_buffer(ctx, "BVH children", std::span<const BvhChild>(children));
-  triangles_ = make_buffer(ctx, "triangles", std::span<const Triangle>(bvh.triangles));
-  codebook_ = make_buffer(ctx, cull_mode_ == SC_CULL_LUT_RAW ? "object masks" : "mask codebook",
-                          std::span<const std::uint32_t>(codebook_words));
-  lut_ = make_buffer(ctx, "ray-mask LUT", std::span<const std::uint32_t>(lut_words));
+  // Children and triangles are read as 128-bit texels (2 and 3 per record), masks and
+  // LUT rows as 64-bit ones (a row is whole 64-bit words).
+  constexpr VkBufferUsageFlags kTexel = VK_BUFFER_USAGE_UNIFORM_TEXEL_BUFFER_BIT;
+  const std::string codebook_name = cull_mode_ == SC_CULL_LUT_RAW ? "object masks" : "mask codebook";
+  children_ = make_buffer(ctx, "BVH children", std::span<const BvhChild>(children), true, kTexel);
+  triangles_ = make_buffer(ctx, "triangles", std::span<const Triangle>(bvh.triangles), true, kTexel);
+  codebook_ = make_buffer(ctx, codebook_name, std::span<const std::uint32_t>(codebook_words), true, kTexel);
+  lut_ = make_buffer(ctx, "ray-mask LUT", std::span<const std::uint32_t>(lut_words), true, kTexel);
+  const TexelView views[] = {
+      {SC_BINDING_CHILDREN, &children_, VK_FORMAT_R32G32B32A32_UINT},
+      {SC_BINDING_TRIANGLES, &triangles_, VK_FORMAT_R32G32B32A32_UINT},
+      {SC_BINDING_CODEBOOK, &codebook_, VK_FORMAT_R32G32_UINT},
+      {SC_BINDING_LUT, &lut_, VK_FORMAT_R32G32_UINT},
+  };
+  set_ = TexelBufferSet(ctx, views);
 }
 
 std::uint64_t DeviceBvh::bytes() const {

@@ -6,7 +6,7 @@
 // Uploads: the child records (with each child's codebook index in meta bits 0..7 and
 // its codebook table, the mask context, in bits 8..15 when culling), the leaf-ordered
 // triangles, every codebook table and both LUT tables (layout in subcull_layout.h,
-// TraceParams).
+// SC_BINDING_*), and binds them as the traversal's texel buffer set.
 #pragma once
 #include <cstdint>
 
@@ -14,6 +14,7 @@
 #include "cull/culling.h"
 #include "gpu/buffer.h"
 #include "gpu/compute_pipeline.h"
+#include "gpu/texel_buffers.h"
 #include "gpu/vulkan_context.h"
 #include "subcull_layout.h"
 
@@ -50,6 +51,8 @@ class DeviceBvh {
   const Buffer& triangles() const { return triangles_; }
   const Buffer& codebook() const { return codebook_; }
   const Buffer& lut() const { return lut_; }
+  // Set 0 of every kernel that traverses (SC_BINDING_* of subcull_layout.h).
+  const TexelBufferSet& traversal_set() const { return set_; }
 
  private:
   std::uint32_t cull_mode_ = SC_CULL_NONE;
@@ -58,6 +61,7 @@ class DeviceBvh {
   std::uint32_t root_ = 0;
   glm::vec3 center_{0.0f};
   Buffer children_, triangles_, codebook_, lut_;
+  TexelBufferSet set_;  // views of the four buffers above (destroyed before them)
   std::uint32_t width_ = 4;  // children per node at most (SC_SPEC_WIDTH)
 };
 

@@ -60,7 +60,7 @@ const ComputePipeline& GpuTracer::pipeline(bool any_hit) {
         bvh_.constants(any_hit, options_.subgroup_reduce && ctx_.features().subgroup_arithmetic);
     const std::span<const std::uint32_t> code = fast_ ? spirv::trace_fast() : spirv::trace_portable();
     p = std::make_unique<ComputePipeline>(ctx_, any_hit ? "trace any hit" : "trace closest hit", code, sc,
-                                          static_cast<std::uint32_t>(sizeof(TraceParams)));
+                                          static_cast<std::uint32_t>(sizeof(TraceParams)), &bvh_.traversal_set());
   }
   return *p;
 }
@@ -98,14 +98,10 @@ void GpuTracer::trace_chunk(std::span<const Ray> rays, std::span<Hit> hits, std:
   else io.rays.upload(rays);
 
   TraceParams params{};
-  params.children = address_words(bvh_.children().address());
-  params.triangles = address_words(bvh_.triangles().address());
   params.rays = address_words(io.rays.address());
   params.hits = address_words(io.hits.address());
   params.counters = address_words(counters_.address());
   params.cost = address_words(io.cost.address());
-  params.codebook = address_words(bvh_.codebook().address());
-  params.lut = address_words(bvh_.lut().address());
   params.ray_count = n;
   params.ray_kind = ray_kind;
   params.root = bvh_.root();

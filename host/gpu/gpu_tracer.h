@@ -6,7 +6,7 @@
 // Uploads at creation: the child records (with each child's codebook index in meta
 // bits 0..7 and its codebook table, the mask context, in bits 8..15 when culling), the
 // leaf-ordered triangles, every codebook table and both LUT tables (layout in
-// subcull_layout.h, TraceParams). Culling mode, R, the LUT face
+// subcull_layout.h, SC_BINDING_*). Culling mode, R, the LUT face
 // resolution, the stack size and any-hit are specialization constants, so the
 // baseline kernel carries no culling code.
 #pragma once

@@ -457,6 +457,7 @@ void VulkanContext::create_device() {
   f.max_buffer_bytes = v13 ? std::min<VkDeviceSize>(p13.maxBufferSize, p11.maxMemoryAllocationSize)
                            : p11.maxMemoryAllocationSize;
   f.max_storage_range = props.properties.limits.maxStorageBufferRange;
+  f.max_texel_buffer_elements = props.properties.limits.maxTexelBufferElements;
   f.max_group_count_x = props.properties.limits.maxComputeWorkGroupCount[0];
 
   vkGetPhysicalDeviceMemoryProperties(physical_, &memory_);

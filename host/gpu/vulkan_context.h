@@ -83,6 +83,7 @@ struct DeviceFeatures {
   VkDeviceSize max_allocation_bytes = 0;  // maxMemoryAllocationSize
   VkDeviceSize max_buffer_bytes = 0;      // maxBufferSize (Vulkan 1.3), else the allocation limit
   VkDeviceSize max_storage_range = 0;     // maxStorageBufferRange (descriptors only)
+  std::uint32_t max_texel_buffer_elements = 0;  // maxTexelBufferElements (texel_buffers.h)
   std::uint32_t max_group_count_x = 65535;
   // Device-local memory is also host visible and coherent (an integrated GPU or a
   // CPU driver): buffers can be written without staging copies.

@@ -109,8 +109,10 @@ struct GpuRenderer::Impl {
     const bool subgroup = o.subgroup_reduce && c.features().subgroup_arithmetic;
     const std::span<const std::uint32_t> trace_code = fast ? gpu::spirv::wf_trace_fast() : gpu::spirv::wf_trace_portable();
     generate = std::make_unique<ComputePipeline>(c, "wavefront generate", gpu::spirv::wf_generate(), gpu::SpecConstants{}, push);
-    extend = std::make_unique<ComputePipeline>(c, "wavefront extend", trace_code, bvh.constants(false, subgroup), push);
-    connect = std::make_unique<ComputePipeline>(c, "wavefront connect", trace_code, bvh.constants(true, subgroup), push);
+    extend = std::make_unique<ComputePipeline>(c, "wavefront extend", trace_code, bvh.constants(false, subgroup), push,
+                                               &bvh.traversal_set());
+    connect = std::make_unique<ComputePipeline>(c, "wavefront connect", trace_code, bvh.constants(true, subgroup), push,
+                                                &bvh.traversal_set());
     miss = std::make_unique<ComputePipeline>(c, "wavefront miss", gpu::spirv::wf_miss(), gpu::SpecConstants{}, push);
     shade = std::make_unique<ComputePipeline>(c, "wavefront shade", gpu::spirv::wf_shade(), gpu::SpecConstants{}, push);
     accumulate = std::make_unique<ComputePipeline>(c, "wavefront accumulate", gpu::spirv::wf_accumulate(),
@@ -158,10 +160,6 @@ struct GpuRenderer::Impl {
 
   void write_table(const CameraFrame& frame, const RenderSettings& st) {
     gpu::WavefrontScene s{};
-    s.children = gpu::address_words(bvh.children().address());
-    s.triangles = gpu::address_words(bvh.triangles().address());
-    s.codebook = gpu::address_words(bvh.codebook().address());
-    s.lut = gpu::address_words(bvh.lut().address());
     s.counters = gpu::address_words(counters.address());
     s.shade_triangles = gpu::address_words(shade_triangles.address());
     s.materials = gpu::address_words(materials.address());

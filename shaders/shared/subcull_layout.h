@@ -101,6 +101,18 @@ SC_CONST uint SC_CODE_ALL_SET = 255u;
 SC_CONST uint SC_CODEBOOK_SIZE = 256u;
 // Invocations per workgroup of the trace kernel.
 SC_CONST uint SC_TRACE_GROUP_SIZE = 256u;
+// Bindings of set 0 of every kernel that traverses: uniform texel buffers
+// (gpu/texel_buffers.h, DeviceBvh). Children and triangles as RGBA32UI (2 and 3
+// texels per record), codebook patterns (or raw masks) and LUT rows as RG32UI (one
+// texel per 64-bit word; every pattern or row is MASK_WORDS / 2 texels). Mask data:
+// codebook = one table of SC_CODEBOOK_SIZE patterns per mask context, in context
+// order (pattern (context * 256 + code)); lut = face_face rows then inner_face rows
+// (RayMaskLut order); every pattern or row is ceil(R^3 / 64) 64-bit words, voxel bit b
+// in 32-bit word b / 32, bit b % 32.
+SC_CONST uint SC_BINDING_CHILDREN = 0u;   // BvhChild[]
+SC_CONST uint SC_BINDING_TRIANGLES = 1u;  // Triangle[], leaf order
+SC_CONST uint SC_BINDING_CODEBOOK = 2u;   // patterns: contexts * 256 (raw masks: one per child record)
+SC_CONST uint SC_BINDING_LUT = 3u;        // (face_cells + inner_cells) * face_cells rows
 // Specialization constant ids of the trace kernel.
 SC_CONST uint SC_SPEC_CULL_MODE = 0u;   // uint: SC_CULL_NONE | SC_CULL_LUT | SC_CULL_LUT_RAW
 SC_CONST uint SC_SPEC_RES = 1u;         // uint: R of the masks
@@ -120,21 +132,13 @@ SC_CONST uint SC_COUNTER_WORDS = SC_COUNTER_ERROR_WORD + 1u;
 #ifdef __cplusplus
 using uvec2 = glm::uvec2;
 #endif
-// Push constants of the trace kernel. Buffers are passed by device address (low,
-// high words), so no descriptor (and no maxStorageBufferRange) limits their size.
-// Mask data: codebook = one table of SC_CODEBOOK_SIZE patterns per mask context, in
-// context order (pattern (context * 256 + code)); lut = face_face rows then inner_face
-// rows (RayMaskLut order); every pattern or row is ceil(R^3 / 32) words, voxel bit b
-// in word b / 32, bit b % 32.
+// Push constants of the trace kernel. Rays, hits, counters and costs are passed by
+// device address (low, high words); the BVH and its masks are set 0 (SC_BINDING_*).
 struct TraceParams {
-  uvec2 children;   // BvhChild[]
-  uvec2 triangles;  // Triangle[]
   uvec2 rays;       // Ray[ray_count]
   uvec2 hits;       // Hit[ray_count]
   uvec2 counters;   // uint64[SC_COUNTER_WORDS]
   uvec2 cost;       // uint[ray_count] box + triangle tests, when flags & SC_TRACE_WRITE_COST
-  uvec2 codebook;   // uint[contexts * 256 * words]
-  uvec2 lut;        // uint[(face_cells + inner_cells) * face_cells * words]
   uint ray_count;
   uint ray_kind;
   uint root;
@@ -142,7 +146,7 @@ struct TraceParams {
 };
 
 #ifdef __cplusplus
-static_assert(sizeof(TraceParams) == 80);
+static_assert(sizeof(TraceParams) == 48);
 static_assert(sizeof(BvhChild) == 32);
 static_assert(sizeof(Triangle) == 48);
 static_assert(sizeof(Ray) == 32);

@@ -78,11 +78,7 @@ struct EmissiveTriangle {
 // Every buffer of the renderer (device addresses as (low, high) words) and the scene
 // constants. Written once per render.
 struct WavefrontScene {
-  // Traversal (as GpuTracer uploads them; TraceParams of subcull_layout.h).
-  uvec2 children;
-  uvec2 triangles;
-  uvec2 codebook;
-  uvec2 lut;
+  // Traversal counters (the BVH and its masks are set 0, SC_BINDING_*).
   uvec2 counters;         // uint64[SC_COUNTER_WORDS], summed over the whole render
   // Scene, in load order.
   uvec2 shade_triangles;  // ShadeTriangle[triangles]
@@ -135,10 +131,10 @@ static_assert(sizeof(ShadeTriangle) == 48);
 static_assert(sizeof(GpuMaterial) == 32);
 static_assert(sizeof(EmissiveTriangle) == 64);
 static_assert(sizeof(WavefrontPush) == 32);
-static_assert(offsetof(WavefrontScene, camera_origin) == 176);
-static_assert(offsetof(WavefrontScene, environment) == 240);
-static_assert(offsetof(WavefrontScene, light_count) == 252);
-static_assert(sizeof(WavefrontScene) == 272);
+static_assert(offsetof(WavefrontScene, camera_origin) == 144);
+static_assert(offsetof(WavefrontScene, environment) == 208);
+static_assert(offsetof(WavefrontScene, light_count) == 220);
+static_assert(sizeof(WavefrontScene) == 240);
 }  // namespace subcull::gpu
 #endif
 #undef SC_WF_CONST

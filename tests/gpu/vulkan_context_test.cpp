@@ -17,6 +17,7 @@
 #include "gpu/compute_pipeline.h"
 #include "gpu/gpu_tracer.h"
 #include "gpu/spirv.h"
+#include "gpu/texel_buffers.h"
 #include "gpu/vulkan_context.h"
 #include "gpu_test_support.h"
 
@@ -95,6 +96,21 @@ TEST_F(GpuContext, BufferBeyondDeviceLimitIsInputError) {
     EXPECT_NE(m.find("scene too large for the device"), std::string::npos) << m;
     EXPECT_NE(m.find("'triangles'"), std::string::npos) << m;
     EXPECT_NE(m.find("MiB >"), std::string::npos) << m;
+  }
+}
+
+TEST_F(GpuContext, TexelViewBeyondDeviceLimitIsInputError) {
+  const VkDeviceSize limit = ctx().features().max_texel_buffer_elements;
+  ASSERT_GE(limit, 65536u);  // the Vulkan minimum
+  EXPECT_NO_THROW(gpu::TexelBufferSet::check_texels(ctx(), "BVH children", limit * 16, 16));
+  try {
+    gpu::TexelBufferSet::check_texels(ctx(), "BVH children", (limit + 1) * 16, 16);
+    ADD_FAILURE() << (limit + 1) << " texels accepted";
+  } catch (const InputError& e) {
+    const std::string m = e.what();
+    EXPECT_NE(m.find("scene too large for the device"), std::string::npos) << m;
+    EXPECT_NE(m.find("'BVH children'"), std::string::npos) << m;
+    EXPECT_NE(m.find("maxTexelBufferElements"), std::string::npos) << m;
   }
 }
 
