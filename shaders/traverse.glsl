@@ -180,8 +180,8 @@ void load_triangle(uint index, out vec3 v0, out vec3 v1, out vec3 v2, out uint p
 #endif
 
 // One slot of a node's child sort: the child's entry t, its sort key (the child's index
-// if it was kept, SC_MAX_WIDTH + index if not: absent, missed or culled slots keep
-// t = +inf and sort after every kept child) and its ref. The slots are separate
+// if the ray hit its box, SC_MAX_WIDTH + index if not: absent or missed slots keep
+// t = +inf and sort after every hit child) and its ref (with culling: its record). The slots are separate
 // variables (every index below is a literal), so the driver keeps them in registers.
 void sort_slots(inout float ta, inout uint ka, inout uint ra, inout float tb, inout uint kb, inout uint rb) {
   if (tb < ta || (tb == ta && kb < ka)) {
@@ -204,6 +204,8 @@ void sort_slots(inout float ta, inout uint ka, inout uint ra, inout float tb, in
 // The same visits as the C++ traversal (traversal.h): children by entry distance, ties
 // in child order (the sort's keys make the order total, so a sorting network gives
 // the stable sort's result), the nearest visited next, the others pushed farthest first.
+// With culling, a child is looked up when its turn comes (as traversal.h explains):
+// the stack and the next slot hold child records, and a visit reads the record again.
 Hit traverse_bvh(Ray ray, uint root, inout TraversalCounts c) {
   Hit hit;
   hit.t = SC_INF;
@@ -216,22 +218,41 @@ Hit traverse_bvh(Ray ray, uint root, inout TraversalCounts c) {
 
   SC_STACK_ENTRY stack[STACK_SIZE];
   uint size = 0u;
-  // The next node, when it comes straight from its parent (the nearest kept child)
+  // The next node, when it comes straight from its parent (the nearest hit child)
   // rather than from the stack: its entry t passed the box test against the current
   // tmax, so the stack's "closer hit since the push" check could not reject it.
   uint next_ref = root;
+  float next_t = 0.0;
+  bool next_is_record = false;  // culling: next_ref is a child record (the root is not)
   bool has_next = true;
   bool done = false;
   uint nodes = 0u, box_tests = 0u, box_hits = 0u, culled = 0u, tri_tests = 0u, tri_hits = 0u;
   while ((has_next || size > 0u) && !done) {
     uint ref = next_ref;
+    float t_visit = next_t;
+    bool is_record = next_is_record;
     if (has_next) {
       has_next = false;
     } else {
       --size;
       const SC_STACK_ENTRY e = stack[size];
       ref = SC_STACK_REF(e);
-      if (SC_STACK_T(e) > tmax) continue;  // a closer hit was found since the push
+      t_visit = SC_STACK_T(e);
+      is_record = CULL_MODE != SC_CULL_NONE;
+      if (t_visit > tmax) continue;  // a closer hit was found since the push
+    }
+    // Culling point: the child's mask against the ray's LUT row, with the box test's
+    // entry distance from the push and the slab distances recomputed (the same floats).
+    if (CULL_MODE != SC_CULL_NONE && is_record) {
+      BvhChild child;
+      load_child(ref, child.lo, child.hi, child.ref, child.meta);
+      vec3 t_near, t_far;
+      slab_distances(slab, child.lo, child.hi, t_near, t_far);
+      if (!keep_child(slab, ray.dir, child, ref, t_near, t_far, t_visit)) {
+        ++culled;
+        continue;
+      }
+      ref = child.ref;
     }
 
     if (is_leaf(ref)) {
@@ -266,7 +287,7 @@ Hit traverse_bvh(Ray ray, uint root, inout TraversalCounts c) {
     float slot_t[SC_MAX_WIDTH];
     uint slot_k[SC_MAX_WIDTH];
     uint slot_r[SC_MAX_WIDTH];
-    uint kept = 0u;
+    uint hit_count = 0u;
 #define SC_TEST_CHILD(s)                                                                    \
     if (s < SORT_WIDTH) {                                                                   \
       slot_t[s] = SC_INF;                                                                   \
@@ -280,22 +301,17 @@ Hit traverse_bvh(Ray ray, uint root, inout TraversalCounts c) {
         float t_entry, t_exit;                                                              \
         if (intersect_slabs(t_near, t_far, ray.tmin, tmax, t_entry, t_exit)) {              \
           ++box_hits;                                                                       \
-          if (CULL_MODE == SC_CULL_NONE ||                                                  \
-              keep_child(slab, ray.dir, child, first + s, t_near, t_far, t_entry)) {        \
             slot_t[s] = t_entry;                                                            \
             slot_k[s] = s;                                                                  \
-            slot_r[s] = child.ref;                                                          \
-            ++kept;                                                                         \
-          } else {                                                                          \
-            ++culled;                                                                       \
-          }                                                                                 \
+            slot_r[s] = CULL_MODE == SC_CULL_NONE ? child.ref : first + s;                  \
+            ++hit_count;                                                                         \
         }                                                                                   \
       }                                                                                     \
     }
     SC_TEST_CHILD(0u) SC_TEST_CHILD(1u) SC_TEST_CHILD(2u) SC_TEST_CHILD(3u)
     SC_TEST_CHILD(4u) SC_TEST_CHILD(5u) SC_TEST_CHILD(6u) SC_TEST_CHILD(7u)
 #undef SC_TEST_CHILD
-    if (kept == 0u) continue;
+    if (hit_count == 0u) continue;
     if (SORT_WIDTH == 2u) {
       SC_SORT(0, 1);
     } else if (SORT_WIDTH == 4u) {
@@ -311,18 +327,20 @@ Hit traverse_bvh(Ray ray, uint root, inout TraversalCounts c) {
     }
     // BvhStats::max_stack bounds the depth; the check only guards memory should a
     // tree break that bound.
-    if (size + kept - 1u > STACK_SIZE) {
+    if (size + hit_count - 1u > STACK_SIZE) {
       c.overflow = true;
       break;
     }
 #define SC_PUSH(s)                                                   \
-    if (s < SORT_WIDTH && s < kept) {                                \
+    if (s < SORT_WIDTH && s < hit_count) {                                \
       stack[size] = SC_STACK_PACK(slot_r[s], slot_t[s]);             \
       ++size;                                                        \
     }
     SC_PUSH(7u) SC_PUSH(6u) SC_PUSH(5u) SC_PUSH(4u) SC_PUSH(3u) SC_PUSH(2u) SC_PUSH(1u)
 #undef SC_PUSH
     next_ref = slot_r[0];
+    next_t = slot_t[0];
+    next_is_record = CULL_MODE != SC_CULL_NONE;
     has_next = true;
   }
   c.nodes += nodes;

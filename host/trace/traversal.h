@@ -1,12 +1,19 @@
 // traversal.h: the stack-based wide-BVH traversal behind closest_hit() and any_hit(),
 // with a hook for child culling.
 //
-// Per inner node: slab-test every child box against [tmin, current tmax], offer each
-// hit child to the ChildFilter (the culling step), sort the kept children by entry
-// distance (insertion sort, ties in slot order) and push them farthest first, so the
-// nearest is popped next. Leaf children are pushed like inner ones; popping a leaf
-// tests its triangles. A popped entry whose entry distance exceeds the current tmax
-// is skipped. The GPU kernels mirror this order and these counters exactly.
+// Per inner node: slab-test every child box against [tmin, current tmax], sort the hit
+// children by entry distance (insertion sort, ties in slot order) and push them
+// farthest first, so the nearest is popped next. Leaf children are pushed like inner
+// ones; popping a leaf tests its triangles. A popped entry whose entry distance exceeds
+// the current tmax is skipped; otherwise the child is offered to the ChildFilter (the
+// culling step) before it is visited.
+//
+// Culling when a child's turn comes, not when it is pushed, visits the same nodes and
+// triangles (a culled child is skipped either way, and skipping changes neither tmax
+// nor the order of the others), but a child that a closer hit skips costs no lookup;
+// on SIMD hardware it is also one lookup per step of the loop instead of one per child
+// slot. children_culled counts the children culled when their turn came. The GPU
+// kernels mirror this order and these counters exactly.
 #pragma once
 #include <array>
 #include <cassert>
@@ -21,8 +28,9 @@
 namespace subcull {
 
 // ChildFilter: bool(std::uint32_t child_record, float t_entry, float t_exit), called for
-// every child whose box the ray hits; false culls the child (counted in
-// children_culled). child_record indexes bvh.children.
+// every child whose box the ray hits when it is popped and not skipped by the tmax
+// check (with the box test's distances from the push); false culls the child (counted
+// in children_culled). child_record indexes bvh.children.
 struct KeepAllChildren {
   bool operator()(std::uint32_t, float, float) const { return true; }
 };
@@ -74,8 +82,10 @@ namespace detail {
 
 struct StackEntry {
   std::uint32_t ref;
-  float t_entry;
+  float t_entry, t_exit;  // the box test's interval when pushed
+  std::uint32_t record;   // the child record (kNoRecord: the root)
 };
+inline constexpr std::uint32_t kNoRecord = 0xFFFFFFFFu;
 
 // Traverses for the closest hit (kAnyHit = false; fills hit) or any hit (returns at
 // the first triangle hit). Returns whether a triangle was hit.
@@ -93,10 +103,15 @@ bool traverse(const WideBvh& bvh, const gpu::Ray& ray, ChildFilter&& filter, Tra
   // build_wide_bvh bounds the stack (BvhStats::max_stack <= kMaxTraversalStack).
   std::array<StackEntry, kMaxTraversalStack> stack;
   std::uint32_t size = 0;
-  stack[size++] = {bvh.root, ray.tmin};
+  stack[size++] = {bvh.root, ray.tmin, tmax, kNoRecord};
   while (size > 0) {
     const StackEntry entry = stack[--size];
     if (entry.t_entry > tmax) continue;  // a closer hit was found since the push
+    // ---- Culling point: the filter may drop a child whose box the ray hits. ----
+    if (entry.record != kNoRecord && !filter(entry.record, entry.t_entry, entry.t_exit)) {
+      ++counters.children_culled;
+      continue;
+    }
 
     if (gpu::is_leaf(entry.ref)) {  // a leaf child, pushed like any node: test its triangles
       const std::uint32_t first = gpu::leaf_first(entry.ref);
@@ -118,26 +133,21 @@ bool traverse(const WideBvh& bvh, const gpu::Ray& ray, ChildFilter&& filter, Tra
     ++counters.nodes_visited;
     const std::uint32_t first = gpu::inner_first(entry.ref);
     const std::uint32_t count = gpu::inner_count(entry.ref);
-    StackEntry kept[gpu::SC_MAX_WIDTH];
-    std::uint32_t kept_count = 0;
+    StackEntry sorted[gpu::SC_MAX_WIDTH];  // the hit children, nearest first
+    std::uint32_t hit_count = 0;
     for (std::uint32_t i = 0; i < count; ++i) {
       const gpu::BvhChild& child = bvh.children[first + i];
       ++counters.box_tests;
       float t_entry, t_exit;
       if (!intersect_box(slab, child, ray.tmin, tmax, t_entry, t_exit)) continue;
       ++counters.box_hits;
-      // ---- Culling point: the filter may drop a child whose box the ray hits. ----
-      if (!filter(first + i, t_entry, t_exit)) {
-        ++counters.children_culled;
-        continue;
-      }
       // Stable insertion by entry distance.
-      std::uint32_t j = kept_count++;
-      for (; j > 0 && kept[j - 1].t_entry > t_entry; --j) kept[j] = kept[j - 1];
-      kept[j] = {child.ref, t_entry};
+      std::uint32_t j = hit_count++;
+      for (; j > 0 && sorted[j - 1].t_entry > t_entry; --j) sorted[j] = sorted[j - 1];
+      sorted[j] = {child.ref, t_entry, t_exit, first + i};
     }
-    assert(size + kept_count <= stack.size());
-    for (std::uint32_t j = kept_count; j-- > 0;) stack[size++] = kept[j];
+    assert(size + hit_count <= stack.size());
+    for (std::uint32_t j = hit_count; j-- > 0;) stack[size++] = sorted[j];
   }
   return found;
 }

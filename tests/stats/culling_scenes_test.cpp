@@ -1,5 +1,11 @@
 // Culling on real scenes: every configuration returns the baseline's hits for every
 // ray of the stats ray set, and the counters behave as the technique says.
+#include <algorithm>
+#include <cstdio>
+#include <limits>
+#include <utility>
+#include <vector>
+
 #include <gtest/gtest.h>
 
 #include "cull/culling.h"
@@ -83,9 +89,9 @@ TEST(CullingScenes, DefaultSceneKeepsEveryHitAndCullsWork) {
   }
 }
 
-// The filter is offered exactly the children whose box the ray hits, so every culled
-// child was a box hit; with culling off the culled count is zero and every other
-// counter equals the unfiltered traversal's.
+// The filter is offered only children whose box the ray hit (with that box test's
+// distances), so every culled child was a box hit; with culling off the culled count
+// is zero and every other counter equals the unfiltered traversal's.
 TEST(CullingCounters, CulledChildrenWereBoxHitsAndOffMatchesBaseline) {
   SUBCULL_REQUIRE_SHARED_SCENE(path, "hair_tressfx_testhair1/testhair1_ribbons.glb");
   const Prepared p = prepare(path, 64);
@@ -117,11 +123,84 @@ TEST(CullingCounters, CulledChildrenWereBoxHitsAndOffMatchesBaseline) {
     EXPECT_EQ(b.t, c.t);
     EXPECT_EQ(b.prim, c.prim);
   }
-  EXPECT_EQ(offered, with_culling.box_hits);
+  // A child that a closer hit skips is never offered (traversal.h).
+  EXPECT_LE(offered, with_culling.box_hits);
+  EXPECT_GT(offered, culled);
   EXPECT_EQ(culled, with_culling.children_culled);
   EXPECT_GT(culled, 0u);
   EXPECT_EQ(without.children_culled, 0u);
   EXPECT_EQ(without, baseline);
+}
+
+// Culling at the push, as the paper describes it: the children are filtered right
+// after their box tests and only the kept ones are sorted and pushed. Written out here
+// (recursion instead of a stack) as the independent reference for the traversal's
+// culling at the visit.
+void eager_visit(const WideBvh& bvh, const gpu::Ray& ray, const SlabRay& slab, const WatertightRay& wray,
+                 const RayCuller& culler, std::uint32_t ref, float& tmax, gpu::Hit& hit, TraceCounters& c) {
+  if (gpu::is_leaf(ref)) {
+    for (std::uint32_t i = gpu::leaf_first(ref); i < gpu::leaf_first(ref) + gpu::leaf_count(ref); ++i) {
+      ++c.tri_tests;
+      float t, u, v;
+      const gpu::Triangle& tri = bvh.triangles[i];
+      if (!intersect_triangle(wray, tri.v0, tri.v1, tri.v2, ray.tmin, tmax, t, u, v)) continue;
+      ++c.tri_hits;
+      tmax = t;
+      hit = {t, tri.prim, u, v};
+    }
+    return;
+  }
+  ++c.nodes_visited;
+  std::vector<std::pair<float, std::uint32_t>> kept;  // (entry t, ref), stable by t
+  for (std::uint32_t i = 0; i < gpu::inner_count(ref); ++i) {
+    const std::uint32_t record = gpu::inner_first(ref) + i;
+    ++c.box_tests;
+    float t0, t1;
+    if (!intersect_box(slab, bvh.children[record], ray.tmin, tmax, t0, t1)) continue;
+    ++c.box_hits;
+    if (!culler(record, t0, t1)) {
+      ++c.children_culled;
+      continue;
+    }
+    kept.emplace_back(t0, bvh.children[record].ref);
+  }
+  std::stable_sort(kept.begin(), kept.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
+  for (const auto& [t_entry, child] : kept)
+    if (!(t_entry > tmax)) eager_visit(bvh, ray, slab, wray, culler, child, tmax, hit, c);
+}
+
+// Culling a child when its turn comes visits exactly the nodes and triangles that
+// culling at the push visits, with the same hits; it offers fewer children to the
+// lookup (those a closer hit skips) and so counts fewer as culled.
+TEST(CullingCounters, CullingAtTheVisitVisitsWhatCullingAtThePushVisits) {
+  SUBCULL_REQUIRE_SHARED_SCENE(path, "hair_tressfx_testhair1/testhair1_ribbons.glb");
+  const Prepared p = prepare(path, 64);
+  for (const int res : {4, 6}) {
+    CullConfig config;
+    config.res = res;
+    const CullData cull = build_cull_data(p.bvh, config);
+    TraceCounters at_visit, at_push;
+    for (const std::vector<gpu::Ray>* rays : {&p.rays.primary, &p.rays.diffuse})
+      for (const gpu::Ray& ray : *rays) {
+        const RayCuller culler(p.bvh, cull, ray);
+        const gpu::Hit a = closest_hit_filtered(p.bvh, ray, at_visit, culler);
+        gpu::Hit b{std::numeric_limits<float>::infinity(), gpu::SC_NO_HIT, 0.0f, 0.0f};
+        float tmax = ray.tmax;
+        eager_visit(p.bvh, ray, SlabRay(ray), WatertightRay(ray.origin, ray.dir), culler, p.bvh.root, tmax, b,
+                    at_push);
+        ASSERT_EQ(a.t, b.t);
+        ASSERT_EQ(a.prim, b.prim);
+      }
+    EXPECT_EQ(at_visit.nodes_visited, at_push.nodes_visited) << res;
+    EXPECT_EQ(at_visit.box_tests, at_push.box_tests) << res;
+    EXPECT_EQ(at_visit.tri_tests, at_push.tri_tests) << res;
+    EXPECT_EQ(at_visit.tri_hits, at_push.tri_hits) << res;
+    EXPECT_GT(at_visit.children_culled, 0u) << res;
+    EXPECT_LE(at_visit.children_culled, at_push.children_culled) << res;
+    std::printf("  R%d: culled at the visit %llu, at the push %llu; box tests %llu, triangle tests %llu\n", res,
+                (unsigned long long)at_visit.children_culled, (unsigned long long)at_push.children_culled,
+                (unsigned long long)at_visit.box_tests, (unsigned long long)at_visit.tri_tests);
+  }
 }
 
 }  // namespace
