@@ -59,7 +59,9 @@ set(SUBCULL_SHADER_VARIANTS
   "wf_trace_portable|wf_trace.comp|-DSC_FAST=0"
   "wf_miss|wf_miss.comp|-DSC_WF=1"
   "wf_shade|wf_shade.comp|-DSC_WF=1"
-  "wf_accumulate|wf_accumulate.comp|-DSC_WF=1")
+  "wf_accumulate|wf_accumulate.comp|-DSC_WF=1"
+  # tests/gpu/bench/load_bench.cpp: buffer-address loads against texel fetches.
+  "load_bench|load_bench.comp|-DSC_BENCH=1")
 
 set(subcull_shader_sources)
 foreach(variant IN LISTS SUBCULL_SHADER_VARIANTS)

@@ -20,4 +20,7 @@ std::span<const std::uint32_t> wf_miss();
 std::span<const std::uint32_t> wf_shade();
 std::span<const std::uint32_t> wf_accumulate();
 
+// Random record reads, four ways (tests/gpu/bench/load_bench.cpp).
+std::span<const std::uint32_t> load_bench();
+
 }  // namespace subcull::gpu::spirv
