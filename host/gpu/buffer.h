@@ -4,7 +4,9 @@
 // maxStorageBufferRange limit applies), usable as a transfer source and destination,
 // and has its own allocation. Sizes are checked against the device's buffer and
 // allocation limits first: a buffer that cannot exist is an InputError
-// "scene too large for the device: ..." that names it.
+// "scene too large for the device: ..." that names it. The traversal's read-only
+// buffers are also made with VK_BUFFER_USAGE_UNIFORM_TEXEL_BUFFER_BIT and read through
+// texel views (texel_buffers.h), which lavapipe reads several times faster.
 #pragma once
 #include <cstdint>
 #include <span>
