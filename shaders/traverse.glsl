@@ -10,8 +10,8 @@
 // SC_BINDING_* of subcull_layout.h) and stack entries as 64-bit words.
 //
 // Needs, before inclusion: #version 460, GL_GOOGLE_include_directive,
-// GL_EXT_buffer_reference(_uvec2) (for the counters), GL_KHR_shader_subgroup_basic and _arithmetic, and
-// SC_FAST (1: GL_EXT_shader_explicit_arithmetic_types_int64 and
+// GL_EXT_buffer_reference(_uvec2) (for the counters), GL_KHR_shader_subgroup_basic
+// and _arithmetic, and SC_FAST (1: GL_EXT_shader_explicit_arithmetic_types_int64 and
 // GL_EXT_shader_atomic_int64 enabled, SC_HAS_FLOAT64 1), and shared/subcull_layout.h.
 //
 // Declares the specialization constants of subcull_layout.h (SC_SPEC_*): culling mode
@@ -181,8 +181,9 @@ void load_triangle(uint index, out vec3 v0, out vec3 v1, out vec3 v2, out uint p
 
 // One slot of a node's child sort: the child's entry t, its sort key (the child's index
 // if the ray hit its box, SC_MAX_WIDTH + index if not: absent or missed slots keep
-// t = +inf and sort after every hit child) and its ref (with culling: its record). The slots are separate
-// variables (every index below is a literal), so the driver keeps them in registers.
+// t = +inf and sort after every hit child) and its ref (with culling: its record). The
+// slots are separate variables (every index below is a literal), so the driver keeps
+// them in registers.
 void sort_slots(inout float ta, inout uint ka, inout uint ra, inout float tb, inout uint kb, inout uint rb) {
   if (tb < ta || (tb == ta && kb < ka)) {
     const float t = ta;
@@ -301,10 +302,10 @@ Hit traverse_bvh(Ray ray, uint root, inout TraversalCounts c) {
         float t_entry, t_exit;                                                              \
         if (intersect_slabs(t_near, t_far, ray.tmin, tmax, t_entry, t_exit)) {              \
           ++box_hits;                                                                       \
-            slot_t[s] = t_entry;                                                            \
-            slot_k[s] = s;                                                                  \
-            slot_r[s] = CULL_MODE == SC_CULL_NONE ? child.ref : first + s;                  \
-            ++hit_count;                                                                         \
+          slot_t[s] = t_entry;                                                              \
+          slot_k[s] = s;                                                                    \
+          slot_r[s] = CULL_MODE == SC_CULL_NONE ? child.ref : first + s;                    \
+          ++hit_count;                                                                      \
         }                                                                                   \
       }                                                                                     \
     }
@@ -332,7 +333,7 @@ Hit traverse_bvh(Ray ray, uint root, inout TraversalCounts c) {
       break;
     }
 #define SC_PUSH(s)                                                   \
-    if (s < SORT_WIDTH && s < hit_count) {                                \
+    if (s < SORT_WIDTH && s < hit_count) {                           \
       stack[size] = SC_STACK_PACK(slot_r[s], slot_t[s]);             \
       ++size;                                                        \
     }
