@@ -118,6 +118,11 @@ DeviceBvh::DeviceBvh(VulkanContext& ctx, const WideBvh& bvh, const CullData* cul
   // LUT rows as 64-bit ones (a row is whole 64-bit words).
   constexpr VkBufferUsageFlags kTexel = VK_BUFFER_USAGE_UNIFORM_TEXEL_BUFFER_BIT;
   const std::string codebook_name = cull_mode_ == SC_CULL_LUT_RAW ? "object masks" : "mask codebook";
+  // The views' limit, checked before anything is uploaded (TexelBufferSet checks again).
+  TexelBufferSet::check_texels(ctx, "BVH children", children.size() * sizeof(BvhChild), 16);
+  TexelBufferSet::check_texels(ctx, "triangles", bvh.triangles.size() * sizeof(Triangle), 16);
+  TexelBufferSet::check_texels(ctx, codebook_name, codebook_words.size() * 4, 8);
+  TexelBufferSet::check_texels(ctx, "ray-mask LUT", lut_words.size() * 4, 8);
   children_ = make_buffer(ctx, "BVH children", std::span<const BvhChild>(children), true, kTexel);
   triangles_ = make_buffer(ctx, "triangles", std::span<const Triangle>(bvh.triangles), true, kTexel);
   codebook_ = make_buffer(ctx, codebook_name, std::span<const std::uint32_t>(codebook_words), true, kTexel);
