@@ -1,5 +1,5 @@
 // culling.h: subspace culling on the CPU: build everything a traversal needs, and the
-// per-child test the traversal calls after each box hit.
+// per-child test the traversal calls before it visits a child whose box the ray hit.
 //
 // Entry points: build_cull_data() once per BVH and configuration; RayCuller as the
 // ChildFilter of closest_hit_filtered() / any_hit_filtered() (trace/traversal.h).
