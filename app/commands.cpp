@@ -78,7 +78,7 @@ int run_trace(const std::vector<std::string>& argv) {
   const auto specs = with_common({
       {"rays", "FILE", "input rays: 8 float32 each (origin, tmin, direction, tmax)", ""},
       {"hits", "FILE", "output hits: float32 t, uint32 triangle, float32 u, v", ""},
-      {"any", "", "any hit (occlusion) instead of closest hit: t = tmax or +inf", ""},
+      {"any", "", "any hit (occlusion) instead of closest hit: occluded t = tmax, triangle 0; a miss t = +inf", ""},
       {"gpu", "", "trace on the Vulkan device (same results as the CPU)", ""},
       kDeviceOptionSpec,
       {"validation", "", "enable the Vulkan validation layers", ""},
