@@ -117,21 +117,22 @@ DeviceBvh::DeviceBvh(VulkanContext& ctx, const WideBvh& bvh, const CullData* cul
   // Children and triangles are read as 128-bit texels (2 and 3 per record), masks and
   // LUT rows as 64-bit ones (a row is whole 64-bit words).
   constexpr VkBufferUsageFlags kTexel = VK_BUFFER_USAGE_UNIFORM_TEXEL_BUFFER_BIT;
+  constexpr VkFormat kRecordTexel = VK_FORMAT_R32G32B32A32_UINT, kMaskTexel = VK_FORMAT_R32G32_UINT;
   const std::string codebook_name = cull_mode_ == SC_CULL_LUT_RAW ? "object masks" : "mask codebook";
   // The views' limit, checked before anything is uploaded (TexelBufferSet checks again).
-  TexelBufferSet::check_texels(ctx, "BVH children", children.size() * sizeof(BvhChild), 16);
-  TexelBufferSet::check_texels(ctx, "triangles", bvh.triangles.size() * sizeof(Triangle), 16);
-  TexelBufferSet::check_texels(ctx, codebook_name, codebook_words.size() * 4, 8);
-  TexelBufferSet::check_texels(ctx, "ray-mask LUT", lut_words.size() * 4, 8);
+  TexelBufferSet::check_texels(ctx, "BVH children", children.size() * sizeof(BvhChild), kRecordTexel);
+  TexelBufferSet::check_texels(ctx, "triangles", bvh.triangles.size() * sizeof(Triangle), kRecordTexel);
+  TexelBufferSet::check_texels(ctx, codebook_name, codebook_words.size() * 4, kMaskTexel);
+  TexelBufferSet::check_texels(ctx, "ray-mask LUT", lut_words.size() * 4, kMaskTexel);
   children_ = make_buffer(ctx, "BVH children", std::span<const BvhChild>(children), true, kTexel);
   triangles_ = make_buffer(ctx, "triangles", std::span<const Triangle>(bvh.triangles), true, kTexel);
   codebook_ = make_buffer(ctx, codebook_name, std::span<const std::uint32_t>(codebook_words), true, kTexel);
   lut_ = make_buffer(ctx, "ray-mask LUT", std::span<const std::uint32_t>(lut_words), true, kTexel);
   const TexelView views[] = {
-      {SC_BINDING_CHILDREN, &children_, VK_FORMAT_R32G32B32A32_UINT},
-      {SC_BINDING_TRIANGLES, &triangles_, VK_FORMAT_R32G32B32A32_UINT},
-      {SC_BINDING_CODEBOOK, &codebook_, VK_FORMAT_R32G32_UINT},
-      {SC_BINDING_LUT, &lut_, VK_FORMAT_R32G32_UINT},
+      {SC_BINDING_CHILDREN, &children_, kRecordTexel},
+      {SC_BINDING_TRIANGLES, &triangles_, kRecordTexel},
+      {SC_BINDING_CODEBOOK, &codebook_, kMaskTexel},
+      {SC_BINDING_LUT, &lut_, kMaskTexel},
   };
   set_ = TexelBufferSet(ctx, views);
 }

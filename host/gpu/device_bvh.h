@@ -47,10 +47,6 @@ class DeviceBvh {
   glm::vec3 center() const { return center_; }
   std::uint64_t bytes() const;  // scene and mask data
 
-  const Buffer& children() const { return children_; }
-  const Buffer& triangles() const { return triangles_; }
-  const Buffer& codebook() const { return codebook_; }
-  const Buffer& lut() const { return lut_; }
   // Set 0 of every kernel that traverses (SC_BINDING_* of subcull_layout.h).
   const TexelBufferSet& traversal_set() const { return set_; }
 

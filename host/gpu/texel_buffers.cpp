@@ -22,12 +22,13 @@ std::uint32_t texel_bytes(VkFormat format) {
 }  // namespace
 
 void TexelBufferSet::check_texels(const VulkanContext& ctx, const std::string& name, VkDeviceSize bytes,
-                                  std::uint32_t texel_bytes) {
-  const VkDeviceSize texels = bytes / texel_bytes;
+                                  VkFormat format) {
+  const std::uint32_t size = texel_bytes(format);
+  const VkDeviceSize texels = bytes / size;
   const VkDeviceSize limit = ctx.features().max_texel_buffer_elements;
   if (texels <= limit) return;
   throw InputError("scene too large for the device: buffer '" + name + "' needs " + std::to_string(texels) +
-                   " texels of " + std::to_string(texel_bytes) + " bytes > " + std::to_string(limit) +
+                   " texels of " + std::to_string(size) + " bytes > " + std::to_string(limit) +
                    " (maxTexelBufferElements of " + ctx.device_info().name + ")");
 }
 
@@ -36,8 +37,7 @@ TexelBufferSet::TexelBufferSet(VulkanContext& ctx, std::span<const TexelView> vi
   try {
     std::vector<VkDescriptorSetLayoutBinding> bindings;
     for (const TexelView& v : views) {
-      const std::uint32_t size = texel_bytes(v.format);
-      check_texels(ctx, v.buffer->name(), std::max<VkDeviceSize>(v.buffer->size(), size), size);
+      check_texels(ctx, v.buffer->name(), v.buffer->size(), v.format);
       bindings.push_back({v.binding, VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER, 1, VK_SHADER_STAGE_COMPUTE_BIT, nullptr});
       VkBufferViewCreateInfo vci{};
       vci.sType = VK_STRUCTURE_TYPE_BUFFER_VIEW_CREATE_INFO;

@@ -39,9 +39,9 @@ class TexelBufferSet {
   TexelBufferSet& operator=(const TexelBufferSet&) = delete;
 
   // Throws InputError "scene too large for the device: ..." naming the buffer when a
-  // view of `bytes` bytes in texels of `texel_bytes` exceeds maxTexelBufferElements.
+  // view of `bytes` bytes in texels of `format` exceeds maxTexelBufferElements.
   static void check_texels(const VulkanContext& ctx, const std::string& name, VkDeviceSize bytes,
-                           std::uint32_t texel_bytes);
+                           VkFormat format);
 
   VkDescriptorSetLayout layout() const { return layout_; }
   VkDescriptorSet set() const { return set_; }

@@ -102,9 +102,9 @@ TEST_F(GpuContext, BufferBeyondDeviceLimitIsInputError) {
 TEST_F(GpuContext, TexelViewBeyondDeviceLimitIsInputError) {
   const VkDeviceSize limit = ctx().features().max_texel_buffer_elements;
   ASSERT_GE(limit, 65536u);  // the Vulkan minimum
-  EXPECT_NO_THROW(gpu::TexelBufferSet::check_texels(ctx(), "BVH children", limit * 16, 16));
+  EXPECT_NO_THROW(gpu::TexelBufferSet::check_texels(ctx(), "BVH children", limit * 16, VK_FORMAT_R32G32B32A32_UINT));
   try {
-    gpu::TexelBufferSet::check_texels(ctx(), "BVH children", (limit + 1) * 16, 16);
+    gpu::TexelBufferSet::check_texels(ctx(), "BVH children", (limit + 1) * 16, VK_FORMAT_R32G32B32A32_UINT);
     ADD_FAILURE() << (limit + 1) << " texels accepted";
   } catch (const InputError& e) {
     const std::string m = e.what();
