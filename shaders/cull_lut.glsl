@@ -104,13 +104,13 @@ bool keep_child(SlabRay slab, vec3 dir, BvhChild child, uint record, vec3 t_near
       row = uint(face_cell(entry_face, start) * face_cells + exit_cell);
     }
     const uint context = (child.meta >> SC_META_CONTEXT_SHIFT) & SC_META_CONTEXT_MASK;
-    const uint pattern = (CULL_MODE == SC_CULL_LUT_RAW ? record : context * SC_CODEBOOK_SIZE + code) * MASK_WORDS;
-    const uint row_base = row * MASK_WORDS;
-    // 64-bit texels, word by word until a shared voxel is found (R = 6: four words,
-    // most rows meet the pattern in the first).
+    // Masks are MASK_WORDS / 2 texels of 64 bits, read one by one until a shared voxel
+    // is found (R = 6: four texels, most rows meet the pattern in the first).
+    const uint texels = MASK_WORDS / 2u;
+    const uint pattern = (CULL_MODE == SC_CULL_LUT_RAW ? record : context * SC_CODEBOOK_SIZE + code) * texels;
     uint shared_bits = 0u;
-    for (uint w = 0u; w < MASK_WORDS / 2u && shared_bits == 0u; ++w) {
-      const uvec2 m = texelFetch(sc_lut, int(row_base / 2u + w)).xy & texelFetch(sc_codebook, int(pattern / 2u + w)).xy;
+    for (uint w = 0u; w < texels && shared_bits == 0u; ++w) {
+      const uvec2 m = texelFetch(sc_lut, int(row * texels + w)).xy & texelFetch(sc_codebook, int(pattern + w)).xy;
       shared_bits = m.x | m.y;
     }
     return shared_bits != 0u;
