@@ -127,21 +127,24 @@ void add_counter(CounterBuf counters, uint index, uint value) {
   }
 }
 
-// What one ray's traversal did (the SC_COUNTER_* of one ray).
+// What traversals did: the SC_COUNTER_* of one ray, or summed over an invocation's rays.
 struct TraversalCounts {
-  uint nodes, box_tests, box_hits, culled, tri_tests, tri_hits;
-  bool overflow;  // the stack overflowed (the traversal stopped early)
+  uint rays, nodes, box_tests, box_hits, culled, tri_tests, tri_hits;
+  uint overflow;      // rays whose stack overflowed (their traversal stopped early)
+  uint loop_limited;  // 1: the driver ended the traversal loop before the rays were done
 };
 
 TraversalCounts no_traversal() {
   TraversalCounts c;
+  c.rays = 0u;
   c.nodes = 0u;
   c.box_tests = 0u;
   c.box_hits = 0u;
   c.culled = 0u;
   c.tri_tests = 0u;
   c.tri_hits = 0u;
-  c.overflow = false;
+  c.overflow = 0u;
+  c.loop_limited = 0u;
   return c;
 }
 
@@ -199,36 +202,97 @@ void sort_slots(inout float ta, inout uint ka, inout uint ra, inout float tb, in
 }
 #define SC_SORT(a, b) sort_slots(slot_t[a], slot_k[a], slot_r[a], slot_t[b], slot_k[b], slot_r[b])
 
-// Closest hit, or with ANY_HIT the first hit found (t, prim, u, v of that triangle;
-// prim == SC_NO_HIT and t = +inf on a miss). Hit.prim is the scene triangle index.
+// The rays of a batch, one at a time per invocation. The kernel that includes this
+// file defines the two functions below; trace_rays() calls them.
+//   sc_fetch_ray: the invocation's next ray and an item number for it, or false when
+//                 none is left. Rays may come from a pool that every invocation of the
+//                 workgroup draws from, so a lane whose ray is done takes another
+//                 instead of idling until the slowest ray of its SIMD group is done.
+//   sc_finish_ray: the ray's hit (Hit.prim the scene triangle, SC_NO_HIT and t = +inf
+//                 on a miss) and what its traversal did, for its item.
+bool sc_fetch_ray(out uint item, out Ray ray);
+void sc_finish_ray(uint item, Hit hit, TraversalCounts ray_counts);
+
+// Closest hit, or with ANY_HIT the first hit found, of every ray sc_fetch_ray() gives;
+// adds their counts (and one per ray to c.rays) to c.
 //
 // The same visits as the C++ traversal (traversal.h): children by entry distance, ties
 // in child order (the sort's keys make the order total, so a sorting network gives
 // the stable sort's result), the nearest visited next, the others pushed farthest first.
 // With culling, a child is looked up when its turn comes (as traversal.h explains):
 // the stack and the next slot hold child records, and a visit reads the record again.
-Hit traverse_bvh(Ray ray, uint root, inout TraversalCounts c) {
-  Hit hit;
-  hit.t = SC_INF;
-  hit.prim = SC_NO_HIT;
-  hit.u = 0.0;
-  hit.v = 0.0;
-  const SlabRay slab = make_slab_ray(ray);
-  const WatertightRay wray = make_watertight_ray(ray.origin, ray.dir);
-  float tmax = ray.tmax;
+//
+// One loop runs every ray of the invocation: each iteration visits one node, leaf or
+// stack entry, or, when the ray is done, hands it over and starts the next. On a SIMD
+// CPU driver the lanes of a group then stay busy until the pool is empty, where a loop
+// per ray would keep every lane until the group's longest ray is done.
+//
+// lavapipe ends a shader's loops after 65535 iterations in all (of every loop, counted
+// per SIMD group), silently. So an invocation takes no new ray after
+// SC_LANE_STEP_BUDGET steps (a pool no larger than the workgroup still gets every ray
+// taken: each invocation takes at least one), and one that leaves the loop any other
+// way than with its pool drained counts in c.loop_limited: its ray was never finished.
+// 2048 steps leave room for the inner loops (a leaf's triangles, a mask's texels).
+const uint SC_LANE_STEP_BUDGET = 2048u;
 
+void trace_rays(uint root, inout TraversalCounts c) {
+  uint item;
+  Ray ray;
+  if (!sc_fetch_ray(item, ray)) return;
+  Hit hit;
+  SlabRay slab;
+  WatertightRay wray;
+  float tmax;
   SC_STACK_ENTRY stack[STACK_SIZE];
-  uint size = 0u;
+  uint size;
   // The next node, when it comes straight from its parent (the nearest hit child)
   // rather than from the stack: its entry t passed the box test against the current
   // tmax, so the stack's "closer hit since the push" check could not reject it.
-  uint next_ref = root;
-  float next_t = 0.0;
-  bool next_is_record = false;  // culling: next_ref is a child record (the root is not)
-  bool has_next = true;
-  bool done = false;
-  uint nodes = 0u, box_tests = 0u, box_hits = 0u, culled = 0u, tri_tests = 0u, tri_hits = 0u;
-  while ((has_next || size > 0u) && !done) {
+  uint next_ref;
+  float next_t;
+  bool next_is_record;  // culling: next_ref is a child record (the root is not)
+  bool has_next;
+  bool done;
+  TraversalCounts r;  // this ray's counts
+  uint steps = 0u;     // loop iterations of this invocation
+  bool drained = false;
+#define SC_START_RAY()                                     \
+  hit.t = SC_INF;                                          \
+  hit.prim = SC_NO_HIT;                                    \
+  hit.u = 0.0;                                             \
+  hit.v = 0.0;                                             \
+  slab = make_slab_ray(ray);                               \
+  wray = make_watertight_ray(ray.origin, ray.dir);         \
+  tmax = ray.tmax;                                         \
+  size = 0u;                                               \
+  next_ref = root;                                         \
+  next_t = 0.0;                                            \
+  next_is_record = false;                                  \
+  has_next = true;                                         \
+  done = false;                                            \
+  r = no_traversal();
+  SC_START_RAY()
+  // Not `while (true)`: with a bound the compiler cannot rule out, it cannot prove
+  // `drained` after the loop and drop the check below.
+  while (steps != 0xFFFFFFFFu) {
+    if (done || !(has_next || size > 0u)) {
+      r.rays = 1u;
+      sc_finish_ray(item, hit, r);
+      c.rays += r.rays;
+      c.nodes += r.nodes;
+      c.box_tests += r.box_tests;
+      c.box_hits += r.box_hits;
+      c.culled += r.culled;
+      c.tri_tests += r.tri_tests;
+      c.tri_hits += r.tri_hits;
+      c.overflow += r.overflow;
+      if (steps >= SC_LANE_STEP_BUDGET || !sc_fetch_ray(item, ray)) {
+        drained = true;
+        break;
+      }
+      SC_START_RAY()
+    }
+    ++steps;
     uint ref = next_ref;
     float t_visit = next_t;
     bool is_record = next_is_record;
@@ -250,7 +314,7 @@ Hit traverse_bvh(Ray ray, uint root, inout TraversalCounts c) {
       vec3 t_near, t_far;
       slab_distances(slab, child.lo, child.hi, t_near, t_far);
       if (!keep_child(slab, ray.dir, child, ref, t_near, t_far, t_visit)) {
-        ++culled;
+        ++r.culled;
         continue;
       }
       ref = child.ref;
@@ -259,21 +323,21 @@ Hit traverse_bvh(Ray ray, uint root, inout TraversalCounts c) {
     if (is_leaf(ref)) {
       const uint first = leaf_first(ref);
       const uint end = first + leaf_count(ref);
-      tri_tests += end - first;
+      r.tri_tests += end - first;
       for (uint i = first; i < end; ++i) {
         vec3 v0, v1, v2;
         uint prim;
         load_triangle(i, v0, v1, v2, prim);
         float t, u, v;
         if (!intersect_triangle(wray, v0, v1, v2, ray.tmin, tmax, t, u, v)) continue;
-        ++tri_hits;
+        ++r.tri_hits;
         tmax = t;
         hit.t = t;
         hit.prim = prim;
         hit.u = u;
         hit.v = v;
         if (ANY_HIT) {
-          tri_tests -= end - 1u - i;  // the leaf's later triangles are not tested
+          r.tri_tests -= end - 1u - i;  // the leaf's later triangles are not tested
           done = true;
           break;
         }
@@ -281,10 +345,10 @@ Hit traverse_bvh(Ray ray, uint root, inout TraversalCounts c) {
       continue;
     }
 
-    ++nodes;
+    ++r.nodes;
     const uint first = inner_first(ref);
     const uint count = inner_count(ref);
-    box_tests += count;
+    r.box_tests += count;
     float slot_t[SC_MAX_WIDTH];
     uint slot_k[SC_MAX_WIDTH];
     uint slot_r[SC_MAX_WIDTH];
@@ -301,7 +365,7 @@ Hit traverse_bvh(Ray ray, uint root, inout TraversalCounts c) {
         slab_distances(slab, child.lo, child.hi, t_near, t_far);                            \
         float t_entry, t_exit;                                                              \
         if (intersect_slabs(t_near, t_far, ray.tmin, tmax, t_entry, t_exit)) {              \
-          ++box_hits;                                                                       \
+          ++r.box_hits;                                                                     \
           slot_t[s] = t_entry;                                                              \
           slot_k[s] = s;                                                                    \
           slot_r[s] = CULL_MODE == SC_CULL_NONE ? child.ref : first + s;                    \
@@ -327,10 +391,11 @@ Hit traverse_bvh(Ray ray, uint root, inout TraversalCounts c) {
       SC_SORT(1, 2); SC_SORT(3, 4); SC_SORT(5, 6);
     }
     // BvhStats::max_stack bounds the depth; the check only guards memory should a
-    // tree break that bound.
+    // tree break that bound (the ray ends with the hit found so far).
     if (size + hit_count - 1u > STACK_SIZE) {
-      c.overflow = true;
-      break;
+      r.overflow = 1u;
+      done = true;
+      continue;
     }
 #define SC_PUSH(s)                                                   \
     if (s < SORT_WIDTH && s < hit_count) {                           \
@@ -344,28 +409,24 @@ Hit traverse_bvh(Ray ray, uint root, inout TraversalCounts c) {
     next_is_record = CULL_MODE != SC_CULL_NONE;
     has_next = true;
   }
-  c.nodes += nodes;
-  c.box_tests += box_tests;
-  c.box_hits += box_hits;
-  c.culled += culled;
-  c.tri_tests += tri_tests;
-  c.tri_hits += tri_hits;
-  return hit;
+#undef SC_START_RAY
+  if (!drained) c.loop_limited = 1u;
 }
 
 
-// Adds one ray's counts (or nothing, for an invocation without a ray) to the counters
-// of `ray_kind`, reduced over the subgroup. Every invocation must call it.
-void add_traversal_counters(CounterBuf counters, uint ray_kind, bool has_ray, TraversalCounts c) {
+// Adds an invocation's counts (of all its rays) to the counters of `ray_kind`, reduced
+// over the subgroup. Every invocation must call it.
+void add_traversal_counters(CounterBuf counters, uint ray_kind, TraversalCounts c) {
   const uint base = ray_kind * SC_COUNTER_COUNT;
-  add_counter(counters, base + SC_COUNTER_RAYS, has_ray ? 1u : 0u);
+  add_counter(counters, base + SC_COUNTER_RAYS, c.rays);
   add_counter(counters, base + SC_COUNTER_NODES_VISITED, c.nodes);
   add_counter(counters, base + SC_COUNTER_BOX_TESTS, c.box_tests);
   add_counter(counters, base + SC_COUNTER_BOX_HITS, c.box_hits);
   add_counter(counters, base + SC_COUNTER_CHILDREN_CULLED, c.culled);
   add_counter(counters, base + SC_COUNTER_TRI_TESTS, c.tri_tests);
   add_counter(counters, base + SC_COUNTER_TRI_HITS, c.tri_hits);
-  add_counter(counters, SC_COUNTER_ERROR_WORD, c.overflow ? 1u : 0u);
+  add_counter(counters, SC_COUNTER_ERROR_WORD, c.overflow);
+  add_counter(counters, SC_COUNTER_LOOP_LIMIT_WORD, c.loop_limited);
 }
 
 #endif  // SUBCULL_TRAVERSE_GLSL

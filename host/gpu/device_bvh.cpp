@@ -154,4 +154,15 @@ SpecConstants DeviceBvh::constants(bool any_hit, bool subgroup_reduce) const {
   return sc;
 }
 
+void DeviceBvh::check_traversal_errors(const std::uint64_t (&words)[SC_COUNTER_WORDS]) const {
+  if (words[SC_COUNTER_ERROR_WORD] != 0)
+    throw RuntimeError("GPU traversal stack overflow in " + std::to_string(words[SC_COUNTER_ERROR_WORD]) +
+                       " rays (stack of " + std::to_string(stack_size_) + " entries): the BVH breaks its max_stack bound");
+  if (words[SC_COUNTER_LOOP_LIMIT_WORD] != 0)
+    throw RuntimeError("the device ended the GPU traversal loop before its rays were done (in " +
+                       std::to_string(words[SC_COUNTER_LOOP_LIMIT_WORD]) +
+                       " invocations; lavapipe stops a shader's loops after 65535 iterations): a ray needs "
+                       "more steps than this driver allows");
+}
+
 }  // namespace subcull::gpu

@@ -50,6 +50,10 @@ class DeviceBvh {
   // Set 0 of every kernel that traverses (SC_BINDING_* of subcull_layout.h).
   const TexelBufferSet& traversal_set() const { return set_; }
 
+  // RuntimeError when the error words of a counter buffer (SC_COUNTER_ERROR_WORD,
+  // SC_COUNTER_LOOP_LIMIT_WORD) say that a traversal of this BVH stopped early.
+  void check_traversal_errors(const std::uint64_t (&words)[SC_COUNTER_WORDS]) const;
+
  private:
   std::uint32_t cull_mode_ = SC_CULL_NONE;
   std::uint32_t res_ = 4, face_res_ = 4, stack_size_ = 64;

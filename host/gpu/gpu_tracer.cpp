@@ -149,9 +149,7 @@ void GpuTracer::trace_chunk(std::span<const Ray> rays, std::span<Hit> hits, std:
 
   std::uint64_t words[SC_COUNTER_WORDS];
   counters_readback_.download(std::span<std::uint64_t>(words));
-  if (words[SC_COUNTER_ERROR_WORD] != 0)
-    throw RuntimeError("GPU traversal stack overflow in " + std::to_string(words[SC_COUNTER_ERROR_WORD]) +
-                       " rays (stack of " + std::to_string(bvh_.stack_size()) + " entries): the BVH breaks its max_stack bound");
+  bvh_.check_traversal_errors(words);
   const std::uint64_t* c = words + ray_kind * SC_COUNTER_COUNT;
   counters.rays += c[SC_COUNTER_RAYS];
   counters.nodes_visited += c[SC_COUNTER_NODES_VISITED];

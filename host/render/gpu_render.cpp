@@ -292,10 +292,7 @@ struct GpuRenderer::Impl {
   std::array<TraceCounters, gpu::SC_RAY_KIND_COUNT> read_counters() const {
     std::uint64_t words[gpu::SC_COUNTER_WORDS];
     counters.download(std::span<std::uint64_t>(words));
-    if (words[gpu::SC_COUNTER_ERROR_WORD] != 0)
-      throw RuntimeError("GPU traversal stack overflow in " + std::to_string(words[gpu::SC_COUNTER_ERROR_WORD]) +
-                         " rays (stack of " + std::to_string(bvh.stack_size()) +
-                         " entries): the BVH breaks its max_stack bound");
+    bvh.check_traversal_errors(words);
     std::array<TraceCounters, gpu::SC_RAY_KIND_COUNT> out{};
     for (std::uint32_t k = 0; k < gpu::SC_RAY_KIND_COUNT; ++k) {
       const std::uint64_t* c = words + k * gpu::SC_COUNTER_COUNT;

@@ -124,10 +124,13 @@ SC_CONST uint SC_SPEC_SUBGROUP = 6u;    // bool: subgroup reduction of the count
 SC_CONST uint SC_SPEC_WIDTH = 7u;       // uint: children per node at most (the BVH's width)
 // TraceParams.flags
 SC_CONST uint SC_TRACE_WRITE_COST = 1u;
-// The counter buffer: SC_RAY_KIND_COUNT * SC_COUNTER_COUNT 64-bit counters, then one
-// 64-bit error word (nonzero: a traversal stack overflowed).
+// The counter buffer: SC_RAY_KIND_COUNT * SC_COUNTER_COUNT 64-bit counters, then two
+// 64-bit error words: the rays whose traversal stack overflowed, and the invocations
+// whose traversal loop the driver ended before their rays were done (lavapipe ends
+// every shader loop after 65535 iterations in all, traverse.glsl).
 SC_CONST uint SC_COUNTER_ERROR_WORD = SC_RAY_KIND_COUNT * SC_COUNTER_COUNT;
-SC_CONST uint SC_COUNTER_WORDS = SC_COUNTER_ERROR_WORD + 1u;
+SC_CONST uint SC_COUNTER_LOOP_LIMIT_WORD = SC_COUNTER_ERROR_WORD + 1u;
+SC_CONST uint SC_COUNTER_WORDS = SC_COUNTER_LOOP_LIMIT_WORD + 1u;
 
 #ifdef __cplusplus
 using uvec2 = glm::uvec2;

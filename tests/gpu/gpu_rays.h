@@ -73,6 +73,30 @@ inline TestScene& file_scene(const std::filesystem::path& path) {
 
 inline glm::vec3 scene_vertex(const Scene& s, std::size_t tri, int k) { return s.positions[s.triangles[tri][k]]; }
 
+// A ray along +z through `layers` triangles it misses (each covers the corner x + y >=
+// 0.2 of the square [-0.8, 1]^2, so every one's box holds the ray) and into one it hits
+// behind them: its traversal visits every box, one long ray (the driver's loop limit
+// tests: gpu_tracer_test.cpp, gpu_render_test.cpp).
+inline Scene box_maze_scene(std::uint32_t layers) {
+  Scene s;
+  s.source = "box maze";
+  auto triangle = [&](glm::vec3 a, glm::vec3 b, glm::vec3 c) {
+    const auto first = static_cast<std::uint32_t>(s.positions.size());
+    s.positions.insert(s.positions.end(), {a, b, c});
+    s.source_index.push_back(static_cast<std::uint32_t>(s.triangles.size()));
+    s.triangles.push_back({first, first + 1, first + 2});
+    s.material_ids.push_back(0);
+  };
+  for (std::uint32_t i = 0; i < layers; ++i) {
+    const float z = 1.0f + 1e-3f * float(i);
+    triangle({-0.8f, 1.0f, z}, {1.0f, 1.0f, z}, {1.0f, -0.8f, z});
+  }
+  const float back = 2.0f + 1e-3f * float(layers);
+  triangle({-1.0f, -1.0f, back}, {1.0f, -1.0f, back}, {0.0f, 1.0f, back});
+  s.materials.resize(1);
+  return s;
+}
+
 // Incoherent rays that reach every branch of the traversal and the culling: origins
 // inside and around the bounds with random directions (many start inside boxes: the
 // inner-cell LUT), rays aimed at triangle centroids and vertices from outside,

@@ -2,6 +2,7 @@
 // hits (triangle, t, u, v), occlusion and counters, with culling off and by LUT
 // (R = 4 and 6, optimized codebook), on the default scene and the shared scenes.
 #include <cstdio>
+#include <limits>
 #include <numeric>
 #include <vector>
 
@@ -232,6 +233,34 @@ TEST_F(GpuTrace, RejectsCullDataItCannotUse) {
   none.config.ray_mask = RayMaskMode::none;
   gpu::GpuTracer off(ctx(), ts.bvh, &none);
   EXPECT_EQ(off.cull_mode(), gpu::SC_CULL_NONE);
+}
+
+// lavapipe ends a shader's loops after 65535 iterations, silently: the kernel must
+// notice and the tracer must say so, never hand back the unfinished ray's hit.
+TEST_F(GpuTrace, ARayLongerThanTheDriversLoopLimitIsAnErrorNotAWrongHit) {
+  const Scene scene = test::box_maze_scene(80000);
+  const WideBvh bvh = build_wide_bvh(scene);
+  const std::vector<gpu::Ray> rays = {{{0.0f, 0.0f, 0.0f}, 0.0f, {0.0f, 0.0f, 1.0f}, std::numeric_limits<float>::infinity()}};
+  const CpuResult cpu = cpu_trace(bvh, nullptr, rays);
+  ASSERT_EQ(cpu.hits[0].prim, 80000u);  // the triangle behind the maze
+  // Every node, leaf and triangle test is one loop iteration on the device at least.
+  ASSERT_GT(cpu.counters.nodes_visited + cpu.counters.tri_tests, 65535u);
+
+  gpu::GpuTracer tracer(ctx(), bvh);
+  std::vector<gpu::Hit> hits(rays.size());
+  TraceCounters counters;
+  if (on_lavapipe()) {
+    try {
+      tracer.trace(rays, hits, counters);
+      FAIL() << "no error; hit prim " << hits[0].prim;
+    } catch (const RuntimeError& e) {
+      EXPECT_NE(std::string(e.what()).find("65535 iterations"), std::string::npos) << e.what();
+    }
+  } else {
+    tracer.trace(rays, hits, counters);  // no such limit: the CPU's hit
+    EXPECT_EQ(hits[0].prim, cpu.hits[0].prim);
+    EXPECT_EQ(counters, cpu.counters);
+  }
 }
 
 // ---- Shared scenes ---------------------------------------------------------------

@@ -201,6 +201,27 @@ TEST_F(RenderGpuTest, RejectsBadSettings) {
   EXPECT_THROW(renderer.render(st), InputError);
 }
 
+// The camera ray of test::box_maze_scene() needs more loop steps than lavapipe runs
+// (gpu_tracer_test.cpp checks the count): the render says so instead of writing an
+// image with that path unfinished.
+TEST_F(RenderGpuTest, APathLongerThanTheDriversLoopLimitIsAnError) {
+  const Scene s = test::box_maze_scene(80000);
+  const WideBvh bvh = build_wide_bvh(s);
+  RenderSettings st = small_settings(1, 1, 1, 0);
+  st.camera = Camera{{0.0f, 0.0f, 0.0f}, {0.0f, 0.0f, 1.0f}, {0.0f, 1.0f, 0.0f}, 1e-4f};  // along the maze
+  if (on_lavapipe()) {
+    try {
+      render_gpu(ctx(), s, bvh, st);
+      FAIL() << "no error";
+    } catch (const RuntimeError& e) {
+      EXPECT_NE(std::string(e.what()).find("65535 iterations"), std::string::npos) << e.what();
+    }
+  } else {
+    const RenderResult r = render_gpu(ctx(), s, bvh, st);
+    EXPECT_GT(r.counters[kPrimary].tri_hits, 0u);  // the triangle behind the maze
+  }
+}
+
 // ---- Analytic scenes, on both renderers ------------------------------------------
 
 // A white furnace: a convex Lambertian sphere of albedo 1 under a uniform environment
