@@ -1,8 +1,8 @@
 // trace.comp: closest-hit / any-hit traversal of the wide BVH for a batch of rays,
 // each workgroup's rays a pool its invocations draw from, with optional subspace
-// culling. The exact mirror of the C++ reference
-// traversal (host/trace/traversal.h): the same slab test, child order, stack
-// discipline, triangle test and counters, so hits and counters agree bit for bit.
+// culling. The exact mirror of the C++ reference traversal (host/trace/traversal.h):
+// the same slab test, child order, stack discipline, triangle test and counters, so
+// hits and counters agree bit for bit.
 //
 // Build variants (preprocessor, one SPIR-V module each; the host picks by features):
 //   SC_FAST 1: double-precision edge fallback (shaderFloat64), 64-bit counter atomics
