@@ -40,6 +40,7 @@ spirv_execution_mode(capabilities = [4466], 4461, 32);
 
 layout(local_size_x = 256, local_size_y = 1, local_size_z = 1) in;  // SC_TRACE_GROUP_SIZE
 
+#define SC_RAY_POOL 1
 #include "traverse.glsl"
 
 layout(buffer_reference, std430, buffer_reference_align = 16) readonly buffer RayBuf { Ray v[]; };

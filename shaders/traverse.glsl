@@ -12,7 +12,8 @@
 // Needs, before inclusion: #version 460, GL_GOOGLE_include_directive,
 // GL_EXT_buffer_reference(_uvec2) (for the counters), GL_KHR_shader_subgroup_basic
 // and _arithmetic, and SC_FAST (1: GL_EXT_shader_explicit_arithmetic_types_int64 and
-// GL_EXT_shader_atomic_int64 enabled, SC_HAS_FLOAT64 1), and shared/subcull_layout.h.
+// GL_EXT_shader_atomic_int64 enabled, SC_HAS_FLOAT64 1), SC_RAY_POOL (0 or 1, at
+// trace_rays()), and shared/subcull_layout.h.
 //
 // Declares the specialization constants of subcull_layout.h (SC_SPEC_*): culling mode
 // (with SC_CULL_NONE the mask code is dead after specialization and the driver drops
@@ -202,14 +203,14 @@ void sort_slots(inout float ta, inout uint ka, inout uint ra, inout float tb, in
 }
 #define SC_SORT(a, b) sort_slots(slot_t[a], slot_k[a], slot_r[a], slot_t[b], slot_k[b], slot_r[b])
 
-// The rays of a batch, one at a time per invocation. The kernel that includes this
-// file defines the two functions below; trace_rays() calls them.
-//   sc_fetch_ray: the invocation's next ray and an item number for it, or false when
-//                 none is left. Rays may come from a pool that every invocation of the
-//                 workgroup draws from, so a lane whose ray is done takes another
-//                 instead of idling until the slowest ray of its SIMD group is done.
+// The rays of an invocation. The kernel that includes this file defines SC_RAY_POOL
+// and the two functions below; trace_rays() calls them.
+//   SC_RAY_POOL 1: sc_fetch_ray gives the invocation's next ray, from a pool that every
+//                 invocation of the workgroup draws from, and false when it is empty.
+//   SC_RAY_POOL 0: sc_fetch_ray gives one ray (or false), and the loop ends with it.
+//   sc_fetch_ray:  the ray and an item number for it (the kernel's to choose).
 //   sc_finish_ray: the ray's hit (Hit.prim the scene triangle, SC_NO_HIT and t = +inf
-//                 on a miss) and what its traversal did, for its item.
+//                  on a miss) and what its traversal did, for its item.
 bool sc_fetch_ray(out uint item, out Ray ray);
 void sc_finish_ray(uint item, Hit hit, TraversalCounts ray_counts);
 
@@ -222,10 +223,14 @@ void sc_finish_ray(uint item, Hit hit, TraversalCounts ray_counts);
 // With culling, a child is looked up when its turn comes (as traversal.h explains):
 // the stack and the next slot hold child records, and a visit reads the record again.
 //
-// One loop runs every ray of the invocation: each iteration visits one node, leaf or
-// stack entry, or, when the ray is done, hands it over and starts the next. On a SIMD
-// CPU driver the lanes of a group then stay busy until the pool is empty, where a loop
-// per ray would keep every lane until the group's longest ray is done.
+// With the pool, one loop runs every ray of the invocation: each iteration visits one
+// node, leaf or stack entry, or, when the ray is done, hands it over and starts the
+// next. lavapipe runs a workgroup 8 lanes at a time, each group of lanes until all of
+// them are done, and so keeps the lanes busy until the pool is empty, where a loop per
+// ray would keep every lane until the group's longest ray is done. The hand-over runs
+// on every iteration there (a CPU driver masks both sides of a branch its lanes
+// disagree on), so it pays only where it is cheap: trace.comp uses the pool,
+// wf_trace.comp (whose hand-over pushes queues) one ray per invocation.
 //
 // lavapipe ends a shader's loops after 65535 iterations in all (of every loop, counted
 // per SIMD group), silently. So an invocation takes no new ray after
@@ -271,21 +276,27 @@ void trace_rays(uint root, inout TraversalCounts c) {
   has_next = true;                                         \
   done = false;                                            \
   r = no_traversal();
+#define SC_FINISH_RAY()        \
+  r.rays = 1u;                 \
+  sc_finish_ray(item, hit, r); \
+  c.rays += r.rays;            \
+  c.nodes += r.nodes;          \
+  c.box_tests += r.box_tests;  \
+  c.box_hits += r.box_hits;    \
+  c.culled += r.culled;        \
+  c.tri_tests += r.tri_tests;  \
+  c.tri_hits += r.tri_hits;    \
+  c.overflow += r.overflow;
   SC_START_RAY()
   // Not `while (true)`: with a bound the compiler cannot rule out, it cannot prove
   // `drained` after the loop and drop the check below.
   while (steps != 0xFFFFFFFFu) {
     if (done || !(has_next || size > 0u)) {
-      r.rays = 1u;
-      sc_finish_ray(item, hit, r);
-      c.rays += r.rays;
-      c.nodes += r.nodes;
-      c.box_tests += r.box_tests;
-      c.box_hits += r.box_hits;
-      c.culled += r.culled;
-      c.tri_tests += r.tri_tests;
-      c.tri_hits += r.tri_hits;
-      c.overflow += r.overflow;
+      if (SC_RAY_POOL == 0) {
+        drained = true;
+        break;
+      }
+      SC_FINISH_RAY()
       if (steps >= SC_LANE_STEP_BUDGET || !sc_fetch_ray(item, ray)) {
         drained = true;
         break;
@@ -409,8 +420,12 @@ void trace_rays(uint root, inout TraversalCounts c) {
     next_is_record = CULL_MODE != SC_CULL_NONE;
     has_next = true;
   }
-#undef SC_START_RAY
+  if (SC_RAY_POOL == 0 && drained) {
+    SC_FINISH_RAY()
+  }
   if (!drained) c.loop_limited = 1u;
+#undef SC_START_RAY
+#undef SC_FINISH_RAY
 }
 
 

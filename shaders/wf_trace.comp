@@ -29,20 +29,14 @@ spirv_execution_mode(capabilities = [4466], 4461, 32);  // SignedZeroInfNanPrese
 
 #include "shared/subcull_layout.h"
 #include "wavefront.glsl"
+#define SC_RAY_POOL 0
 #include "traverse.glsl"
 
-// The workgroup's queue items (SC_WF_GROUP_SIZE consecutive ones) are a pool: each
-// invocation takes the next untaken item whenever its current ray is done.
-shared uint pool_taken;
-
-uint queue_count() {
-  return control().v[queue_record(pc.p.bounce, ANY_HIT ? SC_WF_QUEUE_SHADOW : SC_WF_QUEUE_RAY)].count;
-}
-
+// One queue item per invocation (SC_RAY_POOL 0, traverse.glsl says why).
 bool sc_fetch_ray(out uint item, out Ray ray) {
-  const uint taken = atomicAdd(pool_taken, 1u);
-  const uint index = gl_WorkGroupID.x * SC_WF_GROUP_SIZE + taken;
-  if (taken >= SC_WF_GROUP_SIZE || index >= queue_count()) return false;
+  const uint index = item_index();
+  if (index >= control().v[queue_record(pc.p.bounce, ANY_HIT ? SC_WF_QUEUE_SHADOW : SC_WF_QUEUE_RAY)].count)
+    return false;
   item = UintRef(ANY_HIT ? SCENE.shadow_queue : SCENE.ray_queue).v[index];  // the path
   ray = RayRef(ANY_HIT ? SCENE.shadow_rays : SCENE.rays).v[item];
   return true;
@@ -64,8 +58,6 @@ void sc_finish_ray(uint path, Hit hit, TraversalCounts ray_counts) {
 }
 
 void main() {
-  if (gl_LocalInvocationIndex == 0u) pool_taken = 0u;
-  barrier();
   TraversalCounts c = no_traversal();
   trace_rays(SCENE.root, c);
   // Every invocation reaches the subgroup reduction.
