@@ -18,9 +18,16 @@ inline std::filesystem::path shared_scene(const std::string& relative) {
   const std::filesystem::path var = ::subcull::test::shared_scene(relative); \
   if (var.empty()) GTEST_SKIP() << "shared scene missing: " << relative
 
-// A fresh temporary folder for files a test writes itself.
+// A fresh temporary folder for files a test writes itself. ctest runs every test in a
+// process of its own, several at once (-j), and tests of one fixture share a name: the
+// current test's name keeps their folders apart.
 inline std::filesystem::path temp_dir(const std::string& name) {
-  std::filesystem::path p = std::filesystem::temp_directory_path() / ("subcull_test_" + name);
+  const ::testing::TestInfo* test = ::testing::UnitTest::GetInstance()->current_test_info();
+  std::string folder = "subcull_test_" + name;
+  if (test) folder += std::string("_") + test->test_suite_name() + "." + test->name();
+  for (char& c : folder)
+    if (c == '/') c = '_';  // parameterized names hold slashes
+  std::filesystem::path p = std::filesystem::temp_directory_path() / folder;
   std::filesystem::remove_all(p);
   std::filesystem::create_directories(p);
   return p;
