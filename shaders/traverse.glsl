@@ -291,7 +291,45 @@ void trace_rays(uint root, inout TraversalCounts c) {
   // Not `while (true)`: with a bound the compiler cannot rule out, it cannot prove
   // `drained` after the loop and drop the check below.
   while (steps != 0xFFFFFFFFu) {
-    if (done || !(has_next || size > 0u)) {
+    ++steps;
+    // The next node or leaf to visit. Entries a closer hit has made stale and children
+    // the masks cull are skipped in this inner loop: its iterations cost a stack read
+    // and a lookup, where an outer one runs the leaf and the node code as well (masked,
+    // on a CPU driver).
+    uint ref = 0u;
+    bool found = false;
+    while (!done && !found && (has_next || size > 0u)) {
+      uint candidate = next_ref;
+      float t_visit = next_t;
+      bool is_record = next_is_record;
+      if (has_next) {
+        has_next = false;
+      } else {
+        --size;
+        const SC_STACK_ENTRY e = stack[size];
+        candidate = SC_STACK_REF(e);
+        t_visit = SC_STACK_T(e);
+        is_record = CULL_MODE != SC_CULL_NONE;
+        if (t_visit > tmax) continue;  // a closer hit was found since the push
+      }
+      // Culling point: the child's mask against the ray's LUT row, with the box
+      // test's entry distance from the push and the slab distances recomputed (the
+      // same floats).
+      if (CULL_MODE != SC_CULL_NONE && is_record) {
+        BvhChild child;
+        load_child(candidate, child.lo, child.hi, child.ref, child.meta);
+        vec3 t_near, t_far;
+        slab_distances(slab, child.lo, child.hi, t_near, t_far);
+        if (!keep_child(slab, ray.dir, child, candidate, t_near, t_far, t_visit)) {
+          ++r.culled;
+          continue;
+        }
+        candidate = child.ref;
+      }
+      ref = candidate;
+      found = true;
+    }
+    if (!found) {  // the ray is done
       if (SC_RAY_POOL == 0) {
         drained = true;
         break;
@@ -302,33 +340,8 @@ void trace_rays(uint root, inout TraversalCounts c) {
         break;
       }
       SC_START_RAY()
-    }
-    ++steps;
-    uint ref = next_ref;
-    float t_visit = next_t;
-    bool is_record = next_is_record;
-    if (has_next) {
+      ref = root;  // visited now, not from the next slot
       has_next = false;
-    } else {
-      --size;
-      const SC_STACK_ENTRY e = stack[size];
-      ref = SC_STACK_REF(e);
-      t_visit = SC_STACK_T(e);
-      is_record = CULL_MODE != SC_CULL_NONE;
-      if (t_visit > tmax) continue;  // a closer hit was found since the push
-    }
-    // Culling point: the child's mask against the ray's LUT row, with the box test's
-    // entry distance from the push and the slab distances recomputed (the same floats).
-    if (CULL_MODE != SC_CULL_NONE && is_record) {
-      BvhChild child;
-      load_child(ref, child.lo, child.hi, child.ref, child.meta);
-      vec3 t_near, t_far;
-      slab_distances(slab, child.lo, child.hi, t_near, t_far);
-      if (!keep_child(slab, ray.dir, child, ref, t_near, t_far, t_visit)) {
-        ++r.culled;
-        continue;
-      }
-      ref = child.ref;
     }
 
     if (is_leaf(ref)) {
