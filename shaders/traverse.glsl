@@ -233,12 +233,24 @@ void sc_finish_ray(uint item, Hit hit, TraversalCounts ray_counts);
 // wf_trace.comp (whose hand-over pushes queues) one ray per invocation.
 //
 // lavapipe ends a shader's loops after 65535 iterations in all (of every loop, counted
-// per SIMD group), silently. So an invocation takes no new ray after
-// SC_LANE_STEP_BUDGET steps (a pool no larger than the workgroup still gets every ray
-// taken: each invocation takes at least one), and one that leaves the loop any other
-// way than with its pool drained counts in c.loop_limited: its ray was never finished.
-// 2048 steps leave room for the inner loops (a leaf's triangles, a mask's texels).
+// per SIMD group), silently: from then on every loop exits after one pass. So an
+// invocation takes no new ray after SC_LANE_STEP_BUDGET steps (a pool no larger than
+// the workgroup still gets every ray taken: each invocation takes at least one), and
+// before a ray is handed over, loop_limit_reached() checks that the limit was not met
+// on its way (a cut inner loop can look like a finished ray). An invocation that
+// meets it, or leaves the main loop any other way than with its pool drained, counts
+// in c.loop_limited and hands its unfinished ray to nobody.
+// 2048 steps leave room for the inner loops (skipped entries, a leaf's triangles, a
+// mask's texels).
 const uint SC_LANE_STEP_BUDGET = 2048u;
+
+// True when the driver's loop limit has cut this invocation's loops: a loop of `two`
+// (2, from a value the compiler cannot fold) passes then runs one.
+bool loop_limit_reached(uint two) {
+  uint passes = 0u;
+  for (uint k = 0u; k < two; ++k) ++passes;
+  return passes != two;
+}
 
 void trace_rays(uint root, inout TraversalCounts c) {
   uint item;
@@ -330,6 +342,7 @@ void trace_rays(uint root, inout TraversalCounts c) {
       found = true;
     }
     if (!found) {  // the ray is done
+      if (loop_limit_reached(2u + (root >> 31))) break;  // the root is inner: bit 31 is 0
       if (SC_RAY_POOL == 0) {
         drained = true;
         break;
