@@ -1,8 +1,7 @@
-// trace.comp: closest-hit / any-hit traversal of the wide BVH for a batch of rays,
-// each workgroup's rays a pool its invocations draw from, with optional subspace
-// culling. The exact mirror of the C++ reference traversal (host/trace/traversal.h):
-// the same slab test, child order, stack discipline, triangle test and counters, so
-// hits and counters agree bit for bit.
+// trace.comp: closest-hit / any-hit traversal of the wide BVH, one ray per
+// invocation, with optional subspace culling. The exact mirror of the C++ reference
+// traversal (host/trace/traversal.h): the same slab test, child order, stack
+// discipline, triangle test and counters, so hits and counters agree bit for bit.
 //
 // Build variants (preprocessor, one SPIR-V module each; the host picks by features):
 //   SC_FAST 1: double-precision edge fallback (shaderFloat64), 64-bit counter atomics
@@ -40,7 +39,6 @@ spirv_execution_mode(capabilities = [4466], 4461, 32);
 
 layout(local_size_x = 256, local_size_y = 1, local_size_z = 1) in;  // SC_TRACE_GROUP_SIZE
 
-#define SC_RAY_POOL 1
 #include "traverse.glsl"
 
 layout(buffer_reference, std430, buffer_reference_align = 16) readonly buffer RayBuf { Ray v[]; };
@@ -49,34 +47,19 @@ layout(buffer_reference, std430, buffer_reference_align = 4) writeonly buffer Co
 
 layout(push_constant, std430) uniform Push { TraceParams params; } pc;
 
-// The workgroup's rays (SC_TRACE_GROUP_SIZE consecutive ones) are a pool: each
-// invocation takes the next untaken ray whenever its current one is done.
-shared uint pool_taken;
-
-uint group_first_ray() {
-  const uint group = gl_WorkGroupID.y * gl_NumWorkGroups.x + gl_WorkGroupID.x;
-  return group * SC_TRACE_GROUP_SIZE;
-}
-
-bool sc_fetch_ray(out uint item, out Ray ray) {
-  const uint taken = atomicAdd(pool_taken, 1u);
-  item = group_first_ray() + taken;
-  if (taken >= SC_TRACE_GROUP_SIZE || item >= pc.params.ray_count) return false;
-  ray = RayBuf(pc.params.rays).v[item];
-  return true;
-}
-
-void sc_finish_ray(uint item, Hit hit, TraversalCounts ray_counts) {
-  HitBuf(pc.params.hits).v[item] = hit;
-  if ((pc.params.flags & SC_TRACE_WRITE_COST) != 0u)
-    CostBuf(pc.params.cost).v[item] = ray_counts.box_tests + ray_counts.tri_tests;
-}
-
 void main() {
-  if (gl_LocalInvocationIndex == 0u) pool_taken = 0u;
-  barrier();
+  const uint group = gl_WorkGroupID.y * gl_NumWorkGroups.x + gl_WorkGroupID.x;
+  const uint index = group * SC_TRACE_GROUP_SIZE + gl_LocalInvocationID.x;
+  const bool in_range = index < pc.params.ray_count;
+
   TraversalCounts c = no_traversal();
-  trace_rays(pc.params.root, c);
-  // Every invocation reaches the subgroup reduction.
-  add_traversal_counters(CounterBuf(pc.params.counters), pc.params.ray_kind, c);
+  // No early return: every invocation reaches the subgroup reduction below.
+  if (in_range) {
+    const Ray ray = RayBuf(pc.params.rays).v[index];
+    const Hit hit = traverse_bvh(ray, pc.params.root, c);
+    HitBuf(pc.params.hits).v[index] = hit;
+    if ((pc.params.flags & SC_TRACE_WRITE_COST) != 0u)
+      CostBuf(pc.params.cost).v[index] = c.box_tests + c.tri_tests;
+  }
+  add_traversal_counters(CounterBuf(pc.params.counters), pc.params.ray_kind, in_range, c);
 }

@@ -12,8 +12,7 @@
 // Needs, before inclusion: #version 460, GL_GOOGLE_include_directive,
 // GL_EXT_buffer_reference(_uvec2) (for the counters), GL_KHR_shader_subgroup_basic
 // and _arithmetic, and SC_FAST (1: GL_EXT_shader_explicit_arithmetic_types_int64 and
-// GL_EXT_shader_atomic_int64 enabled, SC_HAS_FLOAT64 1), SC_RAY_POOL (0 or 1, at
-// trace_rays()), and shared/subcull_layout.h.
+// GL_EXT_shader_atomic_int64 enabled, SC_HAS_FLOAT64 1), and shared/subcull_layout.h.
 //
 // Declares the specialization constants of subcull_layout.h (SC_SPEC_*): culling mode
 // (with SC_CULL_NONE the mask code is dead after specialization and the driver drops
@@ -128,24 +127,23 @@ void add_counter(CounterBuf counters, uint index, uint value) {
   }
 }
 
-// What traversals did: the SC_COUNTER_* of one ray, or summed over an invocation's rays.
+// What one ray's traversal did (the SC_COUNTER_* of one ray).
 struct TraversalCounts {
-  uint rays, nodes, box_tests, box_hits, culled, tri_tests, tri_hits;
-  uint overflow;      // rays whose stack overflowed (their traversal stopped early)
-  uint loop_limited;  // 1: the driver ended the traversal loop before the rays were done
+  uint nodes, box_tests, box_hits, culled, tri_tests, tri_hits;
+  bool overflow;      // the stack overflowed (the traversal stopped early)
+  bool loop_limited;  // the driver's loop limit cut the traversal (see traverse_bvh)
 };
 
 TraversalCounts no_traversal() {
   TraversalCounts c;
-  c.rays = 0u;
   c.nodes = 0u;
   c.box_tests = 0u;
   c.box_hits = 0u;
   c.culled = 0u;
   c.tri_tests = 0u;
   c.tri_hits = 0u;
-  c.overflow = 0u;
-  c.loop_limited = 0u;
+  c.overflow = false;
+  c.loop_limited = false;
   return c;
 }
 
@@ -203,178 +201,92 @@ void sort_slots(inout float ta, inout uint ka, inout uint ra, inout float tb, in
 }
 #define SC_SORT(a, b) sort_slots(slot_t[a], slot_k[a], slot_r[a], slot_t[b], slot_k[b], slot_r[b])
 
-// The rays of an invocation. The kernel that includes this file defines SC_RAY_POOL
-// and the two functions below; trace_rays() calls them.
-//   SC_RAY_POOL 1: sc_fetch_ray gives the invocation's next ray, from a pool that every
-//                 invocation of the workgroup draws from, and false when it is empty.
-//   SC_RAY_POOL 0: sc_fetch_ray gives one ray (or false), and the loop ends with it.
-//   sc_fetch_ray:  the ray and an item number for it (the kernel's to choose).
-//   sc_finish_ray: the ray's hit (Hit.prim the scene triangle, SC_NO_HIT and t = +inf
-//                  on a miss) and what its traversal did, for its item.
-bool sc_fetch_ray(out uint item, out Ray ray);
-void sc_finish_ray(uint item, Hit hit, TraversalCounts ray_counts);
-
-// Closest hit, or with ANY_HIT the first hit found, of every ray sc_fetch_ray() gives;
-// adds their counts (and one per ray to c.rays) to c.
-//
-// The same visits as the C++ traversal (traversal.h): children by entry distance, ties
-// in child order (the sort's keys make the order total, so a sorting network gives
-// the stable sort's result), the nearest visited next, the others pushed farthest first.
-// With culling, a child is looked up when its turn comes (as traversal.h explains):
-// the stack and the next slot hold child records, and a visit reads the record again.
-//
-// With the pool, one loop runs every ray of the invocation: each iteration visits one
-// node, leaf or stack entry, or, when the ray is done, hands it over and starts the
-// next. lavapipe runs a workgroup 8 lanes at a time, each group of lanes until all of
-// them are done, and so keeps the lanes busy until the pool is empty, where a loop per
-// ray would keep every lane until the group's longest ray is done. The hand-over runs
-// on every iteration there (a CPU driver masks both sides of a branch its lanes
-// disagree on), so it pays only where it is cheap: trace.comp uses the pool,
-// wf_trace.comp (whose hand-over pushes queues) one ray per invocation.
-//
 // lavapipe ends a shader's loops after 65535 iterations in all (of every loop, counted
-// per SIMD group), silently: from then on every loop exits after one pass. So an
-// invocation takes no new ray after SC_LANE_STEP_BUDGET steps (a pool no larger than
-// the workgroup still gets every ray taken: each invocation takes at least one), and
-// before a ray is handed over, loop_limit_reached() checks that the limit was not met
-// on its way (a cut inner loop can look like a finished ray). An invocation that
-// meets it, or leaves the main loop any other way than with its pool drained, counts
-// in c.loop_limited and hands its unfinished ray to nobody.
-// 2048 steps leave room for the inner loops (skipped entries, a leaf's triangles, a
-// mask's texels).
-const uint SC_LANE_STEP_BUDGET = 2048u;
-
-// True when the driver's loop limit has cut this invocation's loops: a loop of `two`
-// (2, from a value the compiler cannot fold) passes then runs one.
+// per SIMD group of 8 invocations), silently: from then on every loop exits after one
+// pass. A ray cut so would come back as if finished, so after its traversal this test
+// runs a loop of `two` passes (2, from a value the compiler cannot fold), which then
+// runs one.
 bool loop_limit_reached(uint two) {
   uint passes = 0u;
   for (uint k = 0u; k < two; ++k) ++passes;
   return passes != two;
 }
 
-void trace_rays(uint root, inout TraversalCounts c) {
-  uint item;
-  Ray ray;
-  if (!sc_fetch_ray(item, ray)) return;
+// Closest hit, or with ANY_HIT the first hit found (t, prim, u, v of that triangle;
+// prim == SC_NO_HIT and t = +inf on a miss). Hit.prim is the scene triangle index.
+//
+// The same visits as the C++ traversal (traversal.h): children by entry distance, ties
+// in child order (the sort's keys make the order total, so a sorting network gives
+// the stable sort's result), the nearest visited next, the others pushed farthest first.
+// With culling, a child is looked up when its turn comes (as traversal.h explains):
+// the stack and the next slot hold child records, and a visit reads the record again.
+Hit traverse_bvh(Ray ray, uint root, inout TraversalCounts c) {
   Hit hit;
-  SlabRay slab;
-  WatertightRay wray;
-  float tmax;
+  hit.t = SC_INF;
+  hit.prim = SC_NO_HIT;
+  hit.u = 0.0;
+  hit.v = 0.0;
+  const SlabRay slab = make_slab_ray(ray);
+  const WatertightRay wray = make_watertight_ray(ray.origin, ray.dir);
+  float tmax = ray.tmax;
+
   SC_STACK_ENTRY stack[STACK_SIZE];
-  uint size;
+  uint size = 0u;
   // The next node, when it comes straight from its parent (the nearest hit child)
   // rather than from the stack: its entry t passed the box test against the current
   // tmax, so the stack's "closer hit since the push" check could not reject it.
-  uint next_ref;
-  float next_t;
-  bool next_is_record;  // culling: next_ref is a child record (the root is not)
-  bool has_next;
-  bool done;
-  TraversalCounts r;  // this ray's counts
-  uint steps = 0u;     // loop iterations of this invocation
-  bool drained = false;
-#define SC_START_RAY()                                     \
-  hit.t = SC_INF;                                          \
-  hit.prim = SC_NO_HIT;                                    \
-  hit.u = 0.0;                                             \
-  hit.v = 0.0;                                             \
-  slab = make_slab_ray(ray);                               \
-  wray = make_watertight_ray(ray.origin, ray.dir);         \
-  tmax = ray.tmax;                                         \
-  size = 0u;                                               \
-  next_ref = root;                                         \
-  next_t = 0.0;                                            \
-  next_is_record = false;                                  \
-  has_next = true;                                         \
-  done = false;                                            \
-  r = no_traversal();
-#define SC_FINISH_RAY()        \
-  r.rays = 1u;                 \
-  sc_finish_ray(item, hit, r); \
-  c.rays += r.rays;            \
-  c.nodes += r.nodes;          \
-  c.box_tests += r.box_tests;  \
-  c.box_hits += r.box_hits;    \
-  c.culled += r.culled;        \
-  c.tri_tests += r.tri_tests;  \
-  c.tri_hits += r.tri_hits;    \
-  c.overflow += r.overflow;
-  SC_START_RAY()
-  // Not `while (true)`: with a bound the compiler cannot rule out, it cannot prove
-  // `drained` after the loop and drop the check below.
-  while (steps != 0xFFFFFFFFu) {
-    ++steps;
-    // The next node or leaf to visit. Entries a closer hit has made stale and children
-    // the masks cull are skipped in this inner loop: its iterations cost a stack read
-    // and a lookup, where an outer one runs the leaf and the node code as well (masked,
-    // on a CPU driver).
-    uint ref = 0u;
-    bool found = false;
-    while (!done && !found && (has_next || size > 0u)) {
-      uint candidate = next_ref;
-      float t_visit = next_t;
-      bool is_record = next_is_record;
-      if (has_next) {
-        has_next = false;
-      } else {
-        --size;
-        const SC_STACK_ENTRY e = stack[size];
-        candidate = SC_STACK_REF(e);
-        t_visit = SC_STACK_T(e);
-        is_record = CULL_MODE != SC_CULL_NONE;
-        if (t_visit > tmax) continue;  // a closer hit was found since the push
-      }
-      // Culling point: the child's mask against the ray's LUT row, with the box
-      // test's entry distance from the push and the slab distances recomputed (the
-      // same floats).
-      if (CULL_MODE != SC_CULL_NONE && is_record) {
-        BvhChild child;
-        load_child(candidate, child.lo, child.hi, child.ref, child.meta);
-        vec3 t_near, t_far;
-        slab_distances(slab, child.lo, child.hi, t_near, t_far);
-        if (!keep_child(slab, ray.dir, child, candidate, t_near, t_far, t_visit)) {
-          ++r.culled;
-          continue;
-        }
-        candidate = child.ref;
-      }
-      ref = candidate;
-      found = true;
-    }
-    if (!found) {  // the ray is done
-      if (loop_limit_reached(2u + (root >> 31))) break;  // the root is inner: bit 31 is 0
-      if (SC_RAY_POOL == 0) {
-        drained = true;
-        break;
-      }
-      SC_FINISH_RAY()
-      if (steps >= SC_LANE_STEP_BUDGET || !sc_fetch_ray(item, ray)) {
-        drained = true;
-        break;
-      }
-      SC_START_RAY()
-      ref = root;  // visited now, not from the next slot
+  uint next_ref = root;
+  float next_t = 0.0;
+  bool next_is_record = false;  // culling: next_ref is a child record (the root is not)
+  bool has_next = true;
+  bool done = false;
+  uint nodes = 0u, box_tests = 0u, box_hits = 0u, culled = 0u, tri_tests = 0u, tri_hits = 0u;
+  while ((has_next || size > 0u) && !done) {
+    uint ref = next_ref;
+    float t_visit = next_t;
+    bool is_record = next_is_record;
+    if (has_next) {
       has_next = false;
+    } else {
+      --size;
+      const SC_STACK_ENTRY e = stack[size];
+      ref = SC_STACK_REF(e);
+      t_visit = SC_STACK_T(e);
+      is_record = CULL_MODE != SC_CULL_NONE;
+      if (t_visit > tmax) continue;  // a closer hit was found since the push
+    }
+    // Culling point: the child's mask against the ray's LUT row, with the box test's
+    // entry distance from the push and the slab distances recomputed (the same floats).
+    if (CULL_MODE != SC_CULL_NONE && is_record) {
+      BvhChild child;
+      load_child(ref, child.lo, child.hi, child.ref, child.meta);
+      vec3 t_near, t_far;
+      slab_distances(slab, child.lo, child.hi, t_near, t_far);
+      if (!keep_child(slab, ray.dir, child, ref, t_near, t_far, t_visit)) {
+        ++culled;
+        continue;
+      }
+      ref = child.ref;
     }
 
     if (is_leaf(ref)) {
       const uint first = leaf_first(ref);
       const uint end = first + leaf_count(ref);
-      r.tri_tests += end - first;
+      tri_tests += end - first;
       for (uint i = first; i < end; ++i) {
         vec3 v0, v1, v2;
         uint prim;
         load_triangle(i, v0, v1, v2, prim);
         float t, u, v;
         if (!intersect_triangle(wray, v0, v1, v2, ray.tmin, tmax, t, u, v)) continue;
-        ++r.tri_hits;
+        ++tri_hits;
         tmax = t;
         hit.t = t;
         hit.prim = prim;
         hit.u = u;
         hit.v = v;
         if (ANY_HIT) {
-          r.tri_tests -= end - 1u - i;  // the leaf's later triangles are not tested
+          tri_tests -= end - 1u - i;  // the leaf's later triangles are not tested
           done = true;
           break;
         }
@@ -382,10 +294,10 @@ void trace_rays(uint root, inout TraversalCounts c) {
       continue;
     }
 
-    ++r.nodes;
+    ++nodes;
     const uint first = inner_first(ref);
     const uint count = inner_count(ref);
-    r.box_tests += count;
+    box_tests += count;
     float slot_t[SC_MAX_WIDTH];
     uint slot_k[SC_MAX_WIDTH];
     uint slot_r[SC_MAX_WIDTH];
@@ -402,7 +314,7 @@ void trace_rays(uint root, inout TraversalCounts c) {
         slab_distances(slab, child.lo, child.hi, t_near, t_far);                            \
         float t_entry, t_exit;                                                              \
         if (intersect_slabs(t_near, t_far, ray.tmin, tmax, t_entry, t_exit)) {              \
-          ++r.box_hits;                                                                     \
+          ++box_hits;                                                                       \
           slot_t[s] = t_entry;                                                              \
           slot_k[s] = s;                                                                    \
           slot_r[s] = CULL_MODE == SC_CULL_NONE ? child.ref : first + s;                    \
@@ -428,11 +340,10 @@ void trace_rays(uint root, inout TraversalCounts c) {
       SC_SORT(1, 2); SC_SORT(3, 4); SC_SORT(5, 6);
     }
     // BvhStats::max_stack bounds the depth; the check only guards memory should a
-    // tree break that bound (the ray ends with the hit found so far).
+    // tree break that bound.
     if (size + hit_count - 1u > STACK_SIZE) {
-      r.overflow = 1u;
-      done = true;
-      continue;
+      c.overflow = true;
+      break;
     }
 #define SC_PUSH(s)                                                   \
     if (s < SORT_WIDTH && s < hit_count) {                           \
@@ -446,28 +357,31 @@ void trace_rays(uint root, inout TraversalCounts c) {
     next_is_record = CULL_MODE != SC_CULL_NONE;
     has_next = true;
   }
-  if (SC_RAY_POOL == 0 && drained) {
-    SC_FINISH_RAY()
-  }
-  if (!drained) c.loop_limited = 1u;
-#undef SC_START_RAY
-#undef SC_FINISH_RAY
+  // The root is an inner node: bit 31 of its reference is 0.
+  if (loop_limit_reached(2u + (root >> 31))) c.loop_limited = true;
+  c.nodes += nodes;
+  c.box_tests += box_tests;
+  c.box_hits += box_hits;
+  c.culled += culled;
+  c.tri_tests += tri_tests;
+  c.tri_hits += tri_hits;
+  return hit;
 }
 
 
-// Adds an invocation's counts (of all its rays) to the counters of `ray_kind`, reduced
-// over the subgroup. Every invocation must call it.
-void add_traversal_counters(CounterBuf counters, uint ray_kind, TraversalCounts c) {
+// Adds one ray's counts (or nothing, for an invocation without a ray) to the counters
+// of `ray_kind`, reduced over the subgroup. Every invocation must call it.
+void add_traversal_counters(CounterBuf counters, uint ray_kind, bool has_ray, TraversalCounts c) {
   const uint base = ray_kind * SC_COUNTER_COUNT;
-  add_counter(counters, base + SC_COUNTER_RAYS, c.rays);
+  add_counter(counters, base + SC_COUNTER_RAYS, has_ray ? 1u : 0u);
   add_counter(counters, base + SC_COUNTER_NODES_VISITED, c.nodes);
   add_counter(counters, base + SC_COUNTER_BOX_TESTS, c.box_tests);
   add_counter(counters, base + SC_COUNTER_BOX_HITS, c.box_hits);
   add_counter(counters, base + SC_COUNTER_CHILDREN_CULLED, c.culled);
   add_counter(counters, base + SC_COUNTER_TRI_TESTS, c.tri_tests);
   add_counter(counters, base + SC_COUNTER_TRI_HITS, c.tri_hits);
-  add_counter(counters, SC_COUNTER_ERROR_WORD, c.overflow);
-  add_counter(counters, SC_COUNTER_LOOP_LIMIT_WORD, c.loop_limited);
+  add_counter(counters, SC_COUNTER_ERROR_WORD, c.overflow ? 1u : 0u);
+  add_counter(counters, SC_COUNTER_LOOP_LIMIT_WORD, c.loop_limited ? 1u : 0u);
 }
 
 #endif  // SUBCULL_TRAVERSE_GLSL

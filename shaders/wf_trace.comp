@@ -29,39 +29,32 @@ spirv_execution_mode(capabilities = [4466], 4461, 32);  // SignedZeroInfNanPrese
 
 #include "shared/subcull_layout.h"
 #include "wavefront.glsl"
-#define SC_RAY_POOL 0
 #include "traverse.glsl"
 
-// One queue item per invocation (SC_RAY_POOL 0, traverse.glsl says why).
-bool sc_fetch_ray(out uint item, out Ray ray) {
-  const uint index = item_index();
-  if (index >= control().v[queue_record(pc.p.bounce, ANY_HIT ? SC_WF_QUEUE_SHADOW : SC_WF_QUEUE_RAY)].count)
-    return false;
-  item = UintRef(ANY_HIT ? SCENE.shadow_queue : SCENE.ray_queue).v[index];  // the path
-  ray = RayRef(ANY_HIT ? SCENE.shadow_rays : SCENE.rays).v[item];
-  return true;
-}
-
-void sc_finish_ray(uint path, Hit hit, TraversalCounts ray_counts) {
-  UintRef(SCENE.path_cost).v[path] += ray_counts.box_tests + ray_counts.tri_tests;
-  if (ANY_HIT) {
-    if (hit.prim == SC_NO_HIT) {
-      Vec4Ref radiance = Vec4Ref(SCENE.radiance);
-      radiance.v[path] = vec4(radiance.v[path].xyz + Vec4Ref(SCENE.shadow_weight).v[path].xyz, 0.0);
-    }
-  } else {
-    const uint bounce = pc.p.bounce;
-    HitRef(SCENE.hits).v[path] = hit;
-    if (hit.prim == SC_NO_HIT) queue_push(UintRef(SCENE.miss_queue), queue_record(bounce, SC_WF_QUEUE_MISS), path);
-    else queue_push(UintRef(SCENE.hit_queue), queue_record(bounce, SC_WF_QUEUE_HIT), path);
-  }
-}
-
 void main() {
-  TraversalCounts c = no_traversal();
-  trace_rays(SCENE.root, c);
-  // Every invocation reaches the subgroup reduction.
   const uint bounce = pc.p.bounce;
+  const uint record = queue_record(bounce, ANY_HIT ? SC_WF_QUEUE_SHADOW : SC_WF_QUEUE_RAY);
+  const uint index = item_index();
+  const bool in_range = index < control().v[record].count;
+
+  TraversalCounts c = no_traversal();
+  // No early return: every invocation reaches the subgroup reduction below.
+  if (in_range) {
+    const uint path = UintRef(ANY_HIT ? SCENE.shadow_queue : SCENE.ray_queue).v[index];
+    const Ray ray = RayRef(ANY_HIT ? SCENE.shadow_rays : SCENE.rays).v[path];
+    const Hit hit = traverse_bvh(ray, SCENE.root, c);
+    UintRef(SCENE.path_cost).v[path] += c.box_tests + c.tri_tests;
+    if (ANY_HIT) {
+      if (hit.prim == SC_NO_HIT) {
+        Vec4Ref radiance = Vec4Ref(SCENE.radiance);
+        radiance.v[path] = vec4(radiance.v[path].xyz + Vec4Ref(SCENE.shadow_weight).v[path].xyz, 0.0);
+      }
+    } else {
+      HitRef(SCENE.hits).v[path] = hit;
+      if (hit.prim == SC_NO_HIT) queue_push(UintRef(SCENE.miss_queue), queue_record(bounce, SC_WF_QUEUE_MISS), path);
+      else queue_push(UintRef(SCENE.hit_queue), queue_record(bounce, SC_WF_QUEUE_HIT), path);
+    }
+  }
   const uint kind = ANY_HIT ? SC_RAY_KIND_SHADOW : (bounce == 0u ? SC_RAY_KIND_PRIMARY : SC_RAY_KIND_SECONDARY);
-  add_traversal_counters(CounterBuf(SCENE.counters), kind, c);
+  add_traversal_counters(CounterBuf(SCENE.counters), kind, in_range, c);
 }
