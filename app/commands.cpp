@@ -34,6 +34,19 @@ namespace {
 
 Scene load(const std::string& path) { return load_scene(path); }
 
+// Runs the GPU work on a scene; its errors (too large for the device, a traversal the
+// driver cut short, a lost device) say which scene, as every scene error does.
+template <class Work>
+void on_device(const Scene& scene, Work&& work) {
+  try {
+    work();
+  } catch (const InputError& e) {
+    throw InputError(scene.source + ": " + e.what());
+  } catch (const RuntimeError& e) {
+    throw RuntimeError(scene.source + ": " + e.what());
+  }
+}
+
 // closest_hits() with a culling filter, over all threads.
 void parallel_trace(const WideBvh& bvh, const CullData& cull, std::span<const gpu::Ray> rays,
                     std::span<gpu::Hit> hits, TraceCounters& counters, std::uint32_t threads) {
@@ -110,10 +123,10 @@ int run_trace(const std::vector<std::string>& argv) {
     co.validation = args.has("validation");
     co.device_index = args.has("device") ? int(device) : -1;
     gpu::VulkanContext ctx(co);
-    {
+    on_device(scene, [&] {
       gpu::GpuTracer tracer(ctx, bvh, &cull);
       tracer.trace(rays, hits, counters, any);
-    }
+    });
     if (ctx.validation_errors() > 0)
       throw RuntimeError(std::to_string(ctx.validation_errors()) + " Vulkan validation errors");
   } else if (any) {
@@ -243,7 +256,7 @@ int run_render(const std::vector<std::string>& argv) {
       if (std::string(e.what()).find("no Vulkan device/driver") == std::string::npos) throw;
       throw RuntimeError(std::string(e.what()) + "; render on the CPU with --cpu");
     }
-    r = render_gpu(*ctx, scene, bvh, st, progress, &cull);
+    on_device(scene, [&] { r = render_gpu(*ctx, scene, bvh, st, progress, &cull); });
     validation_errors = ctx->validation_errors();
     validation_warnings = ctx->validation_warnings();
   }

@@ -1,6 +1,7 @@
 // render_stats_command_test.cpp: `subcull render` outputs and `subcull stats` JSON.
 #include <cmath>
 #include <cstdint>
+#include <fstream>
 #include <string>
 #include <vector>
 
@@ -75,6 +76,33 @@ TEST(AppRender, WritesTheImageStatsAndPreviews) {
 
   EXPECT_EQ(png_size(dir / "a.png"), std::make_pair(64u, 48u));
   EXPECT_EQ(png_size(dir / "a_heat.png"), std::make_pair(64u, 48u));
+}
+
+// A scene whose one camera ray needs more loop steps than lavapipe runs (the box maze
+// of tests/gpu/gpu_rays.h, as an OBJ file): one line naming the file and the limit,
+// exit 1; a device without such a limit renders it.
+TEST(AppRender, ARayBeyondTheDriversLoopLimitIsOneLineNamingTheScene) {
+  const fs::path dir = test::temp_dir("app_render_maze");
+  const fs::path obj = dir / "maze.obj";
+  {
+    std::ofstream out(obj);
+    for (int i = 0; i < 80000; ++i) {
+      const float z = 1.0f + 1e-3f * float(i);
+      out << "v -0.8 1 " << z << "\nv 1 1 " << z << "\nv 1 -0.8 " << z << "\nf -3 -2 -1\n";
+    }
+    out << "v -1 -1 82\nv 1 -1 82\nv 0 1 82\nf -3 -2 -1\n";
+  }
+  const AppRun r = run_app({"render", obj.string(), "--size", "2x2", "--spp", "1", "--max-depth", "0", "--camera",
+                            "0,0,0,0,0,1,0.01", "-o", (dir / "maze.exr").string()},
+                           dir);
+  if (r.exit_code == 0) {
+    EXPECT_TRUE(fs::exists(dir / "maze.exr"));
+    return;
+  }
+  EXPECT_EQ(r.exit_code, 1);
+  ASSERT_EQ(r.err_lines().size(), 1u) << r.err;
+  EXPECT_NE(r.err.find(obj.string() + ": "), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("65535 iterations"), std::string::npos) << r.err;
 }
 
 TEST(AppRender, SameSeedIsTheSameImageAndAnotherSeedIsNot) {
