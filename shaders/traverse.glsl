@@ -131,7 +131,7 @@ void add_counter(CounterBuf counters, uint index, uint value) {
 struct TraversalCounts {
   uint nodes, box_tests, box_hits, culled, tri_tests, tri_hits;
   bool overflow;      // the stack overflowed (the traversal stopped early)
-  bool loop_limited;  // the driver's loop limit cut the traversal (see traverse_bvh)
+  bool loop_limited;  // the driver's loop limit cut the traversal (loop_limit_reached())
 };
 
 TraversalCounts no_traversal() {

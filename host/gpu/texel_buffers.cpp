@@ -91,14 +91,7 @@ TexelBufferSet::TexelBufferSet(VulkanContext& ctx, std::span<const TexelView> vi
 
 TexelBufferSet::~TexelBufferSet() { release(); }
 
-TexelBufferSet::TexelBufferSet(TexelBufferSet&& o) noexcept
-    : ctx_(std::exchange(o.ctx_, nullptr)),
-      layout_(std::exchange(o.layout_, VK_NULL_HANDLE)),
-      pool_(std::exchange(o.pool_, VK_NULL_HANDLE)),
-      set_(std::exchange(o.set_, VK_NULL_HANDLE)),
-      views_(std::move(o.views_)) {
-  o.views_.clear();
-}
+TexelBufferSet::TexelBufferSet(TexelBufferSet&& o) noexcept { *this = std::move(o); }
 
 TexelBufferSet& TexelBufferSet::operator=(TexelBufferSet&& o) noexcept {
   if (this != &o) {
