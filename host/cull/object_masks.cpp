@@ -106,17 +106,22 @@ struct AxisTest {
   }
 };
 
+// `count` (<= 64) bits of the mask from bit `offset` on, as one word, and their OR.
+std::uint64_t get_bits(const VoxelMask& mask, int offset, int count) {
+  const int word = offset >> 6, shift = offset & 63;
+  std::uint64_t bits = mask.words[word] >> shift;
+  if (shift + count > 64) bits |= mask.words[word + 1] << (64 - shift);
+  return count == 64 ? bits : bits & ((1ull << count) - 1);
+}
+void or_bits(VoxelMask& mask, int offset, int count, std::uint64_t bits) {
+  const int word = offset >> 6, shift = offset & 63;
+  mask.words[word] |= bits << shift;
+  if (shift + count > 64) mask.words[word + 1] |= bits >> (64 - shift);
+}
+
 // The bits of row (y, z): voxels (0..res-1, y, z).
 void set_row(VoxelMask& mask, int res, int y, int z, std::uint32_t bits) {
-  const int offset = voxel_index(res, 0, y, z), word = offset >> 6, shift = offset & 63;
-  mask.words[word] |= std::uint64_t(bits) << shift;
-  if (shift + res > 64) mask.words[word + 1] |= std::uint64_t(bits) >> (64 - shift);
-}
-std::uint32_t get_row(const VoxelMask& mask, int res, int y, int z) {
-  const int offset = voxel_index(res, 0, y, z), word = offset >> 6, shift = offset & 63;
-  std::uint64_t bits = mask.words[word] >> shift;
-  if (shift + res > 64) bits |= mask.words[word + 1] << (64 - shift);
-  return std::uint32_t(bits) & ((1u << res) - 1u);
+  or_bits(mask, voxel_index(res, 0, y, z), res, bits);
 }
 
 }  // namespace
@@ -194,43 +199,64 @@ void add_triangle(VoxelMask& mask, const glm::vec3& lo, const glm::vec3& hi, int
     }
 }
 
+namespace {
+
+// The cells first..last of a row touched by the closed span [from, to] (cell c is
+// [c, c + 1]), as a bit set: empty when the span misses 0..res-1, all of it when a
+// bound is NaN. Branch-free, as the mapping below runs it 3R times per child. The
+// offset keeps the truncations floors; its rounding can only widen the run.
+std::uint32_t touched_cells(double from, double to, int res) {
+  constexpr double kOffset = 16.0;  // > kMaxGridRes + 2
+  const double top = res + 2.0;
+  from = from > -2.0 ? from : -2.0;  // NaN -> -2
+  from = from < top ? from : top;
+  to = to < top ? to : top;  // NaN -> res + 2
+  to = to > -2.0 ? to : -2.0;
+  const int first = std::max(0, int(kOffset) - int(kOffset - from) - 1);  // ceil(from) - 1
+  const int last = std::min(res - 1, int(to + kOffset) - int(kOffset));  // floor(to)
+  // Bits below last + 1 and not below first: empty when first > last.
+  return ((1u << std::max(last + 1, 0)) - 1u) & ~((1u << first) - 1u);
+}
+
+}  // namespace
+
 void add_mapped_mask(VoxelMask& mask, const glm::vec3& lo, const glm::vec3& hi, int res,
                      double tolerance, const VoxelMask& inner, const glm::vec3& inner_lo,
                      const glm::vec3& inner_hi) {
   const double grow = tolerance + kRounding;
-  // Per axis, the run of outer voxels that inner voxel i (closed, grown) touches, as
-  // a bit set. The mapping is separable: dilate the inner mask along x, then y, then z.
-  std::uint8_t span[3][kMaxGridRes];
+  // Per axis and inner cell i, the outer cells its closed, grown span touches. The
+  // mapping is separable: an outer voxel is set when some set inner voxel reaches it
+  // on all three axes.
+  std::uint32_t span[3][kMaxGridRes];
   const GridFrame grid(lo, hi, res);
   for (int a = 0; a < 3; ++a) {
     const double base = (double(inner_lo[a]) - grid.lo[a]) * grid.scale[a];
     const double step = (double(inner_hi[a]) - double(inner_lo[a])) / res * grid.scale[a];
-    for (int i = 0; i < res; ++i) {
-      const double g0 = base + step * i, g1 = base + step * (i + 1);
-      const int first = std::max(0, ceil_in(g0 - grow, -1, res) - 1);
-      const int last = std::min(res - 1, floor_in(g1 + grow, 0, res));
-      span[a][i] = std::uint8_t(run_bits(first, last));
-    }
+    for (int i = 0; i < res; ++i)
+      span[a][i] = touched_cells(base + step * i - grow, base + step * (i + 1) + grow, res);
   }
-  // rows[z][y]: outer x bits; planes[z][oy]; out[oz][oy].
-  std::uint8_t rows[kMaxGridRes][kMaxGridRes] = {}, planes[kMaxGridRes][kMaxGridRes] = {},
-               out[kMaxGridRes][kMaxGridRes] = {};
-  for (int z = 0; z < res; ++z)
-    for (int y = 0; y < res; ++y)
-      for (std::uint32_t bits = get_row(inner, res, y, z); bits; bits &= bits - 1)
-        rows[z][y] |= span[0][std::countr_zero(bits)];
-  for (int z = 0; z < res; ++z)
-    for (int y = 0; y < res; ++y)
-      if (rows[z][y])
-        for (int oy = 0; oy < res; ++oy)
-          if (span[1][y] >> oy & 1u) planes[z][oy] |= rows[z][y];
-  for (int z = 0; z < res; ++z)
-    for (int oy = 0; oy < res; ++oy)
-      if (planes[z][oy])
-        for (int oz = 0; oz < res; ++oz)
-          if (span[2][z] >> oz & 1u) out[oz][oy] |= planes[z][oy];
-  for (int oz = 0; oz < res; ++oz)
-    for (int oy = 0; oy < res; ++oy) set_row(mask, res, oy, oz, out[oz][oy]);
+  // A z plane of the grid (R^2 <= 64 bits: bit x + R * y) is one word. Spreading a row
+  // (or a column) onto a set of rows (columns) is one multiplication: the copies do not
+  // overlap, so nothing carries.
+  const int plane_bits = res * res;
+  const std::uint64_t row = (1ull << res) - 1;
+  std::uint64_t column = 0;  // bit 0 of every row
+  std::uint64_t onto_rows[kMaxGridRes];  // bit R * oy for each outer row oy of span y
+  for (int y = 0; y < res; ++y) column |= 1ull << (res * y);
+  for (int y = 0; y < res; ++y) {
+    onto_rows[y] = 0;
+    for (int oy = 0; oy < res; ++oy) onto_rows[y] |= std::uint64_t(span[1][y] >> oy & 1u) << (res * oy);
+  }
+  std::uint64_t out[kMaxGridRes] = {};
+  for (int z = 0; z < res; ++z) {
+    const std::uint64_t p = get_bits(inner, plane_bits * z, plane_bits);
+    std::uint64_t rows = 0;
+    for (int y = 0; y < res; ++y) rows |= (p >> (res * y) & row) * onto_rows[y];
+    std::uint64_t cells = 0;
+    for (int x = 0; x < res; ++x) cells |= (rows >> x & column) * span[0][x];
+    for (int oz = 0; oz < res; ++oz) out[oz] |= cells & (0 - std::uint64_t(span[2][z] >> oz & 1u));
+  }
+  for (int oz = 0; oz < res; ++oz) or_bits(mask, plane_bits * oz, plane_bits, out[oz]);
 }
 
 namespace {

@@ -133,6 +133,60 @@ TEST(ObjectMask, TreeMasksEqualTheirTrianglesVoxelizedOneByOne) {
   }
 }
 
+// The plain mapping: every outer voxel whose closed box, grown by `grow`, touches the
+// closed box of a set inner voxel, one voxel pair at a time.
+VoxelMask reference_mapped_mask(const glm::vec3& lo, const glm::vec3& hi, int res, double grow,
+                                const VoxelMask& inner, const glm::vec3& inner_lo,
+                                const glm::vec3& inner_hi) {
+  using glm::dvec3;
+  const dvec3 scale = double(res) / (dvec3(hi) - dvec3(lo));
+  const dvec3 base = (dvec3(inner_lo) - dvec3(lo)) * scale;
+  const dvec3 step = (dvec3(inner_hi) - dvec3(inner_lo)) / double(res) * scale;
+  VoxelMask m;
+  for (int i = 0; i < res * res * res; ++i) {
+    if (!inner.test(i)) continue;
+    const int in[3] = {i % res, i / res % res, i / (res * res)};
+    for (int o = 0; o < res * res * res; ++o) {
+      const int out[3] = {o % res, o / res % res, o / (res * res)};
+      bool touches = true;
+      for (int a = 0; a < 3; ++a) {
+        const double g0 = base[a] + step[a] * in[a], g1 = base[a] + step[a] * (in[a] + 1);
+        touches = touches && out[a] <= g1 + grow && out[a] + 1 >= g0 - grow;
+      }
+      if (touches) m.set(o);
+    }
+  }
+  return m;
+}
+
+TEST(ObjectMask, MappedMaskEqualsThePerVoxelMapping) {
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<float> u(0.0f, 1.0f);
+  for (int res : {2, 3, 4, 5, 6})
+    for (int n = 0; n < 3000; ++n) {
+      const glm::vec3 lo(u(rng) * 4 - 2, u(rng) * 4 - 2, u(rng) * 4 - 2);
+      const glm::vec3 hi = lo + glm::vec3(0.1f + u(rng), 0.1f + u(rng), 0.1f + u(rng));
+      // Mostly inside the outer box, as a child is; sometimes past it, or flat.
+      const float reach = n % 8 == 0 ? 1.5f : 1.0f;
+      glm::vec3 a = lo + glm::vec3(u(rng), u(rng), u(rng)) * (hi - lo) * reach;
+      glm::vec3 b = lo + glm::vec3(u(rng), u(rng), u(rng)) * (hi - lo) * reach;
+      glm::vec3 inner_lo = glm::min(a, b), inner_hi = glm::max(a, b);
+      if (n % 16 == 1) inner_hi.y = inner_lo.y;
+      VoxelMask inner;
+      const int density = 1 + int(rng() % 4);  // about 1 in `density` voxels set
+      for (int i = 0; i < res * res * res; ++i)
+        if (rng() % density == 0) inner.set(i);
+      const double tolerance = n % 2 ? 1.0 / 32.0 : 0.0;
+      VoxelMask mapped;
+      add_mapped_mask(mapped, lo, hi, res, tolerance, inner, inner_lo, inner_hi);
+      const VoxelMask slow = reference_mapped_mask(lo, hi, res, tolerance, inner, inner_lo, inner_hi);
+      // The build adds 1e-9 voxels to the tolerance against its own rounding.
+      const VoxelMask loose = reference_mapped_mask(lo, hi, res, tolerance + 1e-6, inner, inner_lo, inner_hi);
+      ASSERT_TRUE(slow.subset_of(mapped)) << "R=" << res << " trial " << n;
+      ASSERT_TRUE(mapped.subset_of(loose)) << "R=" << res << " trial " << n;
+    }
+}
+
 TEST(ObjectMask, MappedMaskCoversTheChildsVoxels) {
   // A child box in the middle of its parent, its lower-left voxel set: the parent's
   // voxels overlapping that voxel (and no far one) must be set.
