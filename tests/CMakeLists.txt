@@ -30,6 +30,11 @@ target_compile_options(subcull_gpu_bench PRIVATE ${SUBCULL_WARNINGS})
 target_include_directories(subcull_gpu_bench PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/gpu)
 target_link_libraries(subcull_gpu_bench PRIVATE subcull_host)
 
+# Mask build CPU time against the BVH build (prints a table; not a test).
+add_executable(subcull_mask_bench cull/bench/mask_bench.cpp)
+target_compile_options(subcull_mask_bench PRIVATE ${SUBCULL_WARNINGS})
+target_link_libraries(subcull_mask_bench PRIVATE subcull_host)
+
 # Buffer-address loads against texel fetches (prints a table; not a test).
 add_executable(subcull_load_bench gpu/bench/load_bench.cpp)
 target_compile_options(subcull_load_bench PRIVATE ${SUBCULL_WARNINGS})

@@ -34,35 +34,34 @@ bool maskable(const glm::vec3& lo, const glm::vec3& hi) {
 
 namespace {
 
-// ceil(v) clamped to lo..hi + 1 (lo >= -1) and floor(v) clamped to lo - 1..hi (lo >=
-// 0), by truncation instead of libm calls: v may be huge or NaN (from a near-zero
-// axis component), and NaN keeps the whole range.
-int ceil_in(double v, int lo, int hi) {
-  if (!(v > lo)) return lo;
-  if (v > hi) return hi + 1;
-  const int i = int(v);  // toward zero: the ceiling for v in (-1, 0]
-  return i + (double(i) < v ? 1 : 0);
+// The cells x of a row (0..res-1) with from <= x <= to, as a bit set: empty when there
+// are none, all when a bound is NaN. Branch-free, as the voxelizer and the mapping run
+// it for every row; the offset keeps the truncations floors, and its rounding can only
+// widen the run.
+[[gnu::always_inline]] inline std::uint32_t cells_between(double from, double to, int res) {
+  constexpr double kOffset = 16.0;  // > kMaxGridRes + 2
+  const double top = res + 2.0;
+  from = from > -2.0 ? from : -2.0;  // NaN -> -2
+  from = from < top ? from : top;
+  to = to < top ? to : top;  // NaN -> res + 2
+  to = to > -2.0 ? to : -2.0;
+  const int first = std::max(0, int(kOffset) - int(kOffset - from));   // ceil(from)
+  const int last = std::min(res - 1, int(to + kOffset) - int(kOffset));  // floor(to)
+  // Bits below last + 1 and not below first: empty when first > last.
+  return ((1u << std::max(last + 1, 0)) - 1u) & ~((1u << first) - 1u);
 }
-int floor_in(double v, int lo, int hi) {
-  if (!(v < hi)) return hi;
-  if (v < lo) return lo - 1;
-  return int(v);  // v >= 0
-}
-
-// Bits lo..hi of a row (empty when lo > hi).
-std::uint32_t run_bits(int lo, int hi) {
-  return lo > hi ? 0u : ((2u << hi) - 1u) & ~((1u << lo) - 1u);
-}
+// The cells that the closed span [from, to] touches (cell c is [c, c + 1]).
+std::uint32_t touched_cells(double from, double to, int res) { return cells_between(from - 1.0, to, res); }
 
 // One separating axis n, tested on a row of cells: a cell with centre c passes when
 // dot(n, c) lies within the triangle's projection grown by the voxel's radius.
 struct AxisTest {
-  double along = 0.0;  // n's component along the row
-  double inv = 0.0;    // 1 / along
-  double lo = 0.0, hi = 0.0;
-  bool zero = true;    // a zero axis separates nothing
+  double inv = 1.0;  // 1 / n's component along the row
+  double from_bound = -kInfinity, to_bound = kInfinity;  // the projection's ends, by inv's sign
+  double lo = 0.0, hi = 0.0;  // the projection, for an axis normal to the row
+  bool across = false;        // n is normal to the row: a row passes whole or not at all
 
-  AxisTest() = default;
+  AxisTest() = default;  // separates nothing
   // A shadow's edge axis: components n_along on box axis `row_dir` (along the row) and
   // n_other on box axis `other`, zero along the projection.
   AxisTest(double n_along, double n_other, const dvec3 (&p)[3], double half, int row_dir, int other)
@@ -72,37 +71,28 @@ struct AxisTest {
   AxisTest(const dvec3& n, const dvec3 (&p)[3], double half, int row_dir)
       : AxisTest(half * (std::abs(n.x) + std::abs(n.y) + std::abs(n.z)), n[row_dir], glm::dot(n, p[0]),
                  glm::dot(n, p[1]), glm::dot(n, p[2])) {}
-  // From the voxel's radius r on the axis and the vertices' projections d0..d2.
-  AxisTest(double r, double along_row, double d0, double d1, double d2)
-      : along(along_row),
-        inv(along_row != 0.0 ? 1.0 / along_row : 0.0),
-        lo(std::min({d0, d1, d2}) - r),
-        hi(std::max({d0, d1, d2}) + r),
-        zero(r == 0.0) {}
+  // From the voxel's radius r on the axis and the vertices' projections d0..d2. A zero
+  // axis (r == 0) separates nothing and keeps the defaults.
+  AxisTest(double r, double along_row, double d0, double d1, double d2) {
+    if (r == 0.0) return;
+    lo = std::min({d0, d1, d2}) - r;
+    hi = std::max({d0, d1, d2}) + r;
+    across = along_row == 0.0;
+    if (across) return;
+    inv = 1.0 / along_row;
+    from_bound = along_row > 0.0 ? lo : hi;
+    to_bound = along_row > 0.0 ? hi : lo;
+  }
   // Narrows [from, to], the cell coordinates along a row that pass (a cell x passes
   // when from <= x <= to), by this axis; `rest` is dot(n, c) without the component
   // along the row. A NaN bound (from a huge inv) narrows nothing.
   void narrow(double rest, double& from, double& to) const {
-    if (zero) return;
-    if (along == 0.0) {
+    if (across) {
       if (rest < lo || rest > hi) from = kInfinity;
       return;
     }
-    const double a = (lo - rest) * inv - 0.5, b = (hi - rest) * inv - 0.5;
-    from = std::max(from, along > 0.0 ? a : b);
-    to = std::min(to, along > 0.0 ? b : a);
-  }
-  // The cells [first, last] of a row that pass: one run.
-  void clip(double rest, int& first, int& last) const {
-    double from = -kInfinity, to = kInfinity;
-    narrow(rest, from, to);
-    clip_run(from, to, first, last);
-  }
-  // [first, last] narrowed to the integers in [from, to].
-  static void clip_run(double from, double to, int& first, int& last) {
-    const int f = first, l = last;
-    first = std::max(f, ceil_in(from, f, l));
-    last = std::min(l, floor_in(to, f, l));
+    from = std::max(from, (from_bound - rest) * inv - 0.5);
+    to = std::min(to, (to_bound - rest) * inv - 0.5);
   }
 };
 
@@ -119,31 +109,24 @@ void or_bits(VoxelMask& mask, int offset, int count, std::uint64_t bits) {
   if (shift + count > 64) mask.words[word + 1] |= bits >> (64 - shift);
 }
 
-// The bits of row (y, z): voxels (0..res-1, y, z).
-void set_row(VoxelMask& mask, int res, int y, int z, std::uint32_t bits) {
-  or_bits(mask, voxel_index(res, 0, y, z), res, bits);
-}
-
-}  // namespace
-
-void add_triangle(VoxelMask& mask, const glm::vec3& lo, const glm::vec3& hi, int res,
-                  double tolerance, const glm::vec3& v0, const glm::vec3& v1,
-                  const glm::vec3& v2) {
-  const GridFrame grid(lo, hi, res);
+// add_triangle in a given grid, `grow` the tolerance plus the rounding margin.
+void voxelize_triangle(VoxelMask& mask, const GridFrame& grid, int res, double grow,
+                       const glm::vec3& v0, const glm::vec3& v1, const glm::vec3& v2) {
   const dvec3 p[3] = {grid(v0), grid(v1), grid(v2)};
-  const double grow = tolerance + kRounding;
   const double half = 0.5 + grow;
 
-  // The three box axes: the voxels the triangle's bounds touch.
+  // The three box axes: the cells the triangle's bounds touch.
+  std::uint32_t bound_cells[3];
   int first[3], last[3];
   bool in_one_cell[3];  // the triangle lies within one grown cell on this axis
   int inside = 0;
   for (int a = 0; a < 3; ++a) {
     const double mn = std::min({p[0][a], p[1][a], p[2][a]});
     const double mx = std::max({p[0][a], p[1][a], p[2][a]});
-    first[a] = std::max(0, ceil_in(mn - grow, -1, res) - 1);
-    last[a] = std::min(res - 1, floor_in(mx + grow, 0, res));
-    if (first[a] > last[a]) return;
+    bound_cells[a] = touched_cells(mn - grow, mx + grow, res);
+    if (!bound_cells[a]) return;
+    first[a] = std::countr_zero(bound_cells[a]);
+    last[a] = std::bit_width(bound_cells[a]) - 1;
     in_one_cell[a] = first[a] == last[a] && mn >= first[a] - grow && mx <= first[a] + 1 + grow;
     inside += in_one_cell[a];
   }
@@ -156,8 +139,8 @@ void add_triangle(VoxelMask& mask, const glm::vec3& lo, const glm::vec3& hi, int
   // holds a point of the triangle); within one cell on two axes, so do the bounds.
   std::uint32_t x_by_y[kMaxGridRes], x_by_z[kMaxGridRes], y_by_z[kMaxGridRes];
   for (int i = 0; i < res; ++i) {
-    x_by_y[i] = x_by_z[i] = run_bits(first[0], last[0]);
-    y_by_z[i] = run_bits(first[1], last[1]);
+    x_by_y[i] = x_by_z[i] = bound_cells[0];
+    y_by_z[i] = bound_cells[1];
   }
   const dvec3 e[3] = {p[1] - p[0], p[2] - p[1], p[0] - p[2]};
   // The runs along `run_axis`, per row along `row_axis`, of the shadow along the third
@@ -174,9 +157,7 @@ void add_triangle(VoxelMask& mask, const glm::vec3& lo, const glm::vec3& hi, int
       // The three bounds first, then one rounding: ceil(max) = max(ceil).
       double from = -kInfinity, to = kInfinity;
       for (int k = 0; k < 3; ++k) tests[k].narrow(down[k] * (r + 0.5), from, to);
-      int f = first[run_axis], l = last[run_axis];
-      AxisTest::clip_run(from, to, f, l);
-      runs[r] = run_bits(f, l);
+      runs[r] = cells_between(from, to, res) & bound_cells[run_axis];
     }
   };
   if (inside < 2) {
@@ -185,50 +166,39 @@ void add_triangle(VoxelMask& mask, const glm::vec3& lo, const glm::vec3& hi, int
     if (inside == 0 || in_one_cell[0]) shadow_runs(1, 2, y_by_z);  // along x
   }
   const dvec3 normal = glm::cross(e[0], e[1]);
-  const AxisTest plane(normal, p, half, 0);
-  for (int z = first[2]; z <= last[2]; ++z)
+  const AxisTest plane = inside == 0 ? AxisTest(normal, p, half, 0) : AxisTest();
+  // One z plane of the grid (R^2 <= 64 bits) at a time, its rows ORed in without branches.
+  const int plane_bits = res * res;
+  for (int z = first[2]; z <= last[2]; ++z) {
+    std::uint64_t cells = 0;
     for (int y = first[1]; y <= last[1]; ++y) {
-      if (!(y_by_z[z] >> y & 1u)) continue;
-      std::uint32_t bits = x_by_y[y] & x_by_z[z];
-      if (inside == 0 && bits) {
-        int f = first[0], l = last[0];
-        plane.clip(normal.y * (y + 0.5) + normal.z * (z + 0.5), f, l);
-        bits &= run_bits(f, l);
-      }
-      if (bits) set_row(mask, res, y, z, bits);
+      double from = -kInfinity, to = kInfinity;
+      plane.narrow(normal.y * (y + 0.5) + normal.z * (z + 0.5), from, to);
+      const std::uint32_t in_shadow = 0u - (y_by_z[z] >> y & 1u);
+      const std::uint32_t bits = x_by_y[y] & x_by_z[z] & in_shadow & cells_between(from, to, res);
+      cells |= std::uint64_t(bits) << (res * y);
     }
-}
-
-namespace {
-
-// The cells first..last of a row touched by the closed span [from, to] (cell c is
-// [c, c + 1]), as a bit set: empty when the span misses 0..res-1, all of it when a
-// bound is NaN. Branch-free, as the mapping below runs it 3R times per child. The
-// offset keeps the truncations floors; its rounding can only widen the run.
-std::uint32_t touched_cells(double from, double to, int res) {
-  constexpr double kOffset = 16.0;  // > kMaxGridRes + 2
-  const double top = res + 2.0;
-  from = from > -2.0 ? from : -2.0;  // NaN -> -2
-  from = from < top ? from : top;
-  to = to < top ? to : top;  // NaN -> res + 2
-  to = to > -2.0 ? to : -2.0;
-  const int first = std::max(0, int(kOffset) - int(kOffset - from) - 1);  // ceil(from) - 1
-  const int last = std::min(res - 1, int(to + kOffset) - int(kOffset));  // floor(to)
-  // Bits below last + 1 and not below first: empty when first > last.
-  return ((1u << std::max(last + 1, 0)) - 1u) & ~((1u << first) - 1u);
+    or_bits(mask, plane_bits * z, plane_bits, cells);
+  }
 }
 
 }  // namespace
 
-void add_mapped_mask(VoxelMask& mask, const glm::vec3& lo, const glm::vec3& hi, int res,
-                     double tolerance, const VoxelMask& inner, const glm::vec3& inner_lo,
-                     const glm::vec3& inner_hi) {
-  const double grow = tolerance + kRounding;
+void add_triangle(VoxelMask& mask, const glm::vec3& lo, const glm::vec3& hi, int res,
+                  double tolerance, const glm::vec3& v0, const glm::vec3& v1,
+                  const glm::vec3& v2) {
+  voxelize_triangle(mask, GridFrame(lo, hi, res), res, tolerance + kRounding, v0, v1, v2);
+}
+
+namespace {
+
+// add_mapped_mask in a given grid, `grow` the tolerance plus the rounding margin.
+void map_mask(VoxelMask& mask, const GridFrame& grid, int res, double grow, const VoxelMask& inner,
+              const glm::vec3& inner_lo, const glm::vec3& inner_hi) {
   // Per axis and inner cell i, the outer cells its closed, grown span touches. The
   // mapping is separable: an outer voxel is set when some set inner voxel reaches it
   // on all three axes.
   std::uint32_t span[3][kMaxGridRes];
-  const GridFrame grid(lo, hi, res);
   for (int a = 0; a < 3; ++a) {
     const double base = (double(inner_lo[a]) - grid.lo[a]) * grid.scale[a];
     const double step = (double(inner_hi[a]) - double(inner_lo[a])) / res * grid.scale[a];
@@ -259,49 +229,53 @@ void add_mapped_mask(VoxelMask& mask, const glm::vec3& lo, const glm::vec3& hi, 
   for (int oz = 0; oz < res; ++oz) or_bits(mask, plane_bits * oz, plane_bits, out[oz]);
 }
 
+}  // namespace
+
+void add_mapped_mask(VoxelMask& mask, const glm::vec3& lo, const glm::vec3& hi, int res,
+                     double tolerance, const VoxelMask& inner, const glm::vec3& inner_lo,
+                     const glm::vec3& inner_hi) {
+  map_mask(mask, GridFrame(lo, hi, res), res, tolerance + kRounding, inner, inner_lo, inner_hi);
+}
+
 namespace {
 
 // ORs into `mask` (the grid of `box`) the voxels the triangles below `ref` overlap.
 // A descendant whose box (grown) touches one voxel sets just that voxel, as each of its
 // triangles would; one whose voxels are all set already can add nothing. Either way
 // most of the tree below a large box needs no triangle tests.
-void add_subtree(VoxelMask& mask, const gpu::BvhChild& box, int res, double tolerance,
-                 const WideBvh& bvh, std::uint32_t ref) {
+void add_subtree(VoxelMask& mask, const GridFrame& grid, int res, double grow, const WideBvh& bvh,
+                 std::uint32_t ref) {
   if (gpu::is_leaf(ref)) {
     const std::uint32_t first = gpu::leaf_first(ref);
     for (std::uint32_t t = first; t < first + gpu::leaf_count(ref); ++t) {
       const gpu::Triangle& tri = bvh.triangles[t];
-      add_triangle(mask, box.lo, box.hi, res, tolerance, tri.v0, tri.v1, tri.v2);
+      voxelize_triangle(mask, grid, res, grow, tri.v0, tri.v1, tri.v2);
     }
     return;
   }
-  const GridFrame grid(box.lo, box.hi, res);
-  const double grow = tolerance + kRounding;
   const std::uint32_t first = gpu::inner_first(ref);
   for (std::uint32_t c = first; c < first + gpu::inner_count(ref); ++c) {
     const gpu::BvhChild& child = bvh.children[c];
     const dvec3 g0 = grid(child.lo), g1 = grid(child.hi);
-    int lo_cell[3], hi_cell[3];  // the voxels the box's grown bounds touch, as add_triangle counts
-    for (int a = 0; a < 3; ++a) {
-      lo_cell[a] = std::max(0, ceil_in(g0[a] - grow, -1, res) - 1);
-      hi_cell[a] = std::min(res - 1, floor_in(g1[a] + grow, 0, res));
-    }
+    // The voxels the box's grown bounds touch, as the voxelizer counts them.
+    std::uint32_t cells[3];
+    for (int a = 0; a < 3; ++a) cells[a] = touched_cells(g0[a] - grow, g1[a] + grow, res);
     VoxelMask touched;
-    const std::uint32_t row = run_bits(lo_cell[0], hi_cell[0]);
-    for (int z = lo_cell[2]; z <= hi_cell[2]; ++z)
-      for (int y = lo_cell[1]; y <= hi_cell[1]; ++y) set_row(touched, res, y, z, row);
+    for (int z = 0; z < res; ++z)
+      for (int y = 0; y < res; ++y)
+        if ((cells[2] >> z & cells[1] >> y & 1u) != 0) or_bits(touched, voxel_index(res, 0, y, z), res, cells[0]);
     if (touched.subset_of(mask)) continue;
-    if (lo_cell[0] == hi_cell[0] && lo_cell[1] == hi_cell[1] && lo_cell[2] == hi_cell[2])
+    if (std::has_single_bit(cells[0]) && std::has_single_bit(cells[1]) && std::has_single_bit(cells[2]))
       mask |= touched;
     else
-      add_subtree(mask, box, res, tolerance, bvh, child.ref);
+      add_subtree(mask, grid, res, grow, bvh, child.ref);
   }
 }
 
 VoxelMask exact_mask(const WideBvh& bvh, const gpu::BvhChild& child, int res, double tolerance) {
   if (!maskable(child.lo, child.hi)) return VoxelMask::all_set(res);
   VoxelMask mask;
-  add_subtree(mask, child, res, tolerance, bvh, child.ref);
+  add_subtree(mask, GridFrame(child.lo, child.hi, res), res, tolerance + kRounding, bvh, child.ref);
   return mask;
 }
 
@@ -312,15 +286,15 @@ struct ApproxBuilder {
   double tolerance;
   std::vector<VoxelMask>& masks;
 
-  // ORs into `mask` (grid of `target`) the masks `levels` node levels below `ref`.
-  void gather(VoxelMask& mask, const gpu::BvhChild& target, std::uint32_t ref, int levels) {
+  // ORs into `mask` (in `grid`) the masks `levels` node levels below `ref`.
+  void gather(VoxelMask& mask, const GridFrame& grid, std::uint32_t ref, int levels) {
     const std::uint32_t first = gpu::inner_first(ref), n = gpu::inner_count(ref);
     for (std::uint32_t c = first; c < first + n; ++c) {
       const gpu::BvhChild& child = bvh.children[c];
       if (levels > 1 && !gpu::is_leaf(child.ref))
-        gather(mask, target, child.ref, levels - 1);
+        gather(mask, grid, child.ref, levels - 1);
       else
-        add_mapped_mask(mask, target.lo, target.hi, res, tolerance, masks[c], child.lo, child.hi);
+        map_mask(mask, grid, res, tolerance + kRounding, masks[c], child.lo, child.hi);
     }
   }
 
@@ -337,7 +311,7 @@ struct ApproxBuilder {
       return;
     }
     VoxelMask mask;
-    gather(mask, child, child.ref, depth);
+    gather(mask, GridFrame(child.lo, child.hi, res), child.ref, depth);
     masks[record] = mask;
   }
 };
@@ -383,7 +357,7 @@ std::vector<VoxelMask> build_object_masks(const WideBvh& bvh, const ObjectMaskOp
       continue;
     }
     VoxelMask mask;
-    builder.gather(mask, child, child.ref, options.approx_depth);
+    builder.gather(mask, GridFrame(child.lo, child.hi, options.res), child.ref, options.approx_depth);
     masks[c] = mask;
   }
   return masks;

@@ -1,0 +1,88 @@
+// mask_bench.cpp: the CPU time of the object-mask builds against the BVH build on one
+// thread, for A/B comparisons of the mask builder. A benchmark: it prints, and checks
+// only that every repeat of a build gives the same masks.
+//
+//   subcull_mask_bench SCENE [RES] [REPEATS]
+//
+// Defaults: R = 4, 7 repeats. The BVH build and the exact, approx1 and approx2 mask
+// builds run interleaved, `threads = 1`; the figures are medians of the thread's CPU
+// time (not wall time: this machine is shared, and CPU time moves far less).
+#include <algorithm>
+#include <cstdio>
+#include <cstdlib>
+#include <ctime>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "bvh/bvh.h"
+#include "common/error.h"
+#include "cull/object_masks.h"
+#include "scene/scene.h"
+
+using namespace subcull;
+
+namespace {
+
+double thread_cpu_seconds() {
+  timespec t{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
+  return double(t.tv_sec) + 1e-9 * double(t.tv_nsec);
+}
+
+double median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  return v[v.size() / 2];
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  if (argc < 2) {
+    std::fprintf(stderr, "usage: subcull_mask_bench SCENE [RES] [REPEATS]\n");
+    return 2;
+  }
+  try {
+    const int res = argc > 2 ? std::atoi(argv[2]) : 4;
+    const int repeats = argc > 3 ? std::max(1, std::atoi(argv[3])) : 7;
+    const Scene scene = load_scene(argv[1]);
+    const BvhBuildOptions bvh_options{.threads = 1};
+    const WideBvh bvh = build_wide_bvh(scene, bvh_options);
+
+    struct Build {
+      std::string name;
+      std::function<void()> run;
+      std::vector<double> seconds;
+    };
+    std::vector<VoxelMask> first_masks[3];
+    auto mask_build = [&](int k, ObjectMaskOptions options) {
+      return [&, k, options] {
+        std::vector<VoxelMask> masks = build_object_masks(bvh, options);
+        if (first_masks[k].empty()) first_masks[k] = std::move(masks);
+        else if (masks != first_masks[k]) throw RuntimeError("a repeated mask build gave other masks");
+      };
+    };
+    std::vector<Build> builds;
+    builds.push_back({"bvh", [&] { (void)build_wide_bvh(scene, bvh_options); }, {}});
+    builds.push_back({"exact", mask_build(0, {.res = res, .threads = 1}), {}});
+    builds.push_back({"approx1", mask_build(1, {.res = res, .build = MaskBuild::approx, .approx_depth = 1, .threads = 1}), {}});
+    builds.push_back({"approx2", mask_build(2, {.res = res, .build = MaskBuild::approx, .approx_depth = 2, .threads = 1}), {}});
+    for (int r = 0; r < repeats; ++r)
+      for (Build& b : builds) {
+        const double start = thread_cpu_seconds();
+        b.run();
+        b.seconds.push_back(thread_cpu_seconds() - start);
+      }
+    const double bvh_seconds = median(builds[0].seconds);
+    std::printf("%s: %zu triangles, %zu child records, R = %d, one thread, median of %d (CPU s)\n", argv[1],
+                bvh.triangles.size(), bvh.children.size(), res, repeats);
+    for (const Build& b : builds)
+      std::printf("  %-8s %8.4f s  %6.1f%% of the BVH build  %6.0f ns per triangle\n", b.name.c_str(),
+                  median(b.seconds), 100.0 * median(b.seconds) / bvh_seconds,
+                  1e9 * median(b.seconds) / double(bvh.triangles.size()));
+    return 0;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "subcull_mask_bench: %s\n", e.what());
+    return 1;
+  }
+}
