@@ -51,7 +51,9 @@ namespace {
   return ((1u << std::max(last + 1, 0)) - 1u) & ~((1u << first) - 1u);
 }
 // The cells that the closed span [from, to] touches (cell c is [c, c + 1]).
-std::uint32_t touched_cells(double from, double to, int res) { return cells_between(from - 1.0, to, res); }
+[[gnu::always_inline]] inline std::uint32_t touched_cells(double from, double to, int res) {
+  return cells_between(from - 1.0, to, res);
+}
 
 // One separating axis n, tested on a row of cells: a cell with centre c passes when
 // dot(n, c) lies within the triangle's projection grown by the voxel's radius.
@@ -167,16 +169,19 @@ void voxelize_triangle(VoxelMask& mask, const GridFrame& grid, int res, double g
   }
   const dvec3 normal = glm::cross(e[0], e[1]);
   const AxisTest plane = inside == 0 ? AxisTest(normal, p, half, 0) : AxisTest();
-  // One z plane of the grid (R^2 <= 64 bits) at a time, its rows ORed in without branches.
+  // One z plane of the grid (R^2 <= 64 bits) at a time. The normal's run is needed only
+  // on the rows that the three shadows leave cells in.
   const int plane_bits = res * res;
   for (int z = first[2]; z <= last[2]; ++z) {
+    std::uint32_t rows = 0;  // y of the rows with candidate cells
+    for (int y = first[1]; y <= last[1]; ++y) rows |= std::uint32_t((x_by_y[y] & x_by_z[z]) != 0) << y;
+    rows &= y_by_z[z];
     std::uint64_t cells = 0;
-    for (int y = first[1]; y <= last[1]; ++y) {
+    for (; rows; rows &= rows - 1) {
+      const int y = std::countr_zero(rows);
       double from = -kInfinity, to = kInfinity;
       plane.narrow(normal.y * (y + 0.5) + normal.z * (z + 0.5), from, to);
-      const std::uint32_t in_shadow = 0u - (y_by_z[z] >> y & 1u);
-      const std::uint32_t bits = x_by_y[y] & x_by_z[z] & in_shadow & cells_between(from, to, res);
-      cells |= std::uint64_t(bits) << (res * y);
+      cells |= std::uint64_t(x_by_y[y] & x_by_z[z] & cells_between(from, to, res)) << (res * y);
     }
     or_bits(mask, plane_bits * z, plane_bits, cells);
   }
@@ -260,10 +265,10 @@ void add_subtree(VoxelMask& mask, const GridFrame& grid, int res, double grow, c
     // The voxels the box's grown bounds touch, as the voxelizer counts them.
     std::uint32_t cells[3];
     for (int a = 0; a < 3; ++a) cells[a] = touched_cells(g0[a] - grow, g1[a] + grow, res);
+    std::uint64_t plane = 0;  // the box's cells in one z plane
+    for (int y = 0; y < res; ++y) plane |= std::uint64_t(cells[0] & (0u - (cells[1] >> y & 1u))) << (res * y);
     VoxelMask touched;
-    for (int z = 0; z < res; ++z)
-      for (int y = 0; y < res; ++y)
-        if ((cells[2] >> z & cells[1] >> y & 1u) != 0) or_bits(touched, voxel_index(res, 0, y, z), res, cells[0]);
+    for (int z = 0; z < res; ++z) or_bits(touched, res * res * z, res * res, plane & (0 - std::uint64_t(cells[2] >> z & 1u)));
     if (touched.subset_of(mask)) continue;
     if (std::has_single_bit(cells[0]) && std::has_single_bit(cells[1]) && std::has_single_bit(cells[2]))
       mask |= touched;
