@@ -20,7 +20,8 @@ layout(buffer_reference, std430, buffer_reference_align = 4) buffer UintRef { ui
 layout(buffer_reference, std430, buffer_reference_align = 16) buffer Vec4Ref { vec4 v[]; };
 layout(buffer_reference, std430, buffer_reference_align = 16) buffer RayRef { Ray v[]; };
 layout(buffer_reference, std430, buffer_reference_align = 16) buffer HitRef { Hit v[]; };
-layout(buffer_reference, std430, buffer_reference_align = 16) readonly buffer ShadeTriangleRef { ShadeTriangle v[]; };
+layout(buffer_reference, std430, buffer_reference_align = 16) readonly buffer TriangleRef { Triangle v[]; };
+layout(buffer_reference, std430, buffer_reference_align = 8) readonly buffer Uvec2Ref { uvec2 v[]; };
 layout(buffer_reference, std430, buffer_reference_align = 16) readonly buffer MaterialRef { GpuMaterial v[]; };
 layout(buffer_reference, std430, buffer_reference_align = 16) readonly buffer LightRef { EmissiveTriangle v[]; };
 

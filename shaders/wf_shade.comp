@@ -30,14 +30,15 @@ void main() {
   const Hit hit = HitRef(SCENE.hits).v[path];
   const Ray ray = RayRef(SCENE.rays).v[path];
   const vec4 throughput = Vec4Ref(SCENE.throughput).v[path];
-  const ShadeTriangle tri = ShadeTriangleRef(SCENE.shade_triangles).v[hit.prim];
+  const uvec2 shading = Uvec2Ref(SCENE.prim_shading).v[hit.prim];  // (BVH triangle, light)
+  const Triangle tri = TriangleRef(SCENE.triangles).v[shading.x];
   const GpuMaterial material = MaterialRef(SCENE.materials).v[tri.material];
   LightRef lights = LightRef(SCENE.lights);
   const uint key = path_key_of(path);
 
   EmissiveTriangle hit_light, nee_light;
-  const bool has_hit_light = tri.light != SC_NO_LIGHT;
-  if (has_hit_light) hit_light = lights.v[tri.light];
+  const bool has_hit_light = shading.y != SC_NO_LIGHT;
+  if (has_hit_light) hit_light = lights.v[shading.y];
   const uint light_count = SCENE.light_count;
   const bool has_nee_light = light_count > 0u && bounce < pc.p.max_depth;
   if (has_nee_light) nee_light = lights.v[select_light(lights, light_count, path_random(key, bounce, SC_DIM_LIGHT_SELECT))];

@@ -46,6 +46,8 @@ class DeviceBvh {
   std::uint32_t root() const { return root_; }
   glm::vec3 center() const { return center_; }
   std::uint64_t bytes() const;  // scene and mask data
+  // The leaf-ordered triangles (Triangle[], WideBvh::triangles), for shading by address.
+  VkDeviceAddress triangles_address() const { return triangles_.address(); }
 
   // Set 0 of every kernel that traverses (SC_BINDING_* of subcull_layout.h).
   const TexelBufferSet& traversal_set() const { return set_; }

@@ -66,7 +66,7 @@ struct GpuRenderer::Impl {
   bool map = true;  // map device memory where the device allows it
   bool fast = true;
   gpu::DeviceBvh bvh;
-  Buffer shade_triangles, materials, lights;
+  Buffer prim_shading, materials, lights;
   std::uint32_t light_count = 0;
   glm::vec3 environment{0.0f};
   std::optional<Camera> camera;
@@ -88,14 +88,15 @@ struct GpuRenderer::Impl {
       : ctx(c), options(o), map(!o.force_staging), fast(gpu::use_fast_kernels(c, o.variant)), bvh(c, wide, cull),
         timestamps(c, kMaxTimestamps) {
     const LightTable table_data = build_light_table(scene);
-    std::vector<gpu::ShadeTriangle> tris(scene.triangle_count());
-    for (std::size_t i = 0; i < tris.size(); ++i) {
-      const glm::uvec3 t = scene.triangles[i];
-      tris[i] = {scene.positions[t.x], scene.material_ids[i], scene.positions[t.y], table_data.triangle_light[i],
-                 scene.positions[t.z], 0u};
+    // Per scene triangle: where the BVH keeps it, and its light. Shading reads the
+    // vertices and material there (WavefrontScene::prim_shading).
+    std::vector<gpu::uvec2> shading(scene.triangle_count(), gpu::uvec2(0u, gpu::SC_NO_LIGHT));
+    for (std::size_t i = 0; i < wide.triangles.size(); ++i) {
+      const std::uint32_t prim = wide.triangles[i].prim;
+      shading[prim] = gpu::uvec2(static_cast<std::uint32_t>(i), table_data.triangle_light[prim]);
     }
     const std::vector<gpu::GpuMaterial> mats = shading_materials(scene);
-    shade_triangles = gpu::make_buffer(c, "shading triangles", std::span<const gpu::ShadeTriangle>(tris), map);
+    prim_shading = gpu::make_buffer(c, "shading per triangle", std::span<const gpu::uvec2>(shading), map);
     materials = gpu::make_buffer(c, "materials", std::span<const gpu::GpuMaterial>(mats), map);
     lights = gpu::make_buffer(c, "lights", std::span<const gpu::EmissiveTriangle>(table_data.lights), map);
     light_count = static_cast<std::uint32_t>(table_data.lights.size());
@@ -120,7 +121,7 @@ struct GpuRenderer::Impl {
   }
 
   std::uint64_t scene_bytes() const {
-    return bvh.bytes() + shade_triangles.size() + materials.size() + lights.size();
+    return bvh.bytes() + prim_shading.size() + materials.size() + lights.size();
   }
 
   std::uint64_t device_bytes() const {
@@ -161,7 +162,8 @@ struct GpuRenderer::Impl {
   void write_table(const CameraFrame& frame, const RenderSettings& st) {
     gpu::WavefrontScene s{};
     s.counters = gpu::address_words(counters.address());
-    s.shade_triangles = gpu::address_words(shade_triangles.address());
+    s.triangles = gpu::address_words(bvh.triangles_address());
+    s.prim_shading = gpu::address_words(prim_shading.address());
     s.materials = gpu::address_words(materials.address());
     s.lights = gpu::address_words(lights.address());
     s.control = gpu::address_words(control.address());

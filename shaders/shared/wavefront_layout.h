@@ -44,16 +44,6 @@ struct QueueRecord {
   uint count;
 };
 
-// A triangle in the scene's load order (indexed by Hit.prim), for shading.
-struct ShadeTriangle {
-  vec3 v0;
-  uint material;
-  vec3 v1;
-  uint light;  // index into the emissive triangles, SC_NO_LIGHT when not emissive
-  vec3 v2;
-  uint pad;
-};
-
 struct GpuMaterial {
   vec3 base_color;
   float metallic;
@@ -80,8 +70,12 @@ struct EmissiveTriangle {
 struct WavefrontScene {
   // Traversal counters (the BVH and its masks are set 0, SC_BINDING_*).
   uvec2 counters;         // uint64[SC_COUNTER_WORDS], summed over the whole render
-  // Scene, in load order.
-  uvec2 shade_triangles;  // ShadeTriangle[triangles]
+  // Scene. Shading reads a hit's vertices and material from the BVH's own triangles
+  // (no second copy of them), found through the scene triangle's entry.
+  uvec2 triangles;        // Triangle[]: the BVH's, in leaf order (DeviceBvh)
+  uvec2 prim_shading;     // uvec2[scene triangles], by Hit.prim: (index into triangles,
+                          // light index into lights or SC_NO_LIGHT)
+  uvec2 pad0;             // keeps camera_origin 16-byte aligned
   uvec2 materials;        // GpuMaterial[]
   uvec2 lights;           // EmissiveTriangle[light_count]
   // Queues.
@@ -127,14 +121,13 @@ struct WavefrontPush {
 
 #ifdef __cplusplus
 static_assert(sizeof(QueueRecord) == 16);
-static_assert(sizeof(ShadeTriangle) == 48);
 static_assert(sizeof(GpuMaterial) == 32);
 static_assert(sizeof(EmissiveTriangle) == 64);
 static_assert(sizeof(WavefrontPush) == 32);
-static_assert(offsetof(WavefrontScene, camera_origin) == 144);
-static_assert(offsetof(WavefrontScene, environment) == 208);
-static_assert(offsetof(WavefrontScene, light_count) == 220);
-static_assert(sizeof(WavefrontScene) == 240);
+static_assert(offsetof(WavefrontScene, camera_origin) == 160);
+static_assert(offsetof(WavefrontScene, environment) == 224);
+static_assert(offsetof(WavefrontScene, light_count) == 236);
+static_assert(sizeof(WavefrontScene) == 256);
 }  // namespace subcull::gpu
 #endif
 #undef SC_WF_CONST

@@ -8,6 +8,7 @@
 
 #include <gtest/gtest.h>
 
+#include "render/lights.h"
 #include "render_test_support.h"
 #include "test_support.h"
 
@@ -190,6 +191,19 @@ TEST_F(RenderGpuTest, ReportsStagesQueuesAndMemory) {
   EXPECT_EQ(r.queue_lengths.back()[gpu::SC_WF_QUEUE_SHADOW], 0u) << "no NEE at the last vertex";
   EXPECT_GT(r.device_bytes, default_bvh().stats.bytes);
   EXPECT_EQ(r.device, ctx().device_info().name);
+}
+
+// Shading reads a hit's vertices and material from the BVH's triangles: the renderer
+// adds 8 bytes per scene triangle (its place in the BVH and its light) to the BVH's
+// device data, not a second copy of the triangles.
+TEST_F(RenderGpuTest, SceneDataIsTheBvhPlusEightBytesPerTriangle) {
+  const Scene& scene = default_scene();
+  const GpuRenderer renderer(ctx(), scene, default_bvh());
+  const gpu::DeviceBvh bvh(ctx(), default_bvh(), nullptr);
+  const std::uint64_t materials = shading_materials(scene).size() * sizeof(gpu::GpuMaterial);
+  const std::uint64_t lights = build_light_table(scene).lights.size() * sizeof(gpu::EmissiveTriangle);
+  ASSERT_GT(lights, 0u) << "the default scene has emissive triangles";
+  EXPECT_EQ(renderer.scene_bytes(), bvh.bytes() + 8u * scene.triangle_count() + materials + lights);
 }
 
 TEST_F(RenderGpuTest, RejectsBadSettings) {
