@@ -297,11 +297,14 @@ Codebook build_codebook(const CodebookInput& input, int res, CodebookKind kind,
   Codebook book;
   book.res = res;
   std::array<std::vector<Item>, kMaskContexts> items = distinct_masks(input, threads);
-  const RowSets rows(input.rays, input.ray_weights);
+  if (kind == CodebookKind::frequency) {
+    for (int context = 0; context < kMaskContexts; ++context)
+      book.tables[context] = frequency_table(std::move(items[context]), res);
+    return book;
+  }
+  const RowSets rows(input.rays, input.ray_weights);  // only the optimized builder weighs patterns
   for (int context = 0; context < kMaskContexts; ++context)
-    book.tables[context] = kind == CodebookKind::frequency
-                            ? frequency_table(std::move(items[context]), res)
-                            : optimized_table(std::move(items[context]), res, rows, threads);
+    book.tables[context] = optimized_table(std::move(items[context]), res, rows, threads);
   return book;
 }
 
