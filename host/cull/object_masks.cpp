@@ -249,10 +249,12 @@ namespace {
 // triangles would; one whose voxels are all set already can add nothing. Either way
 // most of the tree below a large box needs no triangle tests.
 void add_subtree(VoxelMask& mask, const GridFrame& grid, int res, double grow, const WideBvh& bvh,
-                 std::uint32_t ref) {
+                 std::uint32_t ref, const VoxelMask& reach) {
   if (gpu::is_leaf(ref)) {
+    // `reach`: the voxels this leaf's box touches; once all are set, the leaf's other
+    // triangles can add nothing.
     const std::uint32_t first = gpu::leaf_first(ref);
-    for (std::uint32_t t = first; t < first + gpu::leaf_count(ref); ++t) {
+    for (std::uint32_t t = first; t < first + gpu::leaf_count(ref) && !reach.subset_of(mask); ++t) {
       const gpu::Triangle& tri = bvh.triangles[t];
       voxelize_triangle(mask, grid, res, grow, tri.v0, tri.v1, tri.v2);
     }
@@ -273,14 +275,15 @@ void add_subtree(VoxelMask& mask, const GridFrame& grid, int res, double grow, c
     if (std::has_single_bit(cells[0]) && std::has_single_bit(cells[1]) && std::has_single_bit(cells[2]))
       mask |= touched;
     else
-      add_subtree(mask, grid, res, grow, bvh, child.ref);
+      add_subtree(mask, grid, res, grow, bvh, child.ref, touched);
   }
 }
 
 VoxelMask exact_mask(const WideBvh& bvh, const gpu::BvhChild& child, int res, double tolerance) {
   if (!maskable(child.lo, child.hi)) return VoxelMask::all_set(res);
   VoxelMask mask;
-  add_subtree(mask, GridFrame(child.lo, child.hi, res), res, tolerance + kRounding, bvh, child.ref);
+  add_subtree(mask, GridFrame(child.lo, child.hi, res), res, tolerance + kRounding, bvh, child.ref,
+              VoxelMask::all_set(res));
   return mask;
 }
 
