@@ -98,7 +98,7 @@ struct AxisTest {
   }
 };
 
-// `count` (<= 64) bits of the mask from bit `offset` on, as one word, and their OR.
+// Bits offset..offset + count - 1 of the mask (count <= 64) as one word: read, and ORed in.
 std::uint64_t get_bits(const VoxelMask& mask, int offset, int count) {
   const int word = offset >> 6, shift = offset & 63;
   std::uint64_t bits = mask.words[word] >> shift;
@@ -270,7 +270,8 @@ void add_subtree(VoxelMask& mask, const GridFrame& grid, int res, double grow, c
     std::uint64_t plane = 0;  // the box's cells in one z plane
     for (int y = 0; y < res; ++y) plane |= std::uint64_t(cells[0] & (0u - (cells[1] >> y & 1u))) << (res * y);
     VoxelMask touched;
-    for (int z = 0; z < res; ++z) or_bits(touched, res * res * z, res * res, plane & (0 - std::uint64_t(cells[2] >> z & 1u)));
+    for (int z = 0; z < res; ++z)
+      or_bits(touched, res * res * z, res * res, plane & (0 - std::uint64_t(cells[2] >> z & 1u)));
     if (touched.subset_of(mask)) continue;
     if (std::has_single_bit(cells[0]) && std::has_single_bit(cells[1]) && std::has_single_bit(cells[2]))
       mask |= touched;

@@ -65,8 +65,10 @@ int main(int argc, char** argv) {
     std::vector<Build> builds;
     builds.push_back({"bvh", [&] { (void)build_wide_bvh(scene, bvh_options); }, {}});
     builds.push_back({"exact", mask_build(0, {.res = res, .threads = 1}), {}});
-    builds.push_back({"approx1", mask_build(1, {.res = res, .build = MaskBuild::approx, .approx_depth = 1, .threads = 1}), {}});
-    builds.push_back({"approx2", mask_build(2, {.res = res, .build = MaskBuild::approx, .approx_depth = 2, .threads = 1}), {}});
+    for (int depth : {1, 2}) {
+      const ObjectMaskOptions approx{.res = res, .build = MaskBuild::approx, .approx_depth = depth, .threads = 1};
+      builds.push_back({"approx" + std::to_string(depth), mask_build(depth, approx), {}});
+    }
     for (int r = 0; r < repeats; ++r)
       for (Build& b : builds) {
         const double start = thread_cpu_seconds();
