@@ -20,15 +20,20 @@ struct Item {
   double empty_worth = 0.0;  // optimized: weight times empty voxels, the preselection key
 };
 
-// The distinct masks of each context, in order of first appearance (contexts in
-// parallel, each scanning the children in order).
+// The distinct masks of each context, in order of first appearance (the children are
+// sorted by context once, then the contexts run in parallel, each over its children in
+// order).
 std::array<std::vector<Item>, kMaskContexts> distinct_masks(const CodebookInput& in, std::uint32_t threads) {
+  std::array<std::vector<std::uint32_t>, kMaskContexts> children;
+  for (std::size_t i = 0; i < in.masks.size(); ++i) {
+    if (in.context[i] >= kMaskContexts) throw InputError("codebook: a mask context is out of range");
+    children[in.context[i]].push_back(std::uint32_t(i));
+  }
   std::array<std::vector<Item>, kMaskContexts> items;
   parallel_for(kMaskContexts, 1, threads, [&](std::size_t b, std::size_t e, std::uint32_t) {
     for (std::size_t c = b; c < e; ++c) {
       std::unordered_map<VoxelMask, std::size_t, VoxelMaskHash> index;
-      for (std::size_t i = 0; i < in.masks.size(); ++i) {
-        if (in.context[i] != c) continue;
+      for (const std::uint32_t i : children[c]) {
         auto [it, fresh] = index.try_emplace(in.masks[i], items[c].size());
         if (fresh) items[c].push_back({.mask = in.masks[i]});
         Item& item = items[c][it->second];
