@@ -64,12 +64,14 @@ struct AxisTest {
   bool across = false;        // n is normal to the row: a row passes whole or not at all
 
   AxisTest() = default;  // separates nothing
-  // A shadow's edge axis: components n_along on box axis `row_dir` (along the row) and
-  // n_other on box axis `other`, zero along the projection.
-  AxisTest(double n_along, double n_other, const dvec3 (&p)[3], double half, int row_dir, int other)
+  // The shadow's edge axis of edge k (from p[k] to p[k + 1]): components n_along on box
+  // axis `row_dir` (along the row) and n_other on box axis `other`, zero along the
+  // projection. The edge's two ends project alike (up to rounding, far inside the
+  // rounding margin), so only p[k] and the opposite vertex are projected.
+  AxisTest(int k, double n_along, double n_other, const dvec3 (&p)[3], double half, int row_dir, int other)
       : AxisTest(half * (std::abs(n_along) + std::abs(n_other)), n_along,
-                 n_along * p[0][row_dir] + n_other * p[0][other], n_along * p[1][row_dir] + n_other * p[1][other],
-                 n_along * p[2][row_dir] + n_other * p[2][other]) {}
+                 n_along * p[k][row_dir] + n_other * p[k][other], n_along * p[k][row_dir] + n_other * p[k][other],
+                 n_along * p[(k + 2) % 3][row_dir] + n_other * p[(k + 2) % 3][other]) {}
   AxisTest(const dvec3& n, const dvec3 (&p)[3], double half, int row_dir)
       : AxisTest(half * (std::abs(n.x) + std::abs(n.y) + std::abs(n.z)), n[row_dir], glm::dot(n, p[0]),
                  glm::dot(n, p[1]), glm::dot(n, p[2])) {}
@@ -152,7 +154,7 @@ void voxelize_triangle(VoxelMask& mask, const GridFrame& grid, int res, double g
     AxisTest tests[3];
     double down[3];  // each axis's component along the rows
     for (int k = 0; k < 3; ++k) {
-      tests[k] = AxisTest(-e[k][row_axis], e[k][run_axis], p, half, run_axis, row_axis);
+      tests[k] = AxisTest(k, -e[k][row_axis], e[k][run_axis], p, half, run_axis, row_axis);
       down[k] = e[k][run_axis];
     }
     for (int r = first[row_axis]; r <= last[row_axis]; ++r) {
