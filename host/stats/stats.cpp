@@ -132,6 +132,12 @@ ConfigStats trace_config(const WideBvh& bvh, const StatsRays& rays, const CullDa
   st.mask_bytes = cull.mask_bytes();
   st.lut_bytes = cull.lut_bytes();
   st.children = bvh.children.size();
+  if (cull.config.ray_mask != RayMaskMode::none && !bvh.children.empty()) {
+    std::uint64_t set = 0;
+    for (std::uint32_t i = 0; i < bvh.children.size(); ++i) set += std::uint64_t(cull.child_mask(i, bvh.children[i]).count());
+    const int res = cull.config.res;
+    st.voxels_set = double(set) / (double(bvh.children.size()) * double(res * res * res));
+  }
   return st;
 }
 
@@ -181,6 +187,7 @@ nlohmann::json to_json(const StatsReport& r) {
                           {"lut_seconds", c.lut_seconds},
                           {"mask_bytes", c.mask_bytes},
                           {"lut_bytes", c.lut_bytes},
+                          {"voxels_set", c.voxels_set},
                           {"hit_mismatches", c.mismatches}};
   };
   nlohmann::json j{{"scene", r.scene},
@@ -209,17 +216,18 @@ std::string format_table(const StatsReport& r) {
                 double(r.diffuse_rays) / r.baseline.diffuse_seconds * 1e-6, r.bvh.build_seconds);
   out << line;
   out << "| configuration | relative intersections | relative box tests | relative triangle tests | "
-         "children culled / box hits | mask build / BVH build | mask bytes per child | LUT KiB | "
-         "hit mismatches |\n";
-  out << "|---|---|---|---|---|---|---|---|---|\n";
+         "children culled / box hits | voxels set | mask build / BVH build | mask bytes per child | "
+         "LUT KiB | hit mismatches |\n";
+  out << "|---|---|---|---|---|---|---|---|---|---|\n";
   for (const ConfigStats& c : r.configs) {
     const TraceCounters t = c.total();
-    std::snprintf(line, sizeof line, "| %s | %.1f%% | %.1f%% | %.1f%% | %.1f%% | %.0f%% | %.2f | %.0f | %llu |\n",
+    std::snprintf(line, sizeof line,
+                  "| %s | %.1f%% | %.1f%% | %.1f%% | %.1f%% | %.1f%% | %.0f%% | %.2f | %.0f | %llu |\n",
                   c.config.name().c_str(), 100.0 * double(t.intersections()) / double(base.intersections()),
                   100.0 * double(t.box_tests) / double(base.box_tests),
                   100.0 * double(t.tri_tests) / double(base.tri_tests),
                   100.0 * double(t.children_culled) / double(std::max<std::uint64_t>(1, t.box_hits)),
-                  100.0 * (c.mask_seconds + c.codebook_seconds) / r.bvh.build_seconds,
+                  100.0 * c.voxels_set, 100.0 * (c.mask_seconds + c.codebook_seconds) / r.bvh.build_seconds,
                   double(c.mask_bytes) / double(std::max<std::size_t>(1, c.children)),
                   double(c.lut_bytes) / 1024.0, (unsigned long long)c.mismatches);
     out << line;

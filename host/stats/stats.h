@@ -37,6 +37,9 @@ struct ConfigStats {
   double build_seconds = 0.0;   // masks + codebook + LUT
   double mask_seconds = 0.0, codebook_seconds = 0.0, lut_seconds = 0.0;
   std::size_t mask_bytes = 0, lut_bytes = 0, children = 0;
+  // Tightness: the share of set voxels in the masks the traversal sees (the codebook's
+  // patterns when compressed), over all child records; 0 without culling.
+  double voxels_set = 0.0;
   std::uint64_t mismatches = 0;  // hits that differ from the baseline (t or triangle)
 
   TraceCounters total() const {

@@ -134,6 +134,7 @@ TEST(AppStats, CullingKeepsTheHitsAndSavesTriangleTests) {
 
   const nlohmann::json& base = j.at("baseline");
   EXPECT_EQ(base.at("total").at("children_culled").get<std::uint64_t>(), 0u);
+  EXPECT_EQ(base.at("voxels_set").get<double>(), 0.0);
   EXPECT_EQ(base.at("primary").at("children_culled").get<std::uint64_t>(), 0u);
   EXPECT_EQ(base.at("diffuse").at("children_culled").get<std::uint64_t>(), 0u);
   const std::uint64_t base_tri = base.at("total").at("tri_tests").get<std::uint64_t>();
@@ -151,6 +152,8 @@ TEST(AppStats, CullingKeepsTheHitsAndSavesTriangleTests) {
     EXPECT_EQ(c.at("res").get<int>(), 4);
     EXPECT_EQ(c.at("hit_mismatches").get<std::uint64_t>(), 0u);
     EXPECT_EQ(c.at("total").at("rays").get<std::uint64_t>(), base_rays);
+    EXPECT_GT(c.at("voxels_set").get<double>(), 0.0);  // tightness: some voxel set, not all
+    EXPECT_LT(c.at("voxels_set").get<double>(), 1.0);
     // Culling only removes work: never more triangle tests than the baseline.
     EXPECT_LE(c.at("total").at("tri_tests").get<std::uint64_t>(), base_tri);
     if (c.at("total").at("tri_tests").get<std::uint64_t>() < base_tri) some_saves = true;
