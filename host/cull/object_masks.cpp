@@ -68,10 +68,12 @@ struct AxisTest {
   // axis `row_dir` (along the row) and n_other on box axis `other`, zero along the
   // projection. The edge's two ends project alike (up to rounding, far inside the
   // rounding margin), so only p[k] and the opposite vertex are projected.
-  AxisTest(int k, double n_along, double n_other, const dvec3 (&p)[3], double half, int row_dir, int other)
-      : AxisTest(half * (std::abs(n_along) + std::abs(n_other)), n_along,
-                 n_along * p[k][row_dir] + n_other * p[k][other], n_along * p[k][row_dir] + n_other * p[k][other],
-                 n_along * p[(k + 2) % 3][row_dir] + n_other * p[(k + 2) % 3][other]) {}
+  static AxisTest edge(int k, double n_along, double n_other, const dvec3 (&p)[3], double half, int row_dir,
+                       int other) {
+    auto project = [&](const dvec3& v) { return n_along * v[row_dir] + n_other * v[other]; };
+    const double on_edge = project(p[k]), opposite = project(p[(k + 2) % 3]);
+    return AxisTest(half * (std::abs(n_along) + std::abs(n_other)), n_along, on_edge, on_edge, opposite);
+  }
   AxisTest(const dvec3& n, const dvec3 (&p)[3], double half, int row_dir)
       : AxisTest(half * (std::abs(n.x) + std::abs(n.y) + std::abs(n.z)), n[row_dir], glm::dot(n, p[0]),
                  glm::dot(n, p[1]), glm::dot(n, p[2])) {}
@@ -154,7 +156,7 @@ void voxelize_triangle(VoxelMask& mask, const GridFrame& grid, int res, double g
     AxisTest tests[3];
     double down[3];  // each axis's component along the rows
     for (int k = 0; k < 3; ++k) {
-      tests[k] = AxisTest(k, -e[k][row_axis], e[k][run_axis], p, half, run_axis, row_axis);
+      tests[k] = AxisTest::edge(k, -e[k][row_axis], e[k][run_axis], p, half, run_axis, row_axis);
       down[k] = e[k][run_axis];
     }
     for (int r = first[row_axis]; r <= last[row_axis]; ++r) {

@@ -103,6 +103,17 @@ double seconds_since(std::chrono::steady_clock::time_point start) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
 }
 
+// ConfigStats::voxels_set: the set voxels of every child record's mask as the traversal
+// sees it, over all voxels; 0 without culling.
+double voxels_set(const WideBvh& bvh, const CullData& cull) {
+  if (cull.config.ray_mask == RayMaskMode::none || bvh.children.empty()) return 0.0;
+  std::uint64_t set = 0;
+  for (std::uint32_t i = 0; i < bvh.children.size(); ++i)
+    set += std::uint64_t(cull.child_mask(i, bvh.children[i]).count());
+  const double voxels = double(cull.config.res * cull.config.res * cull.config.res);
+  return double(set) / (double(bvh.children.size()) * voxels);
+}
+
 // Traces both ray sets with one configuration; hits in ray order.
 ConfigStats trace_config(const WideBvh& bvh, const StatsRays& rays, const CullData& cull,
                          std::vector<gpu::Hit>& hits, std::uint32_t threads) {
@@ -132,12 +143,7 @@ ConfigStats trace_config(const WideBvh& bvh, const StatsRays& rays, const CullDa
   st.mask_bytes = cull.mask_bytes();
   st.lut_bytes = cull.lut_bytes();
   st.children = bvh.children.size();
-  if (cull.config.ray_mask != RayMaskMode::none && !bvh.children.empty()) {
-    std::uint64_t set = 0;
-    for (std::uint32_t i = 0; i < bvh.children.size(); ++i) set += std::uint64_t(cull.child_mask(i, bvh.children[i]).count());
-    const int res = cull.config.res;
-    st.voxels_set = double(set) / (double(bvh.children.size()) * double(res * res * res));
-  }
+  st.voxels_set = voxels_set(bvh, cull);
   return st;
 }
 
