@@ -55,8 +55,55 @@ namespace {
   return cells_between(from - 1.0, to, res);
 }
 
-// One separating axis n, tested on a row of cells: a cell with centre c passes when
-// dot(n, c) lies within the triangle's projection grown by the voxel's radius.
+// The voxelizer works on the rows of a grid plane side by side: lane i of group g of
+// a row vector is row g * kLanes + i (rows at and above R are never read). GCC's vector
+// extensions lower these to the target's SIMD: 2 lanes of double in SSE2 (every
+// x86-64), 4 in AVX2 (chosen at run time, see voxelize_triangle()). They stay inside
+// this file and are always inlined, so no vector crosses a function boundary: GCC's
+// note that passing them would change the ABI (-Wpsabi) does not apply.
+#pragma GCC diagnostic ignored "-Wpsabi"
+template <int kLanes>
+struct RowLanes;
+template <>
+struct RowLanes<2> {
+  typedef double Real __attribute__((vector_size(16)));
+  typedef std::int64_t Mask __attribute__((vector_size(16)));  // a comparison: 0 or -1 per lane
+  typedef std::uint64_t Bits __attribute__((vector_size(16)));
+  typedef std::int32_t Int __attribute__((vector_size(8)));
+};
+template <>
+struct RowLanes<4> {
+  typedef double Real __attribute__((vector_size(32)));
+  typedef std::int64_t Mask __attribute__((vector_size(32)));
+  typedef std::uint64_t Bits __attribute__((vector_size(32)));
+  typedef std::int32_t Int __attribute__((vector_size(16)));
+};
+
+// cells_between() in every lane: the cells x of its row (0..res-1) with from <= x <= to,
+// as a bit set, with the same arithmetic.
+template <typename Lanes>
+[[gnu::always_inline]] inline typename Lanes::Bits cells_in_rows(const typename Lanes::Real& from_bound,
+                                                                 const typename Lanes::Real& to_bound, int res) {
+  using Real = typename Lanes::Real;
+  using Int = typename Lanes::Int;
+  constexpr double kOffset = 16.0;  // > kMaxGridRes + 2
+  const double top = res + 2.0;
+  Real from = from_bound > -2.0 ? from_bound : Real{} - 2.0;  // NaN -> -2
+  from = from < top ? from : Real{} + top;
+  Real to = to_bound < top ? to_bound : Real{} + top;  // NaN -> res + 2
+  to = to > -2.0 ? to : Real{} - 2.0;
+  Int first = int(kOffset) - __builtin_convertvector(kOffset - from, Int);  // ceil(from)
+  first = first > 0 ? first : Int{};
+  Int end = __builtin_convertvector(to + kOffset, Int) - (int(kOffset) - 1);  // floor(to) + 1
+  end = end < res ? end : Int{} + res;
+  end = end > 0 ? end : Int{};
+  const Int one = Int{} + 1;
+  return __builtin_convertvector(((one << end) - 1) & ~((one << first) - 1), typename Lanes::Bits);
+}
+
+// One separating axis n, tested on the rows of cells of a plane: a cell with centre c
+// passes when dot(n, c) lies within the triangle's projection grown by the voxel's
+// radius.
 struct AxisTest {
   double inv = 1.0;  // 1 / n's component along the row
   double from_bound = -kInfinity, to_bound = kInfinity;  // the projection's ends, by inv's sign
@@ -89,16 +136,18 @@ struct AxisTest {
     from_bound = along_row > 0.0 ? lo : hi;
     to_bound = along_row > 0.0 ? hi : lo;
   }
-  // Narrows [from, to], the cell coordinates along a row that pass (a cell x passes
-  // when from <= x <= to), by this axis; `rest` is dot(n, c) without the component
-  // along the row. A NaN bound (from a huge inv) narrows nothing.
-  void narrow(double rest, double& from, double& to) const {
+  // Narrows [from, to], per lane the cell coordinates along its row that pass (a cell
+  // x passes when from <= x <= to), by this axis; `rest` is dot(n, c) without the
+  // component along the row. A NaN bound (from a huge inv) narrows nothing.
+  template <typename Real>
+  [[gnu::always_inline]] void narrow(const Real& rest, Real& from, Real& to) const {
     if (across) {
-      if (rest < lo || rest > hi) from = kInfinity;
+      from = (rest < lo) | (rest > hi) ? Real{} + kInfinity : from;
       return;
     }
-    from = std::max(from, (from_bound - rest) * inv - 0.5);
-    to = std::min(to, (to_bound - rest) * inv - 0.5);
+    const Real lower = (from_bound - rest) * inv - 0.5, upper = (to_bound - rest) * inv - 0.5;
+    from = from < lower ? lower : from;  // max, keeping `from` where lower is NaN
+    to = upper < to ? upper : to;
   }
 };
 
@@ -115,9 +164,16 @@ void or_bits(VoxelMask& mask, int offset, int count, std::uint64_t bits) {
   if (shift + count > 64) mask.words[word + 1] |= bits >> (64 - shift);
 }
 
-// add_triangle in a given grid, `grow` the tolerance plus the rounding margin.
-void voxelize_triangle(VoxelMask& mask, const GridFrame& grid, int res, double grow,
-                       const glm::vec3& v0, const glm::vec3& v1, const glm::vec3& v2) {
+// add_triangle in a given grid, `grow` the tolerance plus the rounding margin, with
+// the rows of a plane in kGroups vectors of kLanes lanes (kGroups * kLanes >= res).
+template <int kLanes, int kGroups>
+[[gnu::always_inline]] inline void voxelize_triangle_rows(VoxelMask& mask, const GridFrame& grid, int res,
+                                                          double grow, const glm::vec3& v0, const glm::vec3& v1,
+                                                          const glm::vec3& v2) {
+  using Lanes = RowLanes<kLanes>;
+  using Real = typename Lanes::Real;
+  using Mask = typename Lanes::Mask;
+  using Bits = typename Lanes::Bits;
   const dvec3 p[3] = {grid(v0), grid(v1), grid(v2)};
   const double half = 0.5 + grow;
 
@@ -137,33 +193,35 @@ void voxelize_triangle(VoxelMask& mask, const GridFrame& grid, int res, double g
     inside += in_one_cell[a];
   }
 
+  Real centre[kGroups];  // row r's lane: r + 0.5, the centre of row r
+  Mask row[kGroups];     // row r's lane: r
+  for (int g = 0; g < kGroups; ++g)
+    for (int i = 0; i < kLanes; ++i) centre[g][i] = g * kLanes + i + 0.5, row[g][i] = g * kLanes + i;
+
   // The other ten axes are the normal and u x e for each box axis u and edge e. u x e
   // is normal to u: it tests the triangle's shadow along u against the voxel's square,
   // and per row of that shadow the cells passing the three edge axes form one run.
   // Only the normal needs a run per (y, z) row. When the triangle lies within one
   // grown cell along u, its shadow along u decides alone (each cell the shadow meets
   // holds a point of the triangle); within one cell on two axes, so do the bounds.
-  std::uint32_t x_by_y[kMaxGridRes], x_by_z[kMaxGridRes], y_by_z[kMaxGridRes];
-  for (int i = 0; i < res; ++i) {
-    x_by_y[i] = x_by_z[i] = bound_cells[0];
-    y_by_z[i] = bound_cells[1];
+  Bits x_by_y[kGroups], x_by_z[kGroups], y_by_z[kGroups];
+  for (int g = 0; g < kGroups; ++g) {
+    x_by_y[g] = x_by_z[g] = Bits{} + bound_cells[0];
+    y_by_z[g] = Bits{} + bound_cells[1];
   }
   const dvec3 e[3] = {p[1] - p[0], p[2] - p[1], p[0] - p[2]};
-  // The runs along `run_axis`, per row along `row_axis`, of the shadow along the third
-  // axis u: its edge axes u x e are (-e[row], e[run]) in the (run, row) plane, up to a
-  // sign that does not change the test.
-  auto shadow_runs = [&](int run_axis, int row_axis, std::uint32_t* runs) {
+  // The runs along `run_axis` of every row along `row_axis`, of the shadow along the
+  // third axis u: its edge axes u x e are (-e[row], e[run]) in the (run, row) plane,
+  // up to a sign that does not change the test.
+  auto shadow_runs = [&](int run_axis, int row_axis, Bits (&runs)[kGroups]) __attribute__((always_inline)) {
     AxisTest tests[3];
-    double down[3];  // each axis's component along the rows
-    for (int k = 0; k < 3; ++k) {
+    for (int k = 0; k < 3; ++k)
       tests[k] = AxisTest::edge(k, -e[k][row_axis], e[k][run_axis], p, half, run_axis, row_axis);
-      down[k] = e[k][run_axis];
-    }
-    for (int r = first[row_axis]; r <= last[row_axis]; ++r) {
-      // The three bounds first, then one rounding: ceil(max) = max(ceil).
-      double from = -kInfinity, to = kInfinity;
-      for (int k = 0; k < 3; ++k) tests[k].narrow(down[k] * (r + 0.5), from, to);
-      runs[r] = cells_between(from, to, res) & bound_cells[run_axis];
+    for (int g = 0; g < kGroups; ++g) {
+      // The three bounds first, then one comparison per cell.
+      Real from = Real{} - kInfinity, to = Real{} + kInfinity;
+      for (int k = 0; k < 3; ++k) tests[k].narrow(e[k][run_axis] * centre[g], from, to);
+      runs[g] = cells_in_rows<Lanes>(from, to, res) & bound_cells[run_axis];
     }
   };
   if (inside < 2) {
@@ -173,30 +231,64 @@ void voxelize_triangle(VoxelMask& mask, const GridFrame& grid, int res, double g
   }
   const dvec3 normal = glm::cross(e[0], e[1]);
   const AxisTest plane = inside == 0 ? AxisTest(normal, p, half, 0) : AxisTest();
-  // One z plane of the grid (R^2 <= 64 bits) at a time. The normal's run is needed only
-  // on the rows that the three shadows leave cells in.
+  // One z plane of the grid (R^2 <= 64 bits) at a time: row y's cells shifted to bit
+  // R * y. Rows outside the bounds, or that the shadows along x and y leave out, take
+  // no cells.
   const int plane_bits = res * res;
   for (int z = first[2]; z <= last[2]; ++z) {
-    std::uint32_t rows = 0;  // y of the rows with candidate cells
-    for (int y = first[1]; y <= last[1]; ++y) rows |= std::uint32_t((x_by_y[y] & x_by_z[z]) != 0) << y;
-    rows &= y_by_z[z];
-    std::uint64_t cells = 0;
-    for (; rows; rows &= rows - 1) {
-      const int y = std::countr_zero(rows);
-      double from = -kInfinity, to = kInfinity;
-      plane.narrow(normal.y * (y + 0.5) + normal.z * (z + 0.5), from, to);
-      cells |= std::uint64_t(x_by_y[y] & x_by_z[z] & cells_between(from, to, res)) << (res * y);
+    const std::uint64_t x_cells = x_by_z[z / kLanes][z % kLanes], y_rows = y_by_z[z / kLanes][z % kLanes];
+    std::uint64_t word = 0;
+    for (int g = 0; g < kGroups; ++g) {
+      const Mask rows =
+          (row[g] >= first[1]) & (row[g] <= last[1]) & (((Bits{} + y_rows) >> Bits(row[g]) & 1u) != 0);
+      Real from = Real{} - kInfinity, to = Real{} + kInfinity;
+      plane.narrow(normal.y * centre[g] + normal.z * (z + 0.5), from, to);
+      const Bits cells = x_by_y[g] & x_cells & cells_in_rows<Lanes>(from, to, res) & Bits(rows);
+      const Bits placed = cells << (Bits(row[g]) * std::uint64_t(res) & Bits(rows));  // rows >= R: no shift
+      for (int i = 0; i < kLanes; ++i) word |= placed[i];
     }
-    or_bits(mask, plane_bits * z, plane_bits, cells);
+    or_bits(mask, plane_bits * z, plane_bits, word);
   }
+}
+
+template <int kLanes>
+[[gnu::always_inline]] inline void voxelize_triangle_in_lanes(VoxelMask& mask, const GridFrame& grid, int res,
+                                                              double grow, const glm::vec3& v0,
+                                                              const glm::vec3& v1, const glm::vec3& v2) {
+  if (res <= kLanes) voxelize_triangle_rows<kLanes, 1>(mask, grid, res, grow, v0, v1, v2);
+  else if (res <= 2 * kLanes) voxelize_triangle_rows<kLanes, 2>(mask, grid, res, grow, v0, v1, v2);
+  else voxelize_triangle_rows<kLanes, 3>(mask, grid, res, grow, v0, v1, v2);
+}
+static_assert(kMaxGridRes <= 3 * 2, "voxelize_triangle_in_lanes<2> holds at most 3 groups of 2 rows");
+
+// The same arithmetic in both versions (AVX2 alone does not enable fused multiply-add),
+// so the masks do not depend on the CPU.
+void voxelize_triangle_sse2(VoxelMask& mask, const GridFrame& grid, int res, double grow, const glm::vec3& v0,
+                            const glm::vec3& v1, const glm::vec3& v2) {
+  voxelize_triangle_in_lanes<2>(mask, grid, res, grow, v0, v1, v2);
+}
+#if defined(__x86_64__)
+[[gnu::target("avx2")]] void voxelize_triangle_avx2(VoxelMask& mask, const GridFrame& grid, int res, double grow,
+                                                    const glm::vec3& v0, const glm::vec3& v1, const glm::vec3& v2) {
+  voxelize_triangle_in_lanes<4>(mask, grid, res, grow, v0, v1, v2);
+}
+#endif
+
+void voxelize_triangle(VoxelMask& mask, const GridFrame& grid, int res, double grow, const glm::vec3& v0,
+                       const glm::vec3& v1, const glm::vec3& v2, VoxelizerCode code = VoxelizerCode::fastest) {
+#if defined(__x86_64__)
+  static const bool avx2 = __builtin_cpu_supports("avx2");
+  if (avx2 && code == VoxelizerCode::fastest) return voxelize_triangle_avx2(mask, grid, res, grow, v0, v1, v2);
+#endif
+  voxelize_triangle_sse2(mask, grid, res, grow, v0, v1, v2);
 }
 
 }  // namespace
 
 void add_triangle(VoxelMask& mask, const glm::vec3& lo, const glm::vec3& hi, int res,
                   double tolerance, const glm::vec3& v0, const glm::vec3& v1,
-                  const glm::vec3& v2) {
-  voxelize_triangle(mask, GridFrame(lo, hi, res), res, tolerance + kRounding, v0, v1, v2);
+                  const glm::vec3& v2, VoxelizerCode code) {
+  voxelize_triangle(mask, GridFrame(lo, hi, res), res, tolerance + kRounding, v0, v1, v2, code);
 }
 
 namespace {

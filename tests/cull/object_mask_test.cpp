@@ -72,14 +72,19 @@ TriangleCase random_case(std::mt19937& rng, int kind) {
   return t;
 }
 
+// Every R from 2 to 6: one, two and three groups of rows in the voxelizer's vectors.
+// Both versions of its machine code (AVX2 where the CPU has it, SSE2) give the same
+// masks.
 TEST(ObjectMask, SeparableTestEqualsThePerVoxelSeparatingAxisTest) {
   std::mt19937 rng(5);
   int differing = 0, trials = 0;
-  for (int res : {2, 4, 6})
-    for (int n = 0; n < 40000; ++n) {
+  for (int res = 2; res <= kMaxGridRes; ++res)
+    for (int n = 0; n < 24000; ++n) {
       const TriangleCase t = random_case(rng, n % 4);
-      VoxelMask fast;
+      VoxelMask fast, portable;
       add_triangle(fast, t.lo, t.hi, res, 1.0 / 32.0, t.a, t.b, t.c);
+      add_triangle(portable, t.lo, t.hi, res, 1.0 / 32.0, t.a, t.b, t.c, VoxelizerCode::portable);
+      ASSERT_EQ(fast, portable) << "R=" << res << " trial " << n;
       const VoxelMask slow = reference_mask(t.lo, t.hi, res, 1.0 / 32.0, t.a, t.b, t.c);
       // Rounding may only add voxels that touch the grown boundary within 1e-6.
       const VoxelMask loose = reference_mask(t.lo, t.hi, res, 1.0 / 32.0 + 1e-6, t.a, t.b, t.c);
