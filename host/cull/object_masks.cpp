@@ -235,16 +235,22 @@ template <int kLanes, int kGroups>
   // R * y. Rows outside the bounds, or that the shadows along x and y leave out, take
   // no cells.
   const int plane_bits = res * res;
+  Mask in_bounds[kGroups];  // rows first[1]..last[1]
+  Bits shift[kGroups];      // row y to bit R * y (rows outside the bounds: 0)
+  for (int g = 0; g < kGroups; ++g) {
+    in_bounds[g] = (row[g] >= first[1]) & (row[g] <= last[1]);
+    for (int i = 0; i < kLanes; ++i) shift[g][i] = std::uint64_t(res * (g * kLanes + i));
+    shift[g] &= Bits(in_bounds[g]);
+  }
   for (int z = first[2]; z <= last[2]; ++z) {
     const std::uint64_t x_cells = x_by_z[z / kLanes][z % kLanes], y_rows = y_by_z[z / kLanes][z % kLanes];
     std::uint64_t word = 0;
     for (int g = 0; g < kGroups; ++g) {
-      const Mask rows =
-          (row[g] >= first[1]) & (row[g] <= last[1]) & (((Bits{} + y_rows) >> Bits(row[g]) & 1u) != 0);
+      const Mask rows = in_bounds[g] & (((Bits{} + y_rows) >> Bits(row[g]) & 1u) != 0);
       Real from = Real{} - kInfinity, to = Real{} + kInfinity;
       plane.narrow(normal.y * centre[g] + normal.z * (z + 0.5), from, to);
       const Bits cells = x_by_y[g] & x_cells & cells_in_rows<Lanes>(from, to, res) & Bits(rows);
-      const Bits placed = cells << (Bits(row[g]) * std::uint64_t(res) & Bits(rows));  // rows >= R: no shift
+      const Bits placed = cells << shift[g];
       for (int i = 0; i < kLanes; ++i) word |= placed[i];
     }
     or_bits(mask, plane_bits * z, plane_bits, word);
