@@ -257,60 +257,67 @@ template <int kLanes, int kGroups>
   }
 }
 
-template <int kLanes>
-[[gnu::always_inline]] inline void voxelize_triangle_in_lanes(VoxelMask& mask, const GridFrame& grid, int res,
-                                                              double grow, const glm::vec3& v0,
-                                                              const glm::vec3& v1, const glm::vec3& v2) {
-  if (res <= kLanes) voxelize_triangle_rows<kLanes, 1>(mask, grid, res, grow, v0, v1, v2);
-  else if (res <= 2 * kLanes) voxelize_triangle_rows<kLanes, 2>(mask, grid, res, grow, v0, v1, v2);
-  else voxelize_triangle_rows<kLanes, 3>(mask, grid, res, grow, v0, v1, v2);
-}
-static_assert(kMaxGridRes <= 3 * 2, "voxelize_triangle_in_lanes<2> holds at most 3 groups of 2 rows");
-
-// The same arithmetic in both versions (AVX2 alone does not enable fused multiply-add),
-// so the masks do not depend on the CPU.
-void voxelize_triangle_sse2(VoxelMask& mask, const GridFrame& grid, int res, double grow, const glm::vec3& v0,
-                            const glm::vec3& v1, const glm::vec3& v2) {
-  voxelize_triangle_in_lanes<2>(mask, grid, res, grow, v0, v1, v2);
-}
+// Runs kernel.operator()<kLanes>() in the widest lanes the CPU has: AVX2 code with 4
+// lanes where it has AVX2 (and `code` allows), SSE2 code with 2 otherwise. The kernel
+// must be always inlined, so that it is compiled for the caller's target. Both versions
+// do the same arithmetic (AVX2 alone does not enable fused multiply-add), so results do
+// not depend on the CPU.
 #if defined(__x86_64__)
-[[gnu::target("avx2")]] void voxelize_triangle_avx2(VoxelMask& mask, const GridFrame& grid, int res, double grow,
-                                                    const glm::vec3& v0, const glm::vec3& v1, const glm::vec3& v2) {
-  voxelize_triangle_in_lanes<4>(mask, grid, res, grow, v0, v1, v2);
+template <typename Kernel>
+[[gnu::target("avx2")]] void run_in_avx2_lanes(const Kernel& kernel) {
+  kernel.template operator()<4>();
 }
 #endif
-
-void voxelize_triangle(VoxelMask& mask, const GridFrame& grid, int res, double grow, const glm::vec3& v0,
-                       const glm::vec3& v1, const glm::vec3& v2, VoxelizerCode code = VoxelizerCode::fastest) {
+template <typename Kernel>
+[[gnu::always_inline]] inline void run_in_widest_lanes(MaskCode code, const Kernel& kernel) {
 #if defined(__x86_64__)
   static const bool avx2 = __builtin_cpu_supports("avx2");
-  if (avx2 && code == VoxelizerCode::fastest) return voxelize_triangle_avx2(mask, grid, res, grow, v0, v1, v2);
+  if (avx2 && code == MaskCode::fastest) return run_in_avx2_lanes(kernel);
 #endif
-  voxelize_triangle_sse2(mask, grid, res, grow, v0, v1, v2);
+  kernel.template operator()<2>();
+}
+
+void voxelize_triangle(VoxelMask& mask, const GridFrame& grid, int res, double grow, const glm::vec3& v0,
+                       const glm::vec3& v1, const glm::vec3& v2, MaskCode code = MaskCode::fastest) {
+  static_assert(kMaxGridRes <= 3 * 2, "at most three groups of two rows");
+  run_in_widest_lanes(code, [&]<int kLanes>() __attribute__((always_inline)) {
+    if (res <= kLanes) voxelize_triangle_rows<kLanes, 1>(mask, grid, res, grow, v0, v1, v2);
+    else if (res <= 2 * kLanes) voxelize_triangle_rows<kLanes, 2>(mask, grid, res, grow, v0, v1, v2);
+    else voxelize_triangle_rows<kLanes, 3>(mask, grid, res, grow, v0, v1, v2);
+  });
 }
 
 }  // namespace
 
 void add_triangle(VoxelMask& mask, const glm::vec3& lo, const glm::vec3& hi, int res,
                   double tolerance, const glm::vec3& v0, const glm::vec3& v1,
-                  const glm::vec3& v2, VoxelizerCode code) {
+                  const glm::vec3& v2, MaskCode code) {
   voxelize_triangle(mask, GridFrame(lo, hi, res), res, tolerance + kRounding, v0, v1, v2, code);
 }
 
 namespace {
 
-// add_mapped_mask in a given grid, `grow` the tolerance plus the rounding margin.
-void map_mask(VoxelMask& mask, const GridFrame& grid, int res, double grow, const VoxelMask& inner,
-              const glm::vec3& inner_lo, const glm::vec3& inner_hi) {
-  // Per axis and inner cell i, the outer cells its closed, grown span touches. The
-  // mapping is separable: an outer voxel is set when some set inner voxel reaches it
-  // on all three axes.
-  std::uint32_t span[3][kMaxGridRes];
+// add_mapped_mask in a given grid, `grow` the tolerance plus the rounding margin, with
+// the inner cells of an axis in kGroups vectors of kLanes lanes.
+template <int kLanes, int kGroups>
+[[gnu::always_inline]] inline void map_mask_rows(VoxelMask& mask, const GridFrame& grid, int res, double grow,
+                                                 const VoxelMask& inner, const glm::vec3& inner_lo,
+                                                 const glm::vec3& inner_hi) {
+  using Lanes = RowLanes<kLanes>;
+  // Per axis and inner cell i, the outer cells its closed, grown span touches (as
+  // touched_cells() counts them). The mapping is separable: an outer voxel is set when
+  // some set inner voxel reaches it on all three axes.
+  std::uint32_t span[3][kGroups * kLanes];
   for (int a = 0; a < 3; ++a) {
     const double base = (double(inner_lo[a]) - grid.lo[a]) * grid.scale[a];
     const double step = (double(inner_hi[a]) - double(inner_lo[a])) / res * grid.scale[a];
-    for (int i = 0; i < res; ++i)
-      span[a][i] = touched_cells(base + step * i - grow, base + step * (i + 1) + grow, res);
+    for (int g = 0; g < kGroups; ++g) {
+      typename Lanes::Real cell;
+      for (int i = 0; i < kLanes; ++i) cell[i] = g * kLanes + i;
+      const typename Lanes::Bits cells =
+          cells_in_rows<Lanes>(base + step * cell - grow - 1.0, base + step * (cell + 1.0) + grow, res);
+      for (int i = 0; i < kLanes; ++i) span[a][g * kLanes + i] = std::uint32_t(cells[i]);
+    }
   }
   // A z plane of the grid (R^2 <= 64 bits: bit x + R * y) is one word. Spreading a row
   // (or a column) onto a set of rows (columns) is one multiplication: the copies do not
@@ -336,12 +343,21 @@ void map_mask(VoxelMask& mask, const GridFrame& grid, int res, double grow, cons
   for (int oz = 0; oz < res; ++oz) or_bits(mask, plane_bits * oz, plane_bits, out[oz]);
 }
 
+void map_mask(VoxelMask& mask, const GridFrame& grid, int res, double grow, const VoxelMask& inner,
+              const glm::vec3& inner_lo, const glm::vec3& inner_hi, MaskCode code = MaskCode::fastest) {
+  run_in_widest_lanes(code, [&]<int kLanes>() __attribute__((always_inline)) {
+    if (res <= kLanes) map_mask_rows<kLanes, 1>(mask, grid, res, grow, inner, inner_lo, inner_hi);
+    else if (res <= 2 * kLanes) map_mask_rows<kLanes, 2>(mask, grid, res, grow, inner, inner_lo, inner_hi);
+    else map_mask_rows<kLanes, 3>(mask, grid, res, grow, inner, inner_lo, inner_hi);
+  });
+}
+
 }  // namespace
 
 void add_mapped_mask(VoxelMask& mask, const glm::vec3& lo, const glm::vec3& hi, int res,
                      double tolerance, const VoxelMask& inner, const glm::vec3& inner_lo,
-                     const glm::vec3& inner_hi) {
-  map_mask(mask, GridFrame(lo, hi, res), res, tolerance + kRounding, inner, inner_lo, inner_hi);
+                     const glm::vec3& inner_hi, MaskCode code) {
+  map_mask(mask, GridFrame(lo, hi, res), res, tolerance + kRounding, inner, inner_lo, inner_hi, code);
 }
 
 namespace {

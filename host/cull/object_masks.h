@@ -36,20 +36,21 @@ bool maskable(const glm::vec3& lo, const glm::vec3& hi);
 // One mask per child record: result[i] belongs to bvh.children[i].
 std::vector<VoxelMask> build_object_masks(const WideBvh& bvh, const ObjectMaskOptions& options);
 
-// The voxelizer's machine code: AVX2 where the CPU has it (the fastest), else SSE2,
-// which every x86-64 has. Both give the same masks; the tests run both.
-enum class VoxelizerCode { fastest, portable };
+// The machine code of the voxelizer and the mapping: AVX2 where the CPU has it (the
+// fastest), else SSE2, which every x86-64 has. Both give the same masks; the tests run
+// both.
+enum class MaskCode { fastest, portable };
 
 // ORs into `mask` the voxels of the res^3 grid over [lo, hi] that the triangle
 // overlaps once grown by `tolerance` voxels (exact separating-axis test in double).
 void add_triangle(VoxelMask& mask, const glm::vec3& lo, const glm::vec3& hi, int res,
                   double tolerance, const glm::vec3& v0, const glm::vec3& v1,
-                  const glm::vec3& v2, VoxelizerCode code = VoxelizerCode::fastest);
+                  const glm::vec3& v2, MaskCode code = MaskCode::fastest);
 
 // ORs into `mask` (grid over [lo, hi]) every voxel that, grown by `tolerance` voxels,
 // touches a set voxel of `inner` (grid over [inner_lo, inner_hi], same res).
 void add_mapped_mask(VoxelMask& mask, const glm::vec3& lo, const glm::vec3& hi, int res,
                      double tolerance, const VoxelMask& inner, const glm::vec3& inner_lo,
-                     const glm::vec3& inner_hi);
+                     const glm::vec3& inner_hi, MaskCode code = MaskCode::fastest);
 
 }  // namespace subcull

@@ -83,7 +83,7 @@ TEST(ObjectMask, SeparableTestEqualsThePerVoxelSeparatingAxisTest) {
       const TriangleCase t = random_case(rng, n % 4);
       VoxelMask fast, portable;
       add_triangle(fast, t.lo, t.hi, res, 1.0 / 32.0, t.a, t.b, t.c);
-      add_triangle(portable, t.lo, t.hi, res, 1.0 / 32.0, t.a, t.b, t.c, VoxelizerCode::portable);
+      add_triangle(portable, t.lo, t.hi, res, 1.0 / 32.0, t.a, t.b, t.c, MaskCode::portable);
       ASSERT_EQ(fast, portable) << "R=" << res << " trial " << n;
       const VoxelMask slow = reference_mask(t.lo, t.hi, res, 1.0 / 32.0, t.a, t.b, t.c);
       // Rounding may only add voxels that touch the grown boundary within 1e-6.
@@ -164,6 +164,7 @@ VoxelMask reference_mapped_mask(const glm::vec3& lo, const glm::vec3& hi, int re
   return m;
 }
 
+// Both versions of the machine code (as for the voxelizer) give the same mapping.
 TEST(ObjectMask, MappedMaskEqualsThePerVoxelMapping) {
   std::mt19937 rng(11);
   std::uniform_real_distribution<float> u(0.0f, 1.0f);
@@ -182,8 +183,10 @@ TEST(ObjectMask, MappedMaskEqualsThePerVoxelMapping) {
       for (int i = 0; i < res * res * res; ++i)
         if (rng() % density == 0) inner.set(i);
       const double tolerance = n % 2 ? 1.0 / 32.0 : 0.0;
-      VoxelMask mapped;
+      VoxelMask mapped, portable;
       add_mapped_mask(mapped, lo, hi, res, tolerance, inner, inner_lo, inner_hi);
+      add_mapped_mask(portable, lo, hi, res, tolerance, inner, inner_lo, inner_hi, MaskCode::portable);
+      ASSERT_EQ(mapped, portable) << "R=" << res << " trial " << n;
       const VoxelMask slow = reference_mapped_mask(lo, hi, res, tolerance, inner, inner_lo, inner_hi);
       // The build adds 1e-9 voxels to the tolerance against its own rounding.
       const VoxelMask loose = reference_mapped_mask(lo, hi, res, tolerance + 1e-6, inner, inner_lo, inner_hi);
