@@ -155,11 +155,21 @@ std::vector<VoxelMask> optimized_table(std::vector<Item> items, int res, const R
   // subsets[i]: the items whose masks lie within item i's, the only ones a pattern
   // equal to it can cover (in item order, so the sums below are those of a full scan).
   std::vector<std::vector<std::uint32_t>> subsets(items.size());
-  parallel_for(items.size(), 16, threads, [&](std::size_t b, std::size_t e, std::uint32_t) {
-    with_words(res, [&](auto words) {
-      for (std::size_t i = b; i < e; ++i)
-        for (std::size_t j = 0; j < items.size(); ++j)
-          if (subset<words>(items[j].mask, items[i].mask)) subsets[i].push_back(std::uint32_t(j));
+  with_words(res, [&](auto words) {
+    // The masks' words side by side (this all-pairs scan is the seeding's hot loop).
+    std::vector<std::array<std::uint64_t, words>> packed(items.size());
+    for (std::size_t i = 0; i < items.size(); ++i)
+      for (int w = 0; w < words; ++w) packed[i][std::size_t(w)] = items[i].mask.words[std::size_t(w)];
+    const std::size_t n = packed.size();
+    parallel_for(n, 16, threads, [&](std::size_t b, std::size_t e, std::uint32_t) {
+      for (std::size_t i = b; i < e; ++i) {
+        const std::array<std::uint64_t, words> super = packed[i];
+        for (std::size_t j = 0; j < n; ++j) {
+          std::uint64_t outside = 0;
+          for (int w = 0; w < words; ++w) outside |= packed[j][std::size_t(w)] & ~super[std::size_t(w)];
+          if (outside == 0) subsets[i].push_back(std::uint32_t(j));
+        }
+      }
     });
   });
   std::vector<double> covered(items.size(), 0.0);
@@ -271,12 +281,17 @@ RowSets::RowSets(std::span<const VoxelMask> rows, std::span<const double> weight
 }
 
 double RowSets::cull_probability(const VoxelMask& pattern) const {
-  thread_local std::vector<std::uint64_t> met;
-  met.assign(row_words_, 0);
+  thread_local std::vector<std::uint64_t> met_rows;
+  met_rows.assign(row_words_, 0);
+  // Plain pointers and a local count: the compiler may then keep the loop in registers
+  // and vectorize it (the vector members could alias each other for all it knows).
+  std::uint64_t* __restrict met = met_rows.data();
+  const std::uint64_t* __restrict all_rows = rows_of_voxel_.data();
+  const std::size_t words = row_words_;
   for (int w = 0; w < kMaskWords; ++w)
     for (std::uint64_t bits = pattern.words[w]; bits; bits &= bits - 1) {
-      const std::uint64_t* rows = &rows_of_voxel_[(std::size_t(w) * 64 + std::size_t(std::countr_zero(bits))) * row_words_];
-      for (std::size_t k = 0; k < row_words_; ++k) met[k] |= rows[k];
+      const std::uint64_t* rows = all_rows + (std::size_t(w) * 64 + std::size_t(std::countr_zero(bits))) * words;
+      for (std::size_t k = 0; k < words; ++k) met[k] |= rows[k];
     }
   double p = 0.0;
   for (std::size_t k = 0; k < row_words_; ++k) {
