@@ -74,6 +74,43 @@ int first_superset(std::span<const VoxelMask> table, const VoxelMask& mask, int 
   });
 }
 
+// The first pattern of a table (of at most 256) that holds a mask, found through the
+// table transposed: per voxel, the set of patterns that hold it. The patterns holding a
+// mask are the intersection of its voxels' sets, and the first of them its lowest bit:
+// one 256-bit AND per set voxel of the mask instead of a subset test per pattern.
+class SupersetFinder {
+ public:
+  explicit SupersetFinder(std::span<const VoxelMask> table)
+      : size_(table.size()), holding_(std::size_t(kMaskWords) * 64) {
+    for (std::size_t k = 0; k < table.size(); ++k) {
+      every_[k / 64] |= 1ull << (k % 64);
+      for (int w = 0; w < kMaskWords; ++w)
+        for (std::uint64_t bits = table[k].words[std::size_t(w)]; bits; bits &= bits - 1)
+          holding_[std::size_t(w) * 64 + std::size_t(std::countr_zero(bits))][k / 64] |= 1ull << (k % 64);
+    }
+  }
+  // first_superset(table, mask): the index, or the table's size when none holds it.
+  int first(const VoxelMask& mask) const {
+    Set candidates = every_;
+    for (int w = 0; w < kMaskWords; ++w)
+      for (std::uint64_t bits = mask.words[std::size_t(w)]; bits; bits &= bits - 1) {
+        const Set& holding = holding_[std::size_t(w) * 64 + std::size_t(std::countr_zero(bits))];
+        std::uint64_t any = 0;
+        for (std::size_t i = 0; i < candidates.size(); ++i) any |= candidates[i] &= holding[i];
+        if (!any) return int(size_);
+      }
+    for (std::size_t i = 0; i < candidates.size(); ++i)
+      if (candidates[i]) return int(i * 64 + std::size_t(std::countr_zero(candidates[i])));
+    return int(size_);
+  }
+
+ private:
+  using Set = std::array<std::uint64_t, kCodebookSize / 64>;
+  std::size_t size_;
+  Set every_{};               // the whole table
+  std::vector<Set> holding_;  // [voxel]
+};
+
 // Duplicates and all-set removed, ordered by `before`, padded with all-set to 255
 // entries, all-set appended at 255.
 template <typename Before>
@@ -210,11 +247,12 @@ std::vector<VoxelMask> optimized_table(std::vector<Item> items, int res, const R
   for (int round = 0; round < 8; ++round) {
     std::vector<double> pattern_value(patterns.size());
     for (std::size_t k = 0; k < patterns.size(); ++k) pattern_value[k] = value(patterns[k]);
+    const SupersetFinder finder(patterns);
     parallel_for(items.size(), 512, threads, [&](std::size_t b, std::size_t e, std::uint32_t) {
       for (std::size_t i = b; i < e; ++i) {
         // Patterns are in descending value: the first superset is best; none (the
         // size) means the all-set fallback.
-        const int best = first_superset(patterns, items[i].mask, res);
+        const int best = finder.first(items[i].mask);
         assigned[i] = best;
         loss[i] = items[i].weight * (items[i].value - (best < int(patterns.size()) ? pattern_value[best] : 0.0));
       }
@@ -330,9 +368,13 @@ Codebook build_codebook(const CodebookInput& input, int res, CodebookKind kind,
 
 std::vector<std::uint8_t> encode_masks(const Codebook& codebook, const CodebookInput& input,
                                        std::uint32_t threads) {
+  // As Codebook::encode(): the last entry (all set) is the fallback.
+  std::vector<SupersetFinder> finders;
+  for (const std::vector<VoxelMask>& table : codebook.tables)
+    finders.emplace_back(std::span(table).first(table.empty() ? 0 : table.size() - 1));
   std::vector<std::uint8_t> codes(input.masks.size());
   parallel_for(codes.size(), 1024, threads, [&](std::size_t b, std::size_t e, std::uint32_t) {
-    for (std::size_t i = b; i < e; ++i) codes[i] = codebook.encode(input.masks[i], input.context[i]);
+    for (std::size_t i = b; i < e; ++i) codes[i] = std::uint8_t(finders[input.context[i]].first(input.masks[i]));
   });
   return codes;
 }

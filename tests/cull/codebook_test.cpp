@@ -1,6 +1,6 @@
 // The codebook: the transposed row sets against the plain per-row cull probability,
-// and the encoding's contract (a superset of the mask, all-set at 255) for both
-// builders on random masks.
+// and the encoding's contract (the first superset of the mask in its table, all-set at
+// 255) for both builders on random masks.
 #include <random>
 
 #include <gtest/gtest.h>
@@ -66,6 +66,8 @@ TEST(Codebook, EveryCodeHoldsItsMaskAndAllSetIsLast) {
       const std::vector<std::uint8_t> codes = encode_masks(book, input, 2);
       std::size_t culling = 0;  // children whose pattern is not all set
       for (std::size_t i = 0; i < masks.size(); ++i) {
+        // encode_masks() searches the tables transposed; encode() scans them in order.
+        ASSERT_EQ(codes[i], book.encode(masks[i], context[i])) << "R=" << res << " child " << i;
         const VoxelMask& pattern = book.pattern(codes[i], context[i]);
         ASSERT_TRUE(masks[i].subset_of(pattern)) << "R=" << res << " child " << i;
         culling += !(pattern == VoxelMask::all_set(res));
