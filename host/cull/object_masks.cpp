@@ -55,12 +55,13 @@ namespace {
   return cells_between(from - 1.0, to, res);
 }
 
-// The voxelizer works on the rows of a grid plane side by side: lane i of group g of
-// a row vector is row g * kLanes + i (rows at and above R are never read). GCC's vector
-// extensions lower these to the target's SIMD: 2 lanes of double in SSE2 (every
-// x86-64), 4 in AVX2 (chosen at run time, see voxelize_triangle()). They stay inside
-// this file and are always inlined, so no vector crosses a function boundary: GCC's
-// note that passing them would change the ABI (-Wpsabi) does not apply.
+// The voxelizer works on the rows of a grid plane side by side (and the mapping on the
+// cells of an axis): lane i of group g of a row vector is row g * kLanes + i (rows at
+// and above R are never read). GCC's vector extensions lower these to the target's
+// SIMD: 2 lanes of double in SSE2 (every x86-64), 4 in AVX2 (chosen at run time, see
+// run_in_widest_lanes()). They stay inside this file and are always inlined, so no
+// vector crosses a function boundary: GCC's note that passing them would change the
+// ABI (-Wpsabi) does not apply.
 #pragma GCC diagnostic ignored "-Wpsabi"
 template <int kLanes>
 struct RowLanes;
@@ -218,7 +219,7 @@ template <int kLanes, int kGroups>
     for (int k = 0; k < 3; ++k)
       tests[k] = AxisTest::edge(k, -e[k][row_axis], e[k][run_axis], p, half, run_axis, row_axis);
     for (int g = 0; g < kGroups; ++g) {
-      // The three bounds first, then one comparison per cell.
+      // The three bounds first, then one rounding: ceil(max) = max(ceil).
       Real from = Real{} - kInfinity, to = Real{} + kInfinity;
       for (int k = 0; k < 3; ++k) tests[k].narrow(e[k][run_axis] * centre[g], from, to);
       runs[g] = cells_in_rows<Lanes>(from, to, res) & bound_cells[run_axis];
