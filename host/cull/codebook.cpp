@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <bit>
+#include <cassert>
 #include <type_traits>
 #include <unordered_map>
 
@@ -82,6 +83,7 @@ class SupersetFinder {
  public:
   explicit SupersetFinder(std::span<const VoxelMask> table)
       : size_(table.size()), holding_(std::size_t(kMaskWords) * 64) {
+    assert(table.size() <= std::size_t(kCodebookSize));
     for (std::size_t k = 0; k < table.size(); ++k) {
       every_[k / 64] |= 1ull << (k % 64);
       for (int w = 0; w < kMaskWords; ++w)
