@@ -4,9 +4,11 @@
 //
 //   subcull_mask_bench SCENE [RES] [REPEATS]
 //
-// Defaults: R = 4, 7 repeats. The BVH build and the exact, approx1 and approx2 mask
-// builds run interleaved, `threads = 1`; the figures are medians of the thread's CPU
-// time (not wall time: this machine is shared, and CPU time moves far less).
+// Defaults: R = 4, 7 repeats. The BVH build, the exact, approx1 and approx2 mask builds,
+// and the exact and approx1 masks with the optimized codebook (1 byte per child, as the
+// construction target is stated: build_cull_data()) run interleaved, `threads = 1`;
+// the figures are medians of the thread's CPU time (not wall time: this machine is
+// shared, and CPU time moves far less).
 #include <algorithm>
 #include <cstdio>
 #include <cstdlib>
@@ -17,6 +19,7 @@
 
 #include "bvh/bvh.h"
 #include "common/error.h"
+#include "cull/culling.h"
 #include "cull/object_masks.h"
 #include "scene/scene.h"
 
@@ -69,6 +72,14 @@ int main(int argc, char** argv) {
       const ObjectMaskOptions approx{.res = res, .build = MaskBuild::approx, .approx_depth = depth, .threads = 1};
       builds.push_back({"approx" + std::to_string(depth), mask_build(depth, approx), {}});
     }
+    for (MaskBuild build : {MaskBuild::exact, MaskBuild::approx}) {
+      CullConfig config;  // the table, the optimized codebook
+      config.res = res;
+      config.build = build;
+      builds.push_back({build == MaskBuild::exact ? "exact+cb" : "approx1+cb",
+                        [&bvh, config] { (void)build_cull_data(bvh, config, 1); }, {}});
+    }
+    (void)build_cull_data(bvh, CullConfig{.res = res}, 1);  // builds the process's ray-mask table once
     for (int r = 0; r < repeats; ++r)
       for (Build& b : builds) {
         const double start = thread_cpu_seconds();
@@ -79,7 +90,7 @@ int main(int argc, char** argv) {
     std::printf("%s: %zu triangles, %zu child records, R = %d, one thread, median of %d (CPU s)\n", argv[1],
                 bvh.triangles.size(), bvh.children.size(), res, repeats);
     for (const Build& b : builds)
-      std::printf("  %-8s %8.4f s  %6.1f%% of the BVH build  %6.0f ns per triangle\n", b.name.c_str(),
+      std::printf("  %-10s %8.4f s  %6.1f%% of the BVH build  %6.0f ns per triangle\n", b.name.c_str(),
                   median(b.seconds), 100.0 * median(b.seconds) / bvh_seconds,
                   1e9 * median(b.seconds) / double(bvh.triangles.size()));
     return 0;
