@@ -2,7 +2,10 @@
 
 #include <charconv>
 #include <cmath>
+#include <filesystem>
 #include <sstream>
+
+#include "common/error.h"
 
 namespace subcull::app {
 
@@ -107,6 +110,17 @@ std::string format_options(const std::vector<OptionSpec>& specs) {
     out << left << s.help << "\n";
   }
   return out.str();
+}
+
+void check_output_folders(const Args& args, const std::vector<std::string>& options) {
+  for (const std::string& option : options) {
+    if (!args.has(option)) continue;
+    const std::string file = args.get(option);
+    const std::filesystem::path folder = std::filesystem::path(file).parent_path();
+    std::error_code error;
+    if (!folder.empty() && !std::filesystem::is_directory(folder, error))
+      throw InputError(file + ": the folder " + folder.string() + " does not exist");
+  }
 }
 
 }  // namespace subcull::app

@@ -45,4 +45,9 @@ class Args {
 
 std::string format_options(const std::vector<OptionSpec>& specs);
 
+// Checks, before any work, the files that these options name (those given): each one's
+// folder must exist, so that a long run never ends in "cannot write". InputError
+// "FILE: the folder DIR does not exist".
+void check_output_folders(const Args& args, const std::vector<std::string>& options);
+
 }  // namespace subcull::app

@@ -102,6 +102,7 @@ int run_trace(const std::vector<std::string>& argv) {
   if (print_help(args, "usage: subcull trace SCENE --rays IN --hits OUT [options]", specs))
     return 0;
   if (!args.has("rays") || !args.has("hits")) throw UsageError("needs --rays IN and --hits OUT");
+  check_output_folders(args, {"hits"});
   const std::string cull_mode = args.get_choice("cull", "none", {"none", "lut"});
   const std::uint32_t res = args.get_uint("res", 4, 2, kMaxGridRes);
   const std::uint32_t device = args.get_uint("device", 0, 0, 64);
@@ -231,6 +232,7 @@ int run_render(const std::vector<std::string>& argv) {
   if (use_cpu && (args.has("device") || args.has("validation") || args.has("paths")))
     throw UsageError("--device, --validation and --paths are for the GPU renderer, not --cpu");
   const std::string output = args.get("output", "subcull.exr");
+  check_output_folders(args, {"output", "png", "stats", "heatmap"});
 
   const Scene scene = load(scene_argument(args, false));
   const WideBvh bvh = build_wide_bvh(scene, bo);
@@ -351,6 +353,7 @@ int run_stats(const std::vector<std::string>& argv) {
                        "prints the intersections of each relative to the baseline.", specs))
     return 0;
   const auto [w, h] = args.get_size("size", 448, 448);
+  check_output_folders(args, {"json", "markdown"});
   const std::vector<int> resolutions = parse_resolutions(args.get("res", "4,6"));
   const std::uint32_t seed = args.get_uint("seed", 1, 0, 0xFFFFFFFFu);
   const BvhBuildOptions bo = bvh_options(args);

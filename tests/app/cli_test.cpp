@@ -136,6 +136,27 @@ TEST(AppCli, MissingSceneFileIsExitTwoWithOneLineNamingIt) {
   EXPECT_FALSE(fs::exists(dir / "subcull.exr"));
 }
 
+// A file in a folder that does not exist is found before any work: one line naming
+// it, exit code 2, and nothing written (the render would have written its EXR first).
+TEST(AppCli, AnOutputFileInAMissingFolderIsExitTwoBeforeAnyWork) {
+  const fs::path dir = test::temp_dir("app_missing_output_folder");
+  const fs::path missing = dir / "no_such_folder" / "out.png";
+  for (const std::vector<std::string>& args :
+       {std::vector<std::string>{"render", "--size", "8x8", "--spp", "1", "-o", (dir / "image.exr").string(), "--png",
+                                 missing.string()},
+        std::vector<std::string>{"stats", "--size", "8x8", "--json", missing.string()},
+        std::vector<std::string>{"trace", "default", "--rays", (dir / "rays.bin").string(), "--hits",
+                                 missing.string()}}) {
+    const std::string& command = args[0];
+    const AppRun r = run_app(args, dir);
+    EXPECT_EQ(r.exit_code, 2) << command;
+    const auto lines = r.err_lines();
+    ASSERT_EQ(lines.size(), 1u) << command << ": " << r.err;
+    EXPECT_TRUE(contains(lines[0], missing.string()) && contains(lines[0], "does not exist")) << lines[0];
+  }
+  EXPECT_FALSE(fs::exists(dir / "image.exr"));
+}
+
 TEST(AppCli, MalformedObjIsExitTwoWithOneLine) {
   const fs::path dir = test::temp_dir("app_malformed_obj");
   struct Case {
