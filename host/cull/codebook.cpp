@@ -334,9 +334,9 @@ double RowSets::cull_probability(const VoxelMask& pattern) const {
       for (std::size_t k = 0; k < words; ++k) met[k] |= rows[k];
     }
   double p = 0.0;
-  for (std::size_t k = 0; k < row_words_; ++k) {
+  for (std::size_t k = 0; k < words; ++k) {
     std::uint64_t missed = ~met[k];
-    if (k + 1 == row_words_ && weights_.size() % 64) missed &= (1ull << (weights_.size() % 64)) - 1;
+    if (k + 1 == words && weights_.size() % 64) missed &= (1ull << (weights_.size() % 64)) - 1;
     for (; missed; missed &= missed - 1) p += weights_[k * 64 + std::size_t(std::countr_zero(missed))];
   }
   return p;

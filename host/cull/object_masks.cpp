@@ -258,33 +258,38 @@ template <int kLanes, int kGroups>
   }
 }
 
-// Runs kernel.operator()<kLanes>() in the widest lanes the CPU has: AVX2 code with 4
-// lanes where it has AVX2 (and `code` allows), SSE2 code with 2 otherwise. The kernel
-// must be always inlined, so that it is compiled for the caller's target. Both versions
-// do the same arithmetic (AVX2 alone does not enable fused multiply-add), so results do
-// not depend on the CPU.
+// Runs kernel.operator()<kLanes, kGroups>() in the widest lanes the CPU has, with
+// kGroups vectors of kLanes lanes enough for `res` rows: AVX2 code with 4 lanes where
+// it has AVX2 (and `code` allows), SSE2 code with 2 otherwise. The kernel must be
+// always inlined, so that it is compiled for the caller's target. Both versions do the
+// same arithmetic (AVX2 alone does not enable fused multiply-add), so results do not
+// depend on the CPU.
+template <int kLanes, typename Kernel>
+[[gnu::always_inline]] inline void run_in_row_groups(int res, const Kernel& kernel) {
+  static_assert(kMaxGridRes <= 3 * kLanes, "at most three groups of rows");
+  if (res <= kLanes) kernel.template operator()<kLanes, 1>();
+  else if (res <= 2 * kLanes) kernel.template operator()<kLanes, 2>();
+  else kernel.template operator()<kLanes, 3>();
+}
 #if defined(__x86_64__)
 template <typename Kernel>
-[[gnu::target("avx2")]] void run_in_avx2_lanes(const Kernel& kernel) {
-  kernel.template operator()<4>();
+[[gnu::target("avx2")]] void run_in_avx2_lanes(int res, const Kernel& kernel) {
+  run_in_row_groups<4>(res, kernel);
 }
 #endif
 template <typename Kernel>
-[[gnu::always_inline]] inline void run_in_widest_lanes(MaskCode code, const Kernel& kernel) {
+[[gnu::always_inline]] inline void run_in_widest_lanes(MaskCode code, int res, const Kernel& kernel) {
 #if defined(__x86_64__)
   static const bool avx2 = __builtin_cpu_supports("avx2");
-  if (avx2 && code == MaskCode::fastest) return run_in_avx2_lanes(kernel);
+  if (avx2 && code == MaskCode::fastest) return run_in_avx2_lanes(res, kernel);
 #endif
-  kernel.template operator()<2>();
+  run_in_row_groups<2>(res, kernel);
 }
 
 void voxelize_triangle(VoxelMask& mask, const GridFrame& grid, int res, double grow, const glm::vec3& v0,
                        const glm::vec3& v1, const glm::vec3& v2, MaskCode code = MaskCode::fastest) {
-  static_assert(kMaxGridRes <= 3 * 2, "at most three groups of two rows");
-  run_in_widest_lanes(code, [&]<int kLanes>() __attribute__((always_inline)) {
-    if (res <= kLanes) voxelize_triangle_rows<kLanes, 1>(mask, grid, res, grow, v0, v1, v2);
-    else if (res <= 2 * kLanes) voxelize_triangle_rows<kLanes, 2>(mask, grid, res, grow, v0, v1, v2);
-    else voxelize_triangle_rows<kLanes, 3>(mask, grid, res, grow, v0, v1, v2);
+  run_in_widest_lanes(code, res, [&]<int kLanes, int kGroups>() __attribute__((always_inline)) {
+    voxelize_triangle_rows<kLanes, kGroups>(mask, grid, res, grow, v0, v1, v2);
   });
 }
 
@@ -346,10 +351,8 @@ template <int kLanes, int kGroups>
 
 void map_mask(VoxelMask& mask, const GridFrame& grid, int res, double grow, const VoxelMask& inner,
               const glm::vec3& inner_lo, const glm::vec3& inner_hi, MaskCode code = MaskCode::fastest) {
-  run_in_widest_lanes(code, [&]<int kLanes>() __attribute__((always_inline)) {
-    if (res <= kLanes) map_mask_rows<kLanes, 1>(mask, grid, res, grow, inner, inner_lo, inner_hi);
-    else if (res <= 2 * kLanes) map_mask_rows<kLanes, 2>(mask, grid, res, grow, inner, inner_lo, inner_hi);
-    else map_mask_rows<kLanes, 3>(mask, grid, res, grow, inner, inner_lo, inner_hi);
+  run_in_widest_lanes(code, res, [&]<int kLanes, int kGroups>() __attribute__((always_inline)) {
+    map_mask_rows<kLanes, kGroups>(mask, grid, res, grow, inner, inner_lo, inner_hi);
   });
 }
 
