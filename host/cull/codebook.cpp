@@ -33,11 +33,20 @@ std::array<std::vector<Item>, kMaskContexts> distinct_masks(const CodebookInput&
   std::array<std::vector<Item>, kMaskContexts> items;
   parallel_for(kMaskContexts, 1, threads, [&](std::size_t b, std::size_t e, std::uint32_t) {
     for (std::size_t c = b; c < e; ++c) {
-      std::unordered_map<VoxelMask, std::size_t, VoxelMaskHash> index;
+      // Open addressing with linear probing over the items' indices: no allocation per
+      // mask (a node-based map's allocations were most of this step's time).
+      constexpr std::uint32_t kEmpty = ~0u;
+      std::vector<std::uint32_t> slots(std::bit_ceil(2 * children[c].size() + 1), kEmpty);
+      const std::size_t wrap = slots.size() - 1;
       for (const std::uint32_t i : children[c]) {
-        auto [it, fresh] = index.try_emplace(in.masks[i], items[c].size());
-        if (fresh) items[c].push_back({.mask = in.masks[i]});
-        Item& item = items[c][it->second];
+        const VoxelMask& mask = in.masks[i];
+        std::size_t s = VoxelMaskHash{}(mask) & wrap;
+        while (slots[s] != kEmpty && !(items[c][slots[s]].mask == mask)) s = (s + 1) & wrap;
+        if (slots[s] == kEmpty) {
+          slots[s] = std::uint32_t(items[c].size());
+          items[c].push_back({.mask = mask});
+        }
+        Item& item = items[c][slots[s]];
         item.weight += double(in.weights[i]);
         item.count += 1;
       }
@@ -157,10 +166,14 @@ std::vector<VoxelMask> optimized_table(std::vector<Item> items, int res, const R
   const int full_bits = res * res * res;
   constexpr std::size_t kPreselect = 1 << 11, kMaxItems = 1 << 10;
   for (Item& it : items) it.empty_worth = it.weight * double(full_bits - it.mask.count());
-  std::sort(items.begin(), items.end(), [&](const Item& a, const Item& b) {
-    return a.empty_worth != b.empty_worth ? a.empty_worth > b.empty_worth : a.mask.words < b.mask.words;
-  });
-  if (items.size() > kPreselect) items.resize(kPreselect);
+  // Only which items lead matters, not their order (the sort by worth below is a
+  // total order): a selection, not a sort.
+  if (items.size() > kPreselect) {
+    std::nth_element(items.begin(), items.begin() + kPreselect, items.end(), [&](const Item& a, const Item& b) {
+      return a.empty_worth != b.empty_worth ? a.empty_worth > b.empty_worth : a.mask.words < b.mask.words;
+    });
+    items.resize(kPreselect);
+  }
   parallel_for(items.size(), 64, threads, [&](std::size_t b, std::size_t e, std::uint32_t) {
     for (std::size_t i = b; i < e; ++i) items[i].value = rows.cull_probability(items[i].mask);
   });
@@ -194,23 +207,37 @@ std::vector<VoxelMask> optimized_table(std::vector<Item> items, int res, const R
   // subsets[i]: the items whose masks lie within item i's, the only ones a pattern
   // equal to it can cover (in item order, so the sums below are those of a full scan).
   std::vector<std::vector<std::uint32_t>> subsets(items.size());
-  with_words(res, [&](auto words) {
-    // The masks' words side by side (this all-pairs scan is the seeding's hot loop).
-    std::vector<std::array<std::uint64_t, words>> packed(items.size());
-    for (std::size_t i = 0; i < items.size(); ++i)
-      for (int w = 0; w < words; ++w) packed[i][std::size_t(w)] = items[i].mask.words[std::size_t(w)];
-    const std::size_t n = packed.size();
+  {
+    // Transposed, as in SupersetFinder: per voxel, the set of items whose masks hold
+    // it. The masks within item i's are those holding none of the voxels outside it:
+    // (voxels outside) x (items / 64) word operations instead of a test per pair.
+    const std::size_t n = items.size(), set_words = (n + 63) / 64;
+    std::vector<std::uint64_t> holding(std::size_t(full_bits) * set_words, 0);  // [voxel * set_words + word]
+    for (std::size_t j = 0; j < n; ++j)
+      for (int w = 0; w < kMaskWords; ++w)
+        for (std::uint64_t bits = items[j].mask.words[std::size_t(w)]; bits; bits &= bits - 1)
+          holding[(std::size_t(w) * 64 + std::size_t(std::countr_zero(bits))) * set_words + j / 64] |= 1ull << (j % 64);
+    const VoxelMask full = VoxelMask::all_set(res);
     parallel_for(n, 16, threads, [&](std::size_t b, std::size_t e, std::uint32_t) {
+      // Plain pointers and a local count, so the compiler vectorizes the word loop.
+      const std::size_t words = set_words;
+      std::vector<std::uint64_t> within_set(words);
+      std::uint64_t* __restrict within = within_set.data();
+      const std::uint64_t* __restrict held = holding.data();
       for (std::size_t i = b; i < e; ++i) {
-        const std::array<std::uint64_t, words> super = packed[i];
-        for (std::size_t j = 0; j < n; ++j) {
-          std::uint64_t outside = 0;
-          for (int w = 0; w < words; ++w) outside |= packed[j][std::size_t(w)] & ~super[std::size_t(w)];
-          if (outside == 0) subsets[i].push_back(std::uint32_t(j));
-        }
+        std::fill(within_set.begin(), within_set.end(), ~0ull);
+        if (n % 64) within[words - 1] = (1ull << (n % 64)) - 1;
+        for (int w = 0; w < kMaskWords; ++w)
+          for (std::uint64_t out = full.words[std::size_t(w)] & ~items[i].mask.words[std::size_t(w)]; out; out &= out - 1) {
+            const std::uint64_t* not_within = held + (std::size_t(w) * 64 + std::size_t(std::countr_zero(out))) * words;
+            for (std::size_t k = 0; k < words; ++k) within[k] &= ~not_within[k];
+          }
+        for (std::size_t k = 0; k < words; ++k)
+          for (std::uint64_t bits = within[k]; bits; bits &= bits - 1)
+            subsets[i].push_back(std::uint32_t(k * 64 + std::size_t(std::countr_zero(bits))));
       }
     });
-  });
+  }
   std::vector<double> covered(items.size(), 0.0);
   auto gain_of = [&](std::size_t c) {
     const double v = items[c].value;
@@ -294,30 +321,31 @@ std::vector<VoxelMask> optimized_table(std::vector<Item> items, int res, const R
 }  // namespace
 
 double cull_probability(const VoxelMask& pattern, std::span<const VoxelMask> rays,
-                        std::span<const double> ray_weights) {
-  // Only the words that hold bits matter (one for R = 4): this loop is the builder's
-  // hot spot.
-  int words = kMaskWords;
-  while (words > 1 && pattern.words[words - 1] == 0) --words;
-  double p = 0.0;
-  for (std::size_t r = 0; r < rays.size(); ++r) {
-    std::uint64_t meet = 0;
-    for (int w = 0; w < words; ++w) meet |= rays[r].words[w] & pattern.words[w];
-    if (!meet) p += ray_weights[r];
-  }
-  return p;
+                        std::span<const std::uint32_t> counts, std::uint32_t samples) {
+  std::uint64_t missed = 0;
+  for (std::size_t r = 0; r < rays.size(); ++r)
+    if (!rays[r].intersects(pattern)) missed += counts[r];
+  return double(missed) / double(samples);
 }
 
-RowSets::RowSets(std::span<const VoxelMask> rows, std::span<const double> weights)
+RowSets::RowSets(std::span<const VoxelMask> rows, std::span<const std::uint32_t> counts, std::uint32_t samples)
     : row_words_((rows.size() + 63) / 64),
       rows_of_voxel_(std::size_t(kMaskWords) * 64 * row_words_, 0),
-      weights_(weights.begin(), weights.end()) {
+      count_of_byte_(row_words_ * 8 * 256, 0),
+      samples_(double(samples)) {
   for (std::size_t r = 0; r < rows.size(); ++r)
     for (int w = 0; w < kMaskWords; ++w)
       for (std::uint64_t bits = rows[r].words[w]; bits; bits &= bits - 1) {
         const std::size_t voxel = std::size_t(w) * 64 + std::size_t(std::countr_zero(bits));
         rows_of_voxel_[voxel * row_words_ + r / 64] |= 1ull << (r % 64);
       }
+  // Entry v of byte b: the counts of the rows 8b + (bits of v), each from the entry
+  // without its lowest bit. Rows past the end count 0.
+  for (std::size_t b = 0; b < row_words_ * 8; ++b)
+    for (std::size_t v = 1; v < 256; ++v) {
+      const std::size_t row = b * 8 + std::size_t(std::countr_zero(v));
+      count_of_byte_[b * 256 + v] = count_of_byte_[b * 256 + (v & (v - 1))] + (row < counts.size() ? counts[row] : 0);
+    }
 }
 
 double RowSets::cull_probability(const VoxelMask& pattern) const {
@@ -333,13 +361,16 @@ double RowSets::cull_probability(const VoxelMask& pattern) const {
       const std::uint64_t* rows = all_rows + (std::size_t(w) * 64 + std::size_t(std::countr_zero(bits))) * words;
       for (std::size_t k = 0; k < words; ++k) met[k] |= rows[k];
     }
-  double p = 0.0;
+  // The missed rows' counts, a byte of rows at a time (a walk over the missed rows'
+  // bits was this function's bottleneck). Integer sums are exact in any order.
+  const std::uint32_t* __restrict count_of_byte = count_of_byte_.data();
+  std::uint64_t missed_count = 0;
   for (std::size_t k = 0; k < words; ++k) {
-    std::uint64_t missed = ~met[k];
-    if (k + 1 == words && weights_.size() % 64) missed &= (1ull << (weights_.size() % 64)) - 1;
-    for (; missed; missed &= missed - 1) p += weights_[k * 64 + std::size_t(std::countr_zero(missed))];
+    const std::uint64_t missed = ~met[k];
+    for (std::size_t b = 0; b < 8; ++b)
+      missed_count += count_of_byte[(k * 8 + b) * 256 + ((missed >> (8 * b)) & 0xFF)];
   }
-  return p;
+  return double(missed_count) / samples_;
 }
 
 std::uint8_t Codebook::encode(const VoxelMask& mask, int context) const {
@@ -352,8 +383,9 @@ Codebook build_codebook(const CodebookInput& input, int res, CodebookKind kind,
                         std::uint32_t threads) {
   if (input.masks.size() != input.weights.size() || input.masks.size() != input.context.size())
     throw InputError("codebook: masks, weights and contexts differ in length");
-  if (kind == CodebookKind::optimized && (input.rays.empty() || input.rays.size() != input.ray_weights.size()))
-    throw InputError("codebook: the optimized builder needs weighted ray masks");
+  if (kind == CodebookKind::optimized &&
+      (input.rays.empty() || input.rays.size() != input.ray_counts.size() || input.ray_samples == 0))
+    throw InputError("codebook: the optimized builder needs ray masks with their sample counts");
   Codebook book;
   book.res = res;
   std::array<std::vector<Item>, kMaskContexts> items = distinct_masks(input, threads);
@@ -362,7 +394,7 @@ Codebook build_codebook(const CodebookInput& input, int res, CodebookKind kind,
       book.tables[context] = frequency_table(std::move(items[context]), res);
     return book;
   }
-  const RowSets rows(input.rays, input.ray_weights);  // only the optimized builder weighs patterns
+  const RowSets rows(input.rays, input.ray_counts, input.ray_samples);  // only the optimized builder weighs patterns
   for (int context = 0; context < kMaskContexts; ++context)
     book.tables[context] = optimized_table(std::move(items[context]), res, rows, threads);
   return book;

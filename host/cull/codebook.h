@@ -59,9 +59,11 @@ struct CodebookInput {
   std::span<const VoxelMask> masks;       // one per child record
   std::span<const float> weights;         // one per child record (e.g. surface area)
   std::span<const std::uint8_t> context;  // one per child record: mask_context()
-  // For the optimized builder: ray masks and how likely each is (sample_row_weights).
+  // For the optimized builder: ray masks and how often random rays look each up
+  // (sample_row_weights(): ray_counts sum to ray_samples).
   std::span<const VoxelMask> rays;
-  std::span<const double> ray_weights;
+  std::span<const std::uint32_t> ray_counts;
+  std::uint32_t ray_samples = 0;
 };
 
 Codebook build_codebook(const CodebookInput& input, int res, CodebookKind kind,
@@ -71,23 +73,27 @@ Codebook build_codebook(const CodebookInput& input, int res, CodebookKind kind,
 std::vector<std::uint8_t> encode_masks(const Codebook& codebook, const CodebookInput& input,
                                        std::uint32_t threads = 0);
 
-// The probability that a random ray (row) misses the pattern.
+// The probability that a random ray (row) misses the pattern: the counts of the rows
+// it misses over `samples`.
 double cull_probability(const VoxelMask& pattern, std::span<const VoxelMask> rays,
-                        std::span<const double> ray_weights);
+                        std::span<const std::uint32_t> counts, std::uint32_t samples);
 
 // The same for many patterns against one set of rows, transposed: per voxel, the bit
 // set of the rows holding it. A pattern misses the rows outside the union of its
 // voxels' sets, found in (set voxels) x (rows / 64) word operations instead of one
-// test per row. Equals cull_probability() exactly: the same rows summed in order.
+// test per row. Equals cull_probability() exactly (integer counts add up exactly).
 class RowSets {
  public:
-  RowSets(std::span<const VoxelMask> rows, std::span<const double> weights);
+  RowSets(std::span<const VoxelMask> rows, std::span<const std::uint32_t> counts, std::uint32_t samples);
   double cull_probability(const VoxelMask& pattern) const;
 
  private:
   std::size_t row_words_ = 0;                // 64-bit words per voxel's row set
   std::vector<std::uint64_t> rows_of_voxel_;  // [voxel * row_words_ + word]
-  std::vector<double> weights_;
+  // [byte * 256 + v]: the summed counts of the rows that the bits of v pick among
+  // rows 8 * byte .. 8 * byte + 7.
+  std::vector<std::uint32_t> count_of_byte_;
+  double samples_ = 1.0;
 };
 
 }  // namespace subcull

@@ -98,7 +98,7 @@ CullData build_cull_data(const WideBvh& bvh, const CullConfig& config, std::uint
     // The optimized codebook weighs patterns by the rays they cull: the table's rows
     // (also for the DDA, whose ray masks are subsets of them).
     const WeightedRows rows = sample_row_weights(*cached_lut(config.res, config.face_res));
-    const CodebookInput input{cull.masks, weights, context, rows.rows, rows.weights};
+    const CodebookInput input{cull.masks, weights, context, rows.rows, rows.counts, rows.samples};
     cull.codebook = build_codebook(input, config.res, config.codebook, threads);
     cull.codes = encode_masks(cull.codebook, input, threads);
     cull.codebook_seconds = seconds_since(start);

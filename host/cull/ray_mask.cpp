@@ -197,10 +197,11 @@ WeightedRows sample_row_weights(const RayMaskLut& lut, int samples) {
               : lut.face_face[std::size_t(face_cell(lut.face_res, entry_axis * 2 + (d[entry_axis] > 0.0 ? 0 : 1), p0)) * fc +
                               exit_cell];
     auto [it, fresh] = index.try_emplace(row, out.rows.size());
-    if (fresh) out.rows.push_back(row), out.weights.push_back(0.0);
-    out.weights[it->second] += 1.0 / samples;
+    if (fresh) out.rows.push_back(row), out.counts.push_back(0);
+    ++out.counts[it->second];
     ++taken;
   }
+  out.samples = std::uint32_t(samples);
   return out;
 }
 

@@ -55,10 +55,12 @@ RayMaskLut build_ray_mask_lut(const RayMaskLutOptions& options);
 // How often each distinct row is looked up by random rays through a cube: lines with
 // the uniform (isotropic) line measure, and a quarter of rays starting uniformly
 // inside. A codebook pattern culls the rays whose row misses it; these weights make
-// that a probability. Deterministic.
+// that a probability. Deterministic. Counts, not fractions: a sum of counts is exact in
+// any order, so the codebook builder may add them up however is fastest.
 struct WeightedRows {
   std::vector<VoxelMask> rows;
-  std::vector<double> weights;  // sums to 1
+  std::vector<std::uint32_t> counts;  // samples that looked up each row
+  std::uint32_t samples = 0;          // the sum of counts
 };
 WeightedRows sample_row_weights(const RayMaskLut& lut, int samples = 1 << 12);
 

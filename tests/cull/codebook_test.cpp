@@ -22,23 +22,43 @@ VoxelMask random_mask(std::mt19937& rng, int res, double density) {
 
 TEST(Codebook, RowSetsEqualThePerRowCullProbability) {
   std::mt19937 rng(3);
-  std::uniform_real_distribution<double> weight(0.0, 1.0);
+  std::uniform_int_distribution<std::uint32_t> sample_count(1, 1000);
   for (int res : {2, 4, 6})
     for (std::size_t count : {1u, 63u, 64u, 65u, 1000u}) {
       std::vector<VoxelMask> rows;
-      std::vector<double> weights;
+      std::vector<std::uint32_t> counts;
+      std::uint32_t samples = 0;
       for (std::size_t r = 0; r < count; ++r) {
         rows.push_back(random_mask(rng, res, 0.15));
-        weights.push_back(weight(rng));  // arbitrary doubles: the order of summing matters
+        counts.push_back(sample_count(rng));
+        samples += counts.back();
       }
-      const RowSets sets(rows, weights);
+      const RowSets sets(rows, counts, samples);
       for (int n = 0; n < 200; ++n) {
         const VoxelMask pattern = random_mask(rng, res, n % 2 ? 0.1 : 0.6);
-        ASSERT_EQ(sets.cull_probability(pattern), cull_probability(pattern, rows, weights))
+        ASSERT_EQ(sets.cull_probability(pattern), cull_probability(pattern, rows, counts, samples))
             << "R=" << res << " rows " << count << " pattern " << n;
       }
-      EXPECT_EQ(sets.cull_probability(VoxelMask{}), cull_probability(VoxelMask{}, rows, weights));
+      // No voxel misses every row; all voxels miss only the empty rows.
+      std::uint32_t empty_rows = 0;
+      for (std::size_t r = 0; r < count; ++r) empty_rows += rows[r].count() == 0 ? counts[r] : 0;
+      EXPECT_EQ(sets.cull_probability(VoxelMask{}), 1.0);
+      EXPECT_EQ(sets.cull_probability(VoxelMask::all_set(res)), double(empty_rows) / samples);
     }
+}
+
+TEST(Codebook, SampledRowCountsAddUpToTheSamples) {
+  for (int res : {4, 6}) {
+    const WeightedRows rows = sample_row_weights(build_ray_mask_lut({res, 0}), 1000);
+    ASSERT_EQ(rows.rows.size(), rows.counts.size());
+    std::uint64_t sum = 0;
+    for (std::uint32_t c : rows.counts) {
+      EXPECT_GT(c, 0u);
+      sum += c;
+    }
+    EXPECT_EQ(sum, 1000u);
+    EXPECT_EQ(rows.samples, 1000u);
+  }
 }
 
 TEST(Codebook, EveryCodeHoldsItsMaskAndAllSetIsLast) {
@@ -56,7 +76,7 @@ TEST(Codebook, EveryCodeHoldsItsMaskAndAllSetIsLast) {
       context.push_back(std::uint8_t(rng() % kMaskContexts));
     }
     masks.push_back(VoxelMask::all_set(res)), weights.push_back(1.0f), context.push_back(0);
-    const CodebookInput input{masks, weights, context, rows.rows, rows.weights};
+    const CodebookInput input{masks, weights, context, rows.rows, rows.counts, rows.samples};
     for (CodebookKind kind : {CodebookKind::frequency, CodebookKind::optimized}) {
       const Codebook book = build_codebook(input, res, kind, 2);
       for (const std::vector<VoxelMask>& table : book.tables) {
