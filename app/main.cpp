@@ -8,6 +8,7 @@
 #include "cli.h"
 #include "commands.h"
 #include "common/error.h"
+#include "common/text.h"
 
 namespace {
 
@@ -25,7 +26,8 @@ commands:
   devices          list the Vulkan devices
   help COMMAND     options of a command
 
-SCENE is a .gltf, .glb or .obj file, or "default" for the built-in scene.
+SCENE is a .gltf, .glb, .obj or TressFX .tfx file, a built-in scene ("default",
+"hair-straight", "hair-curly") or the name of a scene in scenes/manifest.json.
 )";
 
 }  // namespace
@@ -55,20 +57,20 @@ int main(int argc, char** argv) {
     if (command == "stats") return app::run_stats(args);
     if (command == "bench") return app::run_bench(args);
     if (command == "devices") return app::run_devices(args);
-    std::cerr << "subcull: unknown command '" << command << "'\n\n" << kUsage;
+    std::cerr << "subcull: unknown command '" << printable_line(command) << "'\n\n" << kUsage;
     return 2;
   } catch (const app::UsageError& e) {
-    std::cerr << "subcull " << command << ": " << e.what() << " (see: subcull help " << command
-              << ")\n";
+    std::cerr << "subcull " << printable_line(command) << ": " << printable_line(e.what())
+              << " (see: subcull help " << printable_line(command) << ")\n";
     return 2;
   } catch (const InputError& e) {
-    std::cerr << "subcull: error: " << e.what() << "\n";
+    std::cerr << "subcull: error: " << printable_line(e.what()) << "\n";
     return 2;
   } catch (const std::bad_alloc&) {
     std::cerr << "subcull: error: out of memory\n";
     return 1;
   } catch (const std::exception& e) {
-    std::cerr << "subcull: error: " << e.what() << "\n";
+    std::cerr << "subcull: error: " << printable_line(e.what()) << "\n";
     return 1;
   }
 }

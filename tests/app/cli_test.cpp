@@ -7,6 +7,7 @@
 #include <gtest/gtest.h>
 
 #include "app_runner.h"
+#include "common/text.h"
 #include "scene/scene.h"
 #include "test_support.h"
 
@@ -182,6 +183,42 @@ TEST(AppCli, MalformedObjIsExitTwoWithOneLine) {
     EXPECT_TRUE(contains(lines[0], obj.string())) << lines[0];
     EXPECT_TRUE(r.out.empty()) << c.name << ": " << r.out;
   }
+}
+
+TEST(AppCli, PrintableLineEscapesControlsAndBrokenUtf8Only) {
+  EXPECT_EQ(printable_line("plain text: 1.5, [x]"), "plain text: 1.5, [x]");
+  EXPECT_EQ(printable_line("two\nlines\r\t"), "two\\x0Alines\\x0D\\x09");
+  EXPECT_EQ(printable_line(std::string("nul\0!", 5)), "nul\\x00!");
+  // Well-formed UTF-8 of 2, 3 and 4 bytes stays: a file name may hold it.
+  EXPECT_EQ(printable_line("caf\xC3\xA9 \xE2\x82\xAC \xF0\x9F\x98\x80"), "caf\xC3\xA9 \xE2\x82\xAC \xF0\x9F\x98\x80");
+  // A stray continuation byte, an overlong '/', a surrogate, a sequence cut short,
+  // a lead byte beyond U+10FFFF.
+  EXPECT_EQ(printable_line("a\x82" "b"), "a\\x82b");
+  EXPECT_EQ(printable_line("\xC0\xAF"), "\\xC0\\xAF");
+  EXPECT_EQ(printable_line("\xED\xA0\x80"), "\\xED\\xA0\\x80");
+  EXPECT_EQ(printable_line("end\xE2\x82"), "end\\xE2\\x82");
+  EXPECT_EQ(printable_line("\xF5\x80\x80\x80"), "\\xF5\\x80\\x80\\x80");
+}
+
+// A JSON parser's message quotes what it read last, whatever bytes those are: the
+// error is still one line of printable text.
+TEST(AppCli, AGltfWithBinaryGarbageIsOnePrintableLine) {
+  const fs::path dir = test::temp_dir("app_garbage_gltf");
+  const fs::path gltf = dir / "garbage.gltf";
+  {
+    std::ofstream out(gltf, std::ios::binary);
+    out << "{\"asset\": {\"version\": \"2.0\"},\n \"meshes\": [\x82\x01\x1B[31m\n";
+  }
+  const AppRun r = run_app({"info", gltf.string()}, dir);
+  EXPECT_EQ(r.exit_code, 2) << r.err;
+  const auto lines = r.err_lines();
+  ASSERT_EQ(lines.size(), 1u) << r.err;
+  EXPECT_TRUE(contains(lines[0], gltf.string())) << lines[0];
+  for (char c : lines[0]) {
+    const auto byte = static_cast<unsigned char>(c);
+    EXPECT_TRUE(byte >= 0x20 && byte < 0x7F) << "byte " << int(byte) << " in: " << lines[0];
+  }
+  EXPECT_TRUE(contains(lines[0], "\\x82")) << lines[0];
 }
 
 TEST(AppCli, BadOptionValuesAreExitTwo) {
