@@ -47,6 +47,28 @@ TEST(Codebook, RowSetsEqualThePerRowCullProbability) {
     }
 }
 
+TEST(Codebook, MasksWithinEqualThePairwiseSubsetTest) {
+  std::mt19937 rng(5);
+  for (int res : {2, 3, 4, 5, 6})
+    for (std::size_t count : {1u, 63u, 64u, 65u, 300u}) {
+      std::vector<VoxelMask> masks;
+      for (std::size_t i = 0; i < count; ++i) {
+        // Sparse and dense masks, repeats, and the empty and full ones.
+        if (i % 7 == 3 && !masks.empty()) masks.push_back(masks[rng() % masks.size()]);
+        else if (i % 11 == 5) masks.push_back(i % 2 ? VoxelMask{} : VoxelMask::all_set(res));
+        else masks.push_back(random_mask(rng, res, i % 3 == 0 ? 0.1 : (i % 3 == 1 ? 0.5 : 0.9)));
+      }
+      const auto lists = masks_within(masks, res, 2);
+      ASSERT_EQ(lists.size(), count);
+      for (std::size_t i = 0; i < count; ++i) {
+        std::vector<std::uint32_t> expected;
+        for (std::size_t j = 0; j < count; ++j)
+          if (masks[j].subset_of(masks[i])) expected.push_back(std::uint32_t(j));
+        ASSERT_EQ(lists[i], expected) << "R=" << res << " masks " << count << " mask " << i;
+      }
+    }
+}
+
 TEST(Codebook, SampledRowCountsAddUpToTheSamples) {
   for (int res : {4, 6}) {
     const WeightedRows rows = sample_row_weights(build_ray_mask_lut({res, 0}), 1000);
