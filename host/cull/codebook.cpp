@@ -208,7 +208,7 @@ std::vector<VoxelMask> optimized_table(std::vector<Item> items, int res, const R
   // equal to it can cover (in item order, so the sums below are those of a full scan).
   std::vector<VoxelMask> item_masks;
   for (const Item& it : items) item_masks.push_back(it.mask);
-  const std::vector<std::vector<std::uint32_t>> subsets = masks_within(item_masks, res, threads);
+  const std::vector<std::vector<std::uint32_t>> subsets = masks_within(item_masks, threads);
   std::vector<double> covered(items.size(), 0.0);
   auto gain_of = [&](std::size_t c) {
     const double v = items[c].value;
@@ -291,19 +291,20 @@ std::vector<VoxelMask> optimized_table(std::vector<Item> items, int res, const R
 
 }  // namespace
 
-std::vector<std::vector<std::uint32_t>> masks_within(std::span<const VoxelMask> masks, int res,
-                                                     std::uint32_t threads) {
+std::vector<std::vector<std::uint32_t>> masks_within(std::span<const VoxelMask> masks, std::uint32_t threads) {
   // Transposed, as in SupersetFinder: per voxel, the set of masks that hold it. The
   // masks within mask i are those holding none of the voxels outside it: (voxels
-  // outside) x (masks / 64) word operations instead of a subset test per pair.
+  // outside) x (masks / 64) word operations instead of a subset test per pair. Only
+  // voxels that some mask holds can rule one out.
   const std::size_t n = masks.size(), set_words = (n + 63) / 64;
-  const int full_bits = res * res * res;
-  std::vector<std::uint64_t> holding(std::size_t(full_bits) * set_words, 0);  // [voxel * set_words + word]
-  for (std::size_t j = 0; j < n; ++j)
+  std::vector<std::uint64_t> holding(std::size_t(kMaskWords) * 64 * set_words, 0);  // [voxel * set_words + word]
+  VoxelMask held_by_any;
+  for (std::size_t j = 0; j < n; ++j) {
+    held_by_any |= masks[j];
     for (int w = 0; w < kMaskWords; ++w)
       for (std::uint64_t bits = masks[j].words[std::size_t(w)]; bits; bits &= bits - 1)
         holding[(std::size_t(w) * 64 + std::size_t(std::countr_zero(bits))) * set_words + j / 64] |= 1ull << (j % 64);
-  const VoxelMask full = VoxelMask::all_set(res);
+  }
   std::vector<std::vector<std::uint32_t>> within_lists(n);
   parallel_for(n, 16, threads, [&](std::size_t b, std::size_t e, std::uint32_t) {
     // Plain pointers and a local count, so the compiler vectorizes the word loop.
@@ -315,7 +316,8 @@ std::vector<std::vector<std::uint32_t>> masks_within(std::span<const VoxelMask> 
       std::fill(within_set.begin(), within_set.end(), ~0ull);
       if (n % 64) within[words - 1] = (1ull << (n % 64)) - 1;
       for (int w = 0; w < kMaskWords; ++w)
-        for (std::uint64_t out = full.words[std::size_t(w)] & ~masks[i].words[std::size_t(w)]; out; out &= out - 1) {
+        for (std::uint64_t out = held_by_any.words[std::size_t(w)] & ~masks[i].words[std::size_t(w)]; out;
+             out &= out - 1) {
           const std::uint64_t* not_within = held + (std::size_t(w) * 64 + std::size_t(std::countr_zero(out))) * words;
           for (std::size_t k = 0; k < words; ++k) within[k] &= ~not_within[k];
         }

@@ -77,8 +77,7 @@ std::vector<std::uint8_t> encode_masks(const Codebook& codebook, const CodebookI
 // masks[i], i itself included), ascending: the optimized builder's seeding walks these
 // lists. Found through the masks transposed (per voxel, the masks holding it), not by
 // a test per pair.
-std::vector<std::vector<std::uint32_t>> masks_within(std::span<const VoxelMask> masks, int res,
-                                                     std::uint32_t threads = 0);
+std::vector<std::vector<std::uint32_t>> masks_within(std::span<const VoxelMask> masks, std::uint32_t threads = 0);
 
 // The probability that a random ray (row) misses the pattern: the counts of the rows
 // it misses over `samples`.

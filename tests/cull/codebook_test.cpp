@@ -58,7 +58,7 @@ TEST(Codebook, MasksWithinEqualThePairwiseSubsetTest) {
         else if (i % 11 == 5) masks.push_back(i % 2 ? VoxelMask{} : VoxelMask::all_set(res));
         else masks.push_back(random_mask(rng, res, i % 3 == 0 ? 0.1 : (i % 3 == 1 ? 0.5 : 0.9)));
       }
-      const auto lists = masks_within(masks, res, 2);
+      const auto lists = masks_within(masks, 2);
       ASSERT_EQ(lists.size(), count);
       for (std::size_t i = 0; i < count; ++i) {
         std::vector<std::uint32_t> expected;
