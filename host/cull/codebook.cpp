@@ -404,8 +404,20 @@ Codebook build_codebook(const CodebookInput& input, int res, CodebookKind kind,
     return book;
   }
   const RowSets rows(input.rays, input.ray_counts, input.ray_samples);  // only the optimized builder weighs patterns
-  for (int context = 0; context < kMaskContexts; ++context)
-    book.tables[context] = optimized_table(std::move(items[context]), res, rows, threads);
+  // The tables are independent, and each builder has serial parts (the greedy seeding,
+  // the rounds' bookkeeping): the threads take whole tables, largest first, rather
+  // than sharing the loops of one (only threads beyond one per table share those).
+  // Each table is the same either way.
+  std::array<int, kMaskContexts> order;
+  for (int context = 0; context < kMaskContexts; ++context) order[context] = context;
+  std::stable_sort(order.begin(), order.end(), [&](int a, int b) { return items[a].size() > items[b].size(); });
+  const std::uint32_t per_table = std::max(1u, resolve_threads(threads) / kMaskContexts);
+  parallel_for(kMaskContexts, 1, threads, [&](std::size_t b, std::size_t e, std::uint32_t) {
+    for (std::size_t k = b; k < e; ++k) {
+      const int context = order[k];
+      book.tables[context] = optimized_table(std::move(items[context]), res, rows, per_table);
+    }
+  });
   return book;
 }
 

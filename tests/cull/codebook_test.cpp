@@ -69,6 +69,30 @@ TEST(Codebook, MasksWithinEqualThePairwiseSubsetTest) {
     }
 }
 
+// The threads take whole tables (and, beyond one per table, share a table's loops):
+// neither may change a table or a code.
+TEST(Codebook, TablesAndCodesDoNotDependOnTheThreads) {
+  std::mt19937 rng(13);
+  const int res = 4;
+  const WeightedRows rows = sample_row_weights(build_ray_mask_lut({res, 0}));
+  std::vector<VoxelMask> masks;
+  std::vector<float> weights;
+  std::vector<std::uint8_t> context;
+  for (int i = 0; i < 6000; ++i) {
+    masks.push_back(i % 4 ? random_mask(rng, res, 0.3 + 0.1 * (i % 5)) : masks.empty() ? VoxelMask{} : masks[rng() % masks.size()]);
+    weights.push_back(float(1 + rng() % 50));
+    context.push_back(std::uint8_t((i * 7 + int(rng() % 3)) % kMaskContexts));
+  }
+  const CodebookInput input{masks, weights, context, rows.rows, rows.counts, rows.samples};
+  const Codebook one = build_codebook(input, res, CodebookKind::optimized, 1);
+  const std::vector<std::uint8_t> codes = encode_masks(one, input, 1);
+  for (std::uint32_t threads : {2u, 5u, 30u}) {
+    const Codebook book = build_codebook(input, res, CodebookKind::optimized, threads);
+    for (int c = 0; c < kMaskContexts; ++c) EXPECT_EQ(book.tables[c], one.tables[c]) << threads << " threads, table " << c;
+    EXPECT_EQ(encode_masks(book, input, threads), codes) << threads << " threads";
+  }
+}
+
 TEST(Codebook, SampledRowCountsAddUpToTheSamples) {
   for (int res : {4, 6}) {
     const WeightedRows rows = sample_row_weights(build_ray_mask_lut({res, 0}), 1000);
