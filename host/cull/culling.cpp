@@ -48,6 +48,17 @@ std::vector<float> child_weights(const WideBvh& bvh) {
 
 }  // namespace
 
+CodebookData codebook_data(const WideBvh& bvh, int res, int face_res) {
+  CodebookData data;
+  data.weights = child_weights(bvh);
+  data.context.resize(bvh.children.size());
+  for (std::size_t i = 0; i < bvh.children.size(); ++i) data.context[i] = std::uint8_t(mask_context(bvh.children[i]));
+  // The optimized codebook weighs patterns by the rays they cull: the table's rows
+  // (also for the DDA, whose ray masks are subsets of them).
+  data.rows = sample_row_weights(*cached_lut(res, face_res));
+  return data;
+}
+
 std::string CullConfig::name() const {
   if (ray_mask == RayMaskMode::none) return "baseline";
   std::string s = "R" + std::to_string(res) + " ";
@@ -91,14 +102,8 @@ CullData build_cull_data(const WideBvh& bvh, const CullConfig& config, std::uint
   }
   if (config.compressed) {
     start = std::chrono::steady_clock::now();
-    const std::size_t n = bvh.children.size();
-    const std::vector<float> weights = child_weights(bvh);
-    std::vector<std::uint8_t> context(n);
-    for (std::size_t i = 0; i < n; ++i) context[i] = std::uint8_t(mask_context(bvh.children[i]));
-    // The optimized codebook weighs patterns by the rays they cull: the table's rows
-    // (also for the DDA, whose ray masks are subsets of them).
-    const WeightedRows rows = sample_row_weights(*cached_lut(config.res, config.face_res));
-    const CodebookInput input{cull.masks, weights, context, rows.rows, rows.counts, rows.samples};
+    const CodebookData data = codebook_data(bvh, config.res, config.face_res);
+    const CodebookInput input = data.input(cull.masks);
     cull.codebook = build_codebook(input, config.res, config.codebook, threads);
     cull.codes = encode_masks(cull.codebook, input, threads);
     cull.codebook_seconds = seconds_since(start);

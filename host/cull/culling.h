@@ -5,6 +5,7 @@
 // ChildFilter of closest_hit_filtered() / any_hit_filtered() (trace/traversal.h).
 #pragma once
 #include <cstdint>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -56,6 +57,21 @@ struct CullData {
 };
 
 CullData build_cull_data(const WideBvh& bvh, const CullConfig& config, std::uint32_t threads = 0);
+
+// What a codebook builder takes besides the masks (codebook.h): per child record its
+// weight (the work culling it saves: its subtree's tests, times its surface area) and
+// its mask context, and the ray-mask table's rows with how often random rays look each
+// up. build_cull_data() builds it; the mask bench times the codebook on it.
+struct CodebookData {
+  std::vector<float> weights;
+  std::vector<std::uint8_t> context;
+  WeightedRows rows;
+
+  CodebookInput input(std::span<const VoxelMask> masks) const {
+    return {masks, weights, context, rows.rows, rows.counts, rows.samples};
+  }
+};
+CodebookData codebook_data(const WideBvh& bvh, int res, int face_res = 0);
 
 // Float error bound, in box-normalized units, of the segment ends and triangle hits
 // on this child; a ray mask is used only while it is below the object masks'

@@ -5,8 +5,10 @@
 //   subcull_mask_bench SCENE [RES] [REPEATS]
 //
 // Defaults: R = 4, 7 repeats. The BVH build, the exact, approx1 and approx2 mask builds,
-// and the exact and approx1 masks with the optimized codebook (1 byte per child, as the
-// construction target is stated: build_cull_data()) run interleaved, `threads = 1`;
+// the exact and approx1 masks with the optimized codebook (1 byte per child, as the
+// construction target is stated: build_cull_data()), and the optimized codebook alone
+// on the exact masks (its inputs, the build and the encoding, as build_cull_data()
+// times them) run interleaved, `threads = 1`;
 // the figures are medians of the thread's CPU time (not wall time: this machine is
 // shared, and CPU time moves far less).
 #include <algorithm>
@@ -79,6 +81,13 @@ int main(int argc, char** argv) {
       builds.push_back({build == MaskBuild::exact ? "exact+cb" : "approx1+cb",
                         [&bvh, config] { (void)build_cull_data(bvh, config, 1); }, {}});
     }
+    // After "exact" in every round, which gives it its masks.
+    builds.push_back({"codebook", [&] {
+                        const CodebookData data = codebook_data(bvh, res);
+                        const CodebookInput input = data.input(first_masks[0]);
+                        const Codebook book = build_codebook(input, res, CodebookKind::optimized, 1);
+                        (void)encode_masks(book, input, 1);
+                      }, {}});
     (void)build_cull_data(bvh, CullConfig{.res = res}, 1);  // builds the process's ray-mask table once
     for (int r = 0; r < repeats; ++r)
       for (Build& b : builds) {
