@@ -84,6 +84,18 @@ int first_superset(std::span<const VoxelMask> table, const VoxelMask& mask, int 
   });
 }
 
+// The masks transposed: per voxel, the set of the masks that hold it, `words` 64-bit
+// words per voxel ((masks + 63) / 64; bit j % 64 of word j / 64 is mask j). The row
+// sets, the subset lists and the superset search all start from it.
+std::vector<std::uint64_t> masks_by_voxel(std::span<const VoxelMask> masks, std::size_t words) {
+  std::vector<std::uint64_t> sets(std::size_t(kMaskWords) * 64 * words, 0);  // [voxel * words + word]
+  for (std::size_t j = 0; j < masks.size(); ++j)
+    for (int w = 0; w < kMaskWords; ++w)
+      for (std::uint64_t bits = masks[j].words[std::size_t(w)]; bits; bits &= bits - 1)
+        sets[(std::size_t(w) * 64 + std::size_t(std::countr_zero(bits))) * words + j / 64] |= 1ull << (j % 64);
+  return sets;
+}
+
 // The first pattern of a table (of at most 256) that holds a mask, found through the
 // table transposed: per voxel, the set of patterns that hold it. The patterns holding a
 // mask are the intersection of its voxels' sets, and the first of them its lowest bit:
@@ -93,12 +105,12 @@ class SupersetFinder {
   explicit SupersetFinder(std::span<const VoxelMask> table)
       : size_(table.size()), holding_(std::size_t(kMaskWords) * 64) {
     assert(table.size() <= std::size_t(kCodebookSize));
-    for (std::size_t k = 0; k < table.size(); ++k) {
-      every_[k / 64] |= 1ull << (k % 64);
-      for (int w = 0; w < kMaskWords; ++w)
-        for (std::uint64_t bits = table[k].words[std::size_t(w)]; bits; bits &= bits - 1)
-          holding_[std::size_t(w) * 64 + std::size_t(std::countr_zero(bits))][k / 64] |= 1ull << (k % 64);
-    }
+    for (std::size_t k = 0; k < table.size(); ++k) every_[k / 64] |= 1ull << (k % 64);
+    // Fixed 256-bit sets, so that the search's loops have a constant length.
+    const std::size_t words = (table.size() + 63) / 64;
+    const std::vector<std::uint64_t> sets = masks_by_voxel(table, words);
+    for (std::size_t voxel = 0; voxel < holding_.size(); ++voxel)
+      std::copy_n(sets.begin() + std::ptrdiff_t(voxel * words), words, holding_[voxel].begin());
   }
   // first_superset(table, mask): the index, or the table's size when none holds it.
   int first(const VoxelMask& mask) const {
@@ -297,14 +309,9 @@ std::vector<std::vector<std::uint32_t>> masks_within(std::span<const VoxelMask> 
   // outside) x (masks / 64) word operations instead of a subset test per pair. Only
   // voxels that some mask holds can rule one out.
   const std::size_t n = masks.size(), set_words = (n + 63) / 64;
-  std::vector<std::uint64_t> holding(std::size_t(kMaskWords) * 64 * set_words, 0);  // [voxel * set_words + word]
+  const std::vector<std::uint64_t> holding = masks_by_voxel(masks, set_words);
   VoxelMask held_by_any;
-  for (std::size_t j = 0; j < n; ++j) {
-    held_by_any |= masks[j];
-    for (int w = 0; w < kMaskWords; ++w)
-      for (std::uint64_t bits = masks[j].words[std::size_t(w)]; bits; bits &= bits - 1)
-        holding[(std::size_t(w) * 64 + std::size_t(std::countr_zero(bits))) * set_words + j / 64] |= 1ull << (j % 64);
-  }
+  for (const VoxelMask& m : masks) held_by_any |= m;
   std::vector<std::vector<std::uint32_t>> within_lists(n);
   parallel_for(n, 16, threads, [&](std::size_t b, std::size_t e, std::uint32_t) {
     // Plain pointers and a local count, so the compiler vectorizes the word loop.
@@ -339,15 +346,9 @@ double cull_probability(const VoxelMask& pattern, std::span<const VoxelMask> ray
 
 RowSets::RowSets(std::span<const VoxelMask> rows, std::span<const std::uint32_t> counts, std::uint32_t samples)
     : row_words_((rows.size() + 63) / 64),
-      rows_of_voxel_(std::size_t(kMaskWords) * 64 * row_words_, 0),
+      rows_of_voxel_(masks_by_voxel(rows, row_words_)),
       count_of_byte_(row_words_ * 8 * 256, 0),
       samples_(double(samples)) {
-  for (std::size_t r = 0; r < rows.size(); ++r)
-    for (int w = 0; w < kMaskWords; ++w)
-      for (std::uint64_t bits = rows[r].words[w]; bits; bits &= bits - 1) {
-        const std::size_t voxel = std::size_t(w) * 64 + std::size_t(std::countr_zero(bits));
-        rows_of_voxel_[voxel * row_words_ + r / 64] |= 1ull << (r % 64);
-      }
   // Entry v of byte b: the counts of the rows 8b + (bits of v), each from the entry
   // without its lowest bit. Rows past the end count 0.
   for (std::size_t b = 0; b < row_words_ * 8; ++b)
