@@ -81,7 +81,9 @@ struct RowLanes<4> {
 };
 
 // cells_between() in every lane: the cells x of its row (0..res-1) with from <= x <= to,
-// as a bit set, with the same arithmetic.
+// as a bit set, with the same arithmetic. (The scalar one stays: taking one lane of
+// this instead made the exact build about 20% slower, as the subtree walk calls it for
+// every box.)
 template <typename Lanes>
 [[gnu::always_inline]] inline typename Lanes::Bits cells_in_rows(const typename Lanes::Real& from_bound,
                                                                  const typename Lanes::Real& to_bound, int res) {
