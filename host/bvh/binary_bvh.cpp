@@ -606,15 +606,26 @@ BinaryBvh build_binary_bvh(std::uint32_t count, const PrimBounds& bounds_of, con
     team->run([&](std::uint32_t t) { body(part(0, size, t, parts), t); });
   };
 
-  // On one thread: the first touch of fresh memory does not scale (page faults).
+  // The references and their bounds, in parts (min and max are exact, so the union
+  // does not depend on the parts).
   const auto refs_storage = std::make_unique_for_overwrite<PrimRef[]>(n);
   const std::span<PrimRef> refs(refs_storage.get(), n);
+  std::vector<Box4> part_bounds(parts), part_centroids(parts);
+  for_parts(n, [&](Range r, std::uint32_t t) {
+    Box4 b, c;
+    for (std::uint32_t i = r.first; i < r.first + r.count; ++i) {
+      refs[i] = PrimRef::make(bounds_of(i), i);
+      b.grow(refs[i]);
+      c.grow(refs[i].centroid2());
+    }
+    part_bounds[t] = b;
+    part_centroids[t] = c;
+  });
   Box4 bounds;
   WorkItem root;
-  for (std::uint32_t i = 0; i < n; ++i) {
-    refs[i] = PrimRef::make(bounds_of(i), i);
-    bounds.grow(refs[i]);
-    root.centroid_bounds.grow(refs[i].centroid2());
+  for (std::uint32_t t = 0; t < parts; ++t) {
+    bounds.grow(part_bounds[t]);
+    root.centroid_bounds.grow(part_centroids[t]);
   }
   BinaryBvh bvh;
   bvh.nodes.reserve(2 * static_cast<std::size_t>(n) - 1);

@@ -20,7 +20,9 @@
 #include <atomic>
 #include <chrono>
 #include <cmath>
+#include <optional>
 #include <string>
+#include <thread>
 
 #include "bvh/binary_bvh.h"
 #include "common/error.h"
@@ -198,6 +200,12 @@ WideBvh build_wide_bvh(const Scene& scene, const BvhBuildOptions& options) {
   WideBvh bvh;
   bvh.width = options.width;
   bvh.bounds = binary.nodes[0].bounds;
+  // Fresh memory costs a page fault per page when first written: the triangles' array
+  // takes its faults on another thread while the tree is flattened.
+  std::optional<std::jthread> triangles_alloc;
+  auto alloc_triangles = [&] { bvh.triangles.resize(binary.prims.size()); };
+  if (threads > 1) triangles_alloc.emplace(alloc_triangles);
+  else alloc_triangles();
   bvh.children.reserve(binary.nodes.size());
   Flattener flattener(binary, options, bvh);
   if (binary.nodes[0].is_leaf()) {
@@ -216,7 +224,7 @@ WideBvh build_wide_bvh(const Scene& scene, const BvhBuildOptions& options) {
     throw InputError(source_name(scene) + ": too many BVH nodes for the layout");
 
   // Triangles in leaf order.
-  bvh.triangles.resize(binary.prims.size());
+  triangles_alloc.reset();  // joins
   parallel_for(binary.prims.size(), kChunk, threads, [&](std::size_t begin, std::size_t end, std::uint32_t) {
     for (std::size_t i = begin; i < end; ++i) {
       const std::uint32_t prim = binary.prims[i];
