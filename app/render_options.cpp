@@ -56,6 +56,7 @@ const std::vector<OptionSpec> kCullOptionSpecs = {
     {"cull", "MODE", "none|lut: subspace culling (never changes the image; default lut)", ""},
     {"res", "R", "mask resolution R for --cull lut: 4 or 6 (default 4)", ""},
     {"codebook", "KIND", "freq|opt|none: the paper's frequency codebook, the optimized one, or none (raw R^3-bit masks; default opt)", ""},
+    {"masks", "BUILD", "exact|approx1..approx9: object masks from the triangles, or the paper's hierarchical build from the masks N levels down (faster, culls less; default exact)", ""},
 };
 
 Camera parse_camera(const std::string& text) {
@@ -95,6 +96,9 @@ CullOptions parse_cull_options(const Args& args) {
   o.config.res = int(o.res);
   o.config.codebook = o.codebook == "freq" ? CodebookKind::frequency : CodebookKind::optimized;
   o.config.compressed = o.codebook != "none";
+  o.masks = args.get("masks", "exact");
+  if (!parse_mask_build(o.masks, o.config.build, o.config.approx_depth))
+    throw UsageError("--masks wants exact or approx1..approx9, got '" + o.masks + "'");
   return o;
 }
 

@@ -25,14 +25,16 @@ std::string scene_argument(const Args& args, bool required);
 // UsageError on anything else.
 Camera parse_camera(const std::string& text);
 
-// --cull none|lut, --res R, --codebook freq|opt (defaults lut, 4, opt).
+// --cull none|lut, --res R, --codebook freq|opt|none, --masks exact|approxN (defaults
+// lut, 4, opt, exact).
 struct CullOptions {
   std::string mode;      // "none" or "lut"
   std::uint32_t res = 4;
-  std::string codebook;  // "freq" or "opt"
-  CullConfig config;     // ray_mask none or lut, res and codebook set
+  std::string codebook;  // "freq", "opt" or "none"
+  std::string masks;     // "exact" or "approx1".."approx9"
+  CullConfig config;     // ray_mask none or lut, res, codebook and mask build set
 };
-extern const std::vector<OptionSpec> kCullOptionSpecs;  // the three options' help lines
+extern const std::vector<OptionSpec> kCullOptionSpecs;  // the four options' help lines
 // Inline (not extern): other translation units' global option tables use them.
 inline const OptionSpec kDeviceOptionSpec = {
     "device", "N", "Vulkan device index (see subcull devices; default: a discrete GPU if any)", ""};

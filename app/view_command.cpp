@@ -51,6 +51,7 @@ int run_view(const std::vector<std::string>& argv) {
       kCullOptionSpecs[0],
       kCullOptionSpecs[1],
       kCullOptionSpecs[2],
+      kCullOptionSpecs[3],
       kDeviceOptionSpec,
       {"validation", "", "enable the Vulkan validation layers (errors fail the run)", ""},
       kPathsOptionSpec,

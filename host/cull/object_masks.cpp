@@ -28,6 +28,17 @@ struct GridFrame {
 
 }  // namespace
 
+bool parse_mask_build(const std::string& word, MaskBuild& build, int& approx_depth) {
+  if (word == "exact") {
+    build = MaskBuild::exact;
+    return true;
+  }
+  if (word.size() != 7 || word.rfind("approx", 0) != 0 || word[6] < '1' || word[6] > '9') return false;
+  build = MaskBuild::approx;
+  approx_depth = word[6] - '0';
+  return true;
+}
+
 bool maskable(const glm::vec3& lo, const glm::vec3& hi) {
   return hi.x > lo.x && hi.y > lo.y && hi.z > lo.z;
 }

@@ -8,6 +8,7 @@
 // voxel within the tolerance of a subtree triangle is set.
 #pragma once
 #include <cstdint>
+#include <string>
 #include <vector>
 
 #include <glm/glm.hpp>
@@ -28,6 +29,10 @@ struct ObjectMaskOptions {
   double tolerance = 1.0 / 32.0;
   std::uint32_t threads = 0;   // 0: all hardware threads
 };
+
+// "exact", or "approx1".."approx9" (the approximated build of that depth): false for
+// any other word.
+bool parse_mask_build(const std::string& word, MaskBuild& build, int& approx_depth);
 
 // A box can carry a mask only with a positive extent on every axis; other children
 // get the all-set mask (never culled).

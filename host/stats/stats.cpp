@@ -76,14 +76,8 @@ std::vector<CullConfig> selected_configs(int res, int face_res, const std::strin
       base.res = res;
       base.face_res = face_res;
       base.ray_mask = ray == "lut" ? RayMaskMode::lut : RayMaskMode::dda;
-      if (object == "exact") {
-        base.build = MaskBuild::exact;
-      } else if (object.rfind("approx", 0) == 0 && object.size() == 7 && object[6] >= '1' && object[6] <= '9') {
-        base.build = MaskBuild::approx;
-        base.approx_depth = object[6] - '0';
-      } else {
+      if (!parse_mask_build(object, base.build, base.approx_depth))
         throw InputError("unknown object mask '" + object + "' (exact, approx1..approx9)");
-      }
       for (const std::string& store : split_list(storage)) {
         CullConfig c = base;
         if (store == "raw") c.compressed = false;

@@ -130,6 +130,26 @@ TEST(RenderCommand, CullingNoneAndCpuGiveTheSameImage) {
   EXPECT_NEAR(sum_g / sum_c, 1.0, 0.01) << "GPU and CPU disagree in brightness";
 }
 
+// The paper's hierarchical masks (--masks approxN) are conservative too: the image of
+// culling off, fewer intersections, and the build named in the stats.
+TEST(RenderCommand, HierarchicalMasksKeepTheImage) {
+  const fs::path dir = temp_dir("render_cmd_masks");
+  const AppRun approx = run_app(render_args(dir, "approx", {"--masks", "approx2", "--codebook", "none"}), dir);
+  if (approx.exit_code == 1 && approx.err.find("no Vulkan device") != std::string::npos) GTEST_SKIP() << approx.err;
+  ASSERT_EQ(approx.exit_code, 0) << approx.err;
+  const AppRun none = run_app(render_args(dir, "none", {"--cull", "none"}), dir);
+  ASSERT_EQ(none.exit_code, 0) << none.err;
+  EXPECT_TRUE(read_text_file(dir / "approx.exr") == read_text_file(dir / "none.exr"))
+      << "hierarchical masks changed the EXR";
+  const nlohmann::json ja = nlohmann::json::parse(read_text_file(dir / "approx.json"));
+  const nlohmann::json jn = nlohmann::json::parse(read_text_file(dir / "none.json"));
+  EXPECT_EQ(ja.at("configuration").at("masks"), "approx2");
+  EXPECT_EQ(ja.at("configuration").at("cull_config"), "R4 approx2 raw lut");
+  EXPECT_TRUE(jn.at("configuration").at("masks").is_null());
+  EXPECT_LT(ja.at("counters").at("total").at("intersections").get<std::uint64_t>(),
+            jn.at("counters").at("total").at("intersections").get<std::uint64_t>());
+}
+
 TEST(RenderCommand, CameraOverrideMovesTheView) {
   const fs::path dir = temp_dir("render_cmd_camera");
   const AppRun a = run_app({"render", "--size", "24x16", "--spp", "1", "-o", (dir / "a.exr").string(),
@@ -154,7 +174,8 @@ TEST(RenderCommand, BadOptionsAreUsageErrors) {
       {"--spp", "0"},             {"--size", "64"},          {"--max-depth", "65"},
       {"--camera", "1,2,3"},      {"--camera", "0,0,0,0,0,0,40"}, {"--camera", "0,0,5,0,0,0,180"},
       {"--paths", "0"},           {"--cpu", "--device", "0"}, {"--frobnicate"},
-      {"--seed", "-1"},           {"a.glb", "b.glb"}};
+      {"--seed", "-1"},           {"a.glb", "b.glb"},        {"--masks", "approx0"},
+      {"--masks", "fast"}};
   for (const auto& extra : cases) {
     std::vector<std::string> args = {"render", "-o", (dir / "x.exr").string()};
     args.insert(args.end(), extra.begin(), extra.end());
@@ -168,7 +189,7 @@ TEST(RenderCommand, BadOptionsAreUsageErrors) {
   EXPECT_FALSE(fs::exists(dir / "x.exr"));
   const AppRun help = run_app({"help", "render"}, dir);
   EXPECT_EQ(help.exit_code, 0);
-  for (const char* option : {"--cull", "--res", "--codebook", "--camera", "--cpu", "--device", "--validation",
+  for (const char* option : {"--cull", "--res", "--codebook", "--masks", "--camera", "--cpu", "--device", "--validation",
                              "--heatmap", "--stats", "--max-depth", "--seed", "--spp", "--size"})
     EXPECT_NE(help.out.find(option), std::string::npos) << option;
 }

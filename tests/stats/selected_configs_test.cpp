@@ -22,6 +22,9 @@ TEST(SelectedConfigs, CrossProductInOrder) {
 TEST(SelectedConfigs, UnknownWordsAreInputErrors) {
   EXPECT_THROW(selected_configs(4, 0, "lut,ray", "exact", "raw"), InputError);
   EXPECT_THROW(selected_configs(4, 0, "lut", "approx", "raw"), InputError);
+  EXPECT_THROW(selected_configs(4, 0, "lut", "approx0", "raw"), InputError);
+  EXPECT_THROW(selected_configs(4, 0, "lut", "approx10", "raw"), InputError);
+  EXPECT_THROW(selected_configs(4, 0, "lut", "exactly", "raw"), InputError);
   EXPECT_THROW(selected_configs(4, 0, "lut", "exact", "zip"), InputError);
   EXPECT_THROW(selected_configs(4, 0, "", "exact", "raw"), InputError);
 }
