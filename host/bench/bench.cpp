@@ -244,6 +244,14 @@ SceneBench bench_scene(const Scene& scene, const std::string& name, const BenchS
       gpu_culls.push_back(std::move(cull));
     }
   }
+  if (std::find(settings.resolutions.begin(), settings.resolutions.end(), 4) != settings.resolutions.end()) {
+    CullConfig approx;
+    approx.build = MaskBuild::approx;
+    approx.approx_depth = 1;
+    const CullData cull = build_cull_data(bvh, approx, threads);
+    b.approx_mask_seconds = cull.mask_seconds + cull.codebook_seconds;
+    log("R4 approx1 cb-opt: masks " + std::to_string(b.approx_mask_seconds) + " s");
+  }
   b.cpu_baseline.time.baseline_median = median(b.cpu_baseline.time.baseline_seconds);
   std::uint64_t mismatches = 0;
   for (const CpuResult& row : b.cpu) mismatches += row.mismatches;

@@ -130,6 +130,10 @@ struct SceneBench {
 
   EmbreeResult embree;
 
+  // The paper's hierarchical build (R4 approx1, optimized codebook): masks + codebook
+  // seconds, built for its time only (0 when R = 4 is not run).
+  double approx_mask_seconds = 0.0;
+
   std::uint64_t peak_rss_bytes = 0;
   bool peak_rss_per_scene = false;  // false: the process's peak so far
 

@@ -256,27 +256,27 @@ std::string times_csv(const BenchRun& run) {
 
 std::string scenes_markdown(const BenchRun& run) {
   std::ostringstream out;
-  out << "Per scene: BVH build; mask build (object masks + codebook) of R4 cb-opt, also as a share of the BVH "
-         "build; host peak RSS during the scene's bench; GPU memory of the baseline render and the largest "
+  out << "Per scene: BVH build; mask build (object masks + codebook) of R4 cb-opt, exact and with the paper's "
+         "hierarchical build of depth 1 (approx1), also as shares of the BVH build; host peak RSS during the scene's bench; GPU memory of the baseline render and the largest "
          "culling one; rays per second of the baselines (CPU and Embree: the stats rays on "
       << run.settings.threads
       << " threads, medians; GPU: the render's tracing stages); Embree's closest hits against ours "
          "(t within 1e-4 relative; ties as in README, subcull bench).\n\n";
-  out << md_row({"scene", "triangles", "BVH build s", "R4 cb-opt masks s (of BVH)", "peak RSS MiB",
-                 "GPU MiB (baseline / culling)", "CPU M rays/s", "GPU M rays/s", "Embree M rays/s",
-                 "Embree hits agree"});
-  out << md_rule(10);
+  out << md_row({"scene", "triangles", "BVH build s", "R4 cb-opt masks s (of BVH)",
+                 "R4 approx1 cb-opt masks s (of BVH)", "peak RSS MiB", "GPU MiB (baseline / culling)", "CPU M rays/s",
+                 "GPU M rays/s", "Embree M rays/s", "Embree hits agree"});
+  out << md_rule(11);
   for (const SceneBench& s : run.scenes) {
+    auto of_bvh = [&](double m) {
+      return fixed(m, 3) + " (" + fixed(100.0 * m / std::max(1e-9, s.bvh.build_seconds), 0) + "%)";
+    };
     std::string masks = "-";
     for (const CpuResult& r : s.cpu)
-      if (short_label(r.config) == "R4 cb-opt lut") {
-        const double m = r.mask_seconds + r.codebook_seconds;
-        masks = fixed(m, 3) + " (" + fixed(100.0 * m / std::max(1e-9, s.bvh.build_seconds), 0) + "%)";
-      }
+      if (short_label(r.config) == "R4 cb-opt lut") masks = of_bvh(r.mask_seconds + r.codebook_seconds);
     std::uint64_t gpu_max = 0;
     for (const GpuResult& g : s.gpu) gpu_max = std::max(gpu_max, g.device_bytes);
     out << md_row({s.name, std::to_string(s.triangles), fixed(s.bvh.build_seconds, 3), masks,
-                   mib(s.peak_rss_bytes) + (s.peak_rss_per_scene ? "" : " (process)"),
+                   s.approx_mask_seconds > 0.0 ? of_bvh(s.approx_mask_seconds) : "-", mib(s.peak_rss_bytes) + (s.peak_rss_per_scene ? "" : " (process)"),
                    s.gpu_ran ? mib(s.gpu_baseline.device_bytes) + " / " + mib(gpu_max) : "-",
                    mrays(double(stats_rays(s)), s.cpu_baseline.time.baseline_median),
                    s.gpu_ran ? mrays(double(s.gpu_baseline.total().rays), s.gpu_baseline.trace_seconds) : "-",
@@ -287,7 +287,8 @@ std::string scenes_markdown(const BenchRun& run) {
 }
 
 std::string scenes_csv(const BenchRun& run) {
-  std::string out = csv_row({"scene", "triangles", "bvh_build_s", "r4_cb_opt_mask_build_s", "peak_rss_bytes",
+  std::string out = csv_row({"scene", "triangles", "bvh_build_s", "r4_cb_opt_mask_build_s",
+                             "r4_approx1_cb_opt_mask_build_s", "peak_rss_bytes",
                              "peak_rss_per_scene", "gpu_bytes_baseline", "gpu_bytes_max", "cpu_rays_per_s",
                              "gpu_rays_per_s", "embree_rays_per_s", "embree_rays", "embree_agree",
                              "embree_distance_ties", "embree_edge_ties", "embree_other", "seconds"});
@@ -299,7 +300,8 @@ std::string scenes_csv(const BenchRun& run) {
     for (const GpuResult& g : s.gpu) gpu_max = std::max(gpu_max, g.device_bytes);
     const double cpu_base = s.cpu_baseline.time.baseline_median;
     out += csv_row(
-        {s.name, std::to_string(s.triangles), exact(s.bvh.build_seconds), masks, std::to_string(s.peak_rss_bytes),
+        {s.name, std::to_string(s.triangles), exact(s.bvh.build_seconds), masks,
+         s.approx_mask_seconds > 0.0 ? exact(s.approx_mask_seconds) : "", std::to_string(s.peak_rss_bytes),
          s.peak_rss_per_scene ? "true" : "false", s.gpu_ran ? std::to_string(s.gpu_baseline.device_bytes) : "",
          s.gpu_ran ? std::to_string(gpu_max) : "", cpu_base > 0 ? exact(double(stats_rays(s)) / cpu_base) : "",
          s.gpu_ran ? exact(s.gpu_baseline.rays_per_second()) : "",
@@ -389,6 +391,7 @@ nlohmann::json to_json(const BenchRun& run) {
                       {"height", s.height},
                       {"primary_rays", s.primary_rays},
                       {"diffuse_rays", s.diffuse_rays},
+                      {"approx1_mask_seconds", s.approx_mask_seconds},
                       {"peak_rss_bytes", s.peak_rss_bytes},
                       {"peak_rss_per_scene", s.peak_rss_per_scene},
                       {"seconds", s.seconds},

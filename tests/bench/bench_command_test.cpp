@@ -240,6 +240,8 @@ TEST(BenchQuick, TablesParseEveryRowHasItsBaselineAndPeersAgree) {
     EXPECT_GT(number(r.at("peak_rss_bytes")), 0.0);
     EXPECT_GT(number(r.at("cpu_rays_per_s")), 0.0);
     EXPECT_GT(number(r.at("bvh_build_s")), 0.0);
+    EXPECT_GT(number(r.at("r4_approx1_cb_opt_mask_build_s")), 0.0);
+    EXPECT_NEAR(number(r.at("r4_approx1_cb_opt_mask_build_s")), s["approx1_mask_seconds"].get<double>(), 1e-6);
     if (gpu) {
       EXPECT_GT(number(r.at("gpu_bytes_baseline")), 0.0);
     }
