@@ -257,8 +257,9 @@ std::string times_csv(const BenchRun& run) {
 std::string scenes_markdown(const BenchRun& run) {
   std::ostringstream out;
   out << "Per scene: BVH build; mask build (object masks + codebook) of R4 cb-opt, exact and with the paper's "
-         "hierarchical build of depth 1 (approx1), also as shares of the BVH build; host peak RSS during the scene's bench; GPU memory of the baseline render and the largest "
-         "culling one; rays per second of the baselines (CPU and Embree: the stats rays on "
+         "hierarchical build of depth 1 (approx1), also as shares of the BVH build; host peak RSS during the "
+         "scene's bench; GPU memory of the baseline render and the largest culling one; rays per second of the "
+         "baselines (CPU and Embree: the stats rays on "
       << run.settings.threads
       << " threads, medians; GPU: the render's tracing stages); Embree's closest hits against ours "
          "(t within 1e-4 relative; ties as in README, subcull bench).\n\n";
@@ -276,7 +277,8 @@ std::string scenes_markdown(const BenchRun& run) {
     std::uint64_t gpu_max = 0;
     for (const GpuResult& g : s.gpu) gpu_max = std::max(gpu_max, g.device_bytes);
     out << md_row({s.name, std::to_string(s.triangles), fixed(s.bvh.build_seconds, 3), masks,
-                   s.approx_mask_seconds > 0.0 ? of_bvh(s.approx_mask_seconds) : "-", mib(s.peak_rss_bytes) + (s.peak_rss_per_scene ? "" : " (process)"),
+                   s.approx_mask_seconds > 0.0 ? of_bvh(s.approx_mask_seconds) : "-",
+                   mib(s.peak_rss_bytes) + (s.peak_rss_per_scene ? "" : " (process)"),
                    s.gpu_ran ? mib(s.gpu_baseline.device_bytes) + " / " + mib(gpu_max) : "-",
                    mrays(double(stats_rays(s)), s.cpu_baseline.time.baseline_median),
                    s.gpu_ran ? mrays(double(s.gpu_baseline.total().rays), s.gpu_baseline.trace_seconds) : "-",
