@@ -129,6 +129,7 @@ TEST(ViewCommand, BadOptionsAreUsageErrorsBeforeAnyWindow) {
       {"view", "--frames", "2", "--orbit", "left"},
       {"view", "--size", "0x10"},
       {"view", "--cull", "sometimes"},
+      {"view", "--masks", "approx"},
       {"view", "--camera", "1,2,3"},
       {"view", "--frames", "1", "--screenshot", "dir/"},
       {"view", "a.obj", "b.obj"},
@@ -146,7 +147,8 @@ TEST(ViewCommand, HelpListsTheControls) {
   const AppRun r = run_app({"help", "view"}, dir);
   ASSERT_EQ(r.exit_code, 0) << r.err;
   for (const char* word : {"orbit", "pan", "zoom", "W A S D", "frame the scene", "culling", "mask resolution 4 <-> 6",
-                           "heatmap", "screenshot", "Esc", "--frames", "--screenshot", "--camera", "xvfb-run"})
+                           "heatmap", "screenshot", "Esc", "--frames", "--screenshot", "--camera", "--masks",
+                           "xvfb-run"})
     EXPECT_NE(r.out.find(word), std::string::npos) << word;
   const AppRun top = run_app({"--help"}, dir);
   EXPECT_NE(top.out.find("view [SCENE]"), std::string::npos) << top.out;
