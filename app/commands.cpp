@@ -285,7 +285,8 @@ int run_render(const std::vector<std::string>& argv) {
         {"seed", st.seed}, {"bvh_width", bvh.width}, {"leaf_size", bo.max_leaf_size}, {"cull", cull_mode},
         {"res", cull_mode == "lut" ? nlohmann::json(res) : nlohmann::json(nullptr)},
         {"codebook", cull_mode == "lut" ? nlohmann::json(codebook) : nlohmann::json(nullptr)},
-        {"masks", cull_mode == "lut" ? nlohmann::json(cull_options.masks) : nlohmann::json(nullptr)},
+        {"masks", cull_mode == "lut" ? nlohmann::json(mask_build_name(config.build, config.approx_depth))
+                                     : nlohmann::json(nullptr)},
         {"cull_config", cull_mode == "lut" ? nlohmann::json(config.name()) : nlohmann::json("none")},
         {"camera", {{"position", {cam.position.x, cam.position.y, cam.position.z}},
                     {"target", {cam.target.x, cam.target.y, cam.target.z}},

@@ -99,9 +99,9 @@ CullOptions parse_cull_options(const Args& args) {
   o.config.res = int(o.res);
   o.config.codebook = o.codebook == "freq" ? CodebookKind::frequency : CodebookKind::optimized;
   o.config.compressed = o.codebook != "none";
-  o.masks = args.get("masks", "exact");
-  if (!parse_mask_build(o.masks, o.config.build, o.config.approx_depth))
-    throw UsageError("--masks wants exact or approx1..approx9, got '" + o.masks + "'");
+  const std::string masks = args.get("masks", "exact");
+  if (!parse_mask_build(masks, o.config.build, o.config.approx_depth))
+    throw UsageError("--masks wants exact or approx1..approx9, got '" + masks + "'");
   return o;
 }
 

@@ -31,7 +31,6 @@ struct CullOptions {
   std::string mode;      // "none" or "lut"
   std::uint32_t res = 4;
   std::string codebook;  // "freq", "opt" or "none"
-  std::string masks;     // "exact" or "approx1".."approx9"
   CullConfig config;     // ray_mask none or lut, res, codebook and mask build set
 };
 extern const std::vector<OptionSpec> kCullOptionSpecs;  // the four options' help lines

@@ -245,7 +245,8 @@ SceneBench bench_scene(const Scene& scene, const std::string& name, const BenchS
     }
   }
   if (std::find(settings.resolutions.begin(), settings.resolutions.end(), 4) != settings.resolutions.end()) {
-    CullConfig approx;
+    CullConfig approx;  // LUT, optimized codebook
+    approx.res = 4;
     approx.build = MaskBuild::approx;
     approx.approx_depth = 1;
     const CullData cull = build_cull_data(bvh, approx, threads);

@@ -62,12 +62,7 @@ CodebookData codebook_data(const WideBvh& bvh, int res, int face_res) {
 std::string CullConfig::name() const {
   if (ray_mask == RayMaskMode::none) return "baseline";
   std::string s = "R" + std::to_string(res) + " ";
-  if (build == MaskBuild::exact) {
-    s += "exact";
-  } else {
-    s += "approx";
-    s += std::to_string(approx_depth);
-  }
+  s += mask_build_name(build, approx_depth);
   s += !compressed ? " raw" : codebook == CodebookKind::frequency ? " cb-freq" : " cb-opt";
   s += ray_mask == RayMaskMode::dda ? " dda" : " lut";
   if (ray_mask == RayMaskMode::lut && face_res && face_res != res) {

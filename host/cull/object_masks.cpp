@@ -28,6 +28,10 @@ struct GridFrame {
 
 }  // namespace
 
+std::string mask_build_name(MaskBuild build, int approx_depth) {
+  return build == MaskBuild::exact ? "exact" : "approx" + std::to_string(approx_depth);
+}
+
 bool parse_mask_build(const std::string& word, MaskBuild& build, int& approx_depth) {
   if (word == "exact") {
     build = MaskBuild::exact;

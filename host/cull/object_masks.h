@@ -30,8 +30,9 @@ struct ObjectMaskOptions {
   std::uint32_t threads = 0;   // 0: all hardware threads
 };
 
-// "exact", or "approx1".."approx9" (the approximated build of that depth): false for
-// any other word.
+// A build's name: "exact", or "approx1".."approx9" (the approximated build of that
+// depth). parse_mask_build() reads it back; false for any other word.
+std::string mask_build_name(MaskBuild build, int approx_depth);
 bool parse_mask_build(const std::string& word, MaskBuild& build, int& approx_depth);
 
 // A box can carry a mask only with a positive extent on every axis; other children
