@@ -341,7 +341,8 @@ int run_stats(const std::vector<std::string>& argv) {
   const auto specs = with_common({
       {"size", "WxH", "primary rays: one per pixel of this image (default 448x448)", ""},
       {"res", "LIST", "mask resolutions R, comma separated (default 4,6)", ""},
-      {"seed", "S", "seed of the diffuse bounce directions (default 1)", ""},
+      {"seed", "S", "seed of the diffuse bounce directions and the aimed rays (default 1)", ""},
+      {"aimed", "N", "also trace N rays aimed at the surface from around the scene (default 0)", ""},
       {"ray-masks", "LIST", "run these ray masks: lut,dda (with the two lists below; default: a fixed set)", ""},
       {"object-masks", "LIST", "exact,approx1,approx2,... (default exact)", ""},
       {"storage", "LIST", "raw,cb-freq,cb-opt (default raw,cb-opt)", ""},
@@ -351,9 +352,11 @@ int run_stats(const std::vector<std::string>& argv) {
   });
   Args args(argv, specs);
   if (print_help(args, "usage: subcull stats [SCENE] [options]\n\n"
-                       "Traces primary rays of the scene camera plus one diffuse bounce on the CPU,\n"
-                       "without culling and with each culling configuration over the same BVH, and\n"
-                       "prints the intersections of each relative to the baseline.", specs))
+                       "Traces primary rays of the scene camera plus one diffuse bounce (and, with\n"
+                       "--aimed, rays aimed at random points of the surface from a sphere around\n"
+                       "the scene) on the CPU, without culling and with each culling configuration\n"
+                       "over the same BVH, and prints the intersections of each relative to the\n"
+                       "baseline.", specs))
     return 0;
   const auto [w, h] = args.get_size("size", 448, 448);
   check_output_folders(args, {"json", "markdown"});
@@ -362,7 +365,8 @@ int run_stats(const std::vector<std::string>& argv) {
   const BvhBuildOptions bo = bvh_options(args);
   const Scene scene = load(scene_argument(args, false));
   const WideBvh bvh = build_wide_bvh(scene, bo);
-  const StatsRays rays = make_stats_rays(scene, bvh, w, h, seed, bo.threads);
+  StatsRays rays = make_stats_rays(scene, bvh, w, h, seed, bo.threads);
+  rays.aimed = make_aimed_rays(scene, args.get_uint("aimed", 0, 0, 100'000'000u), seed);
   std::vector<CullConfig> configs;
   for (int r : resolutions)
     for (const CullConfig& c : args.has("ray-masks") || args.has("object-masks") || args.has("storage") || args.has("face-res")

@@ -1,7 +1,9 @@
 #include "stats/stats.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
+#include <limits>
 #include <sstream>
 
 #include "common/error.h"
@@ -37,6 +39,41 @@ StatsRays make_stats_rays(const Scene& scene, const WideBvh& bvh, std::uint32_t 
     const float u1 = rng.next(), u2 = rng.next();
     rays.diffuse.push_back({offset_ray_origin(p, n), 0.0f, sample_cosine_hemisphere(n, u1, u2),
                             std::numeric_limits<float>::infinity()});
+  }
+  return rays;
+}
+
+std::vector<gpu::Ray> make_aimed_rays(const Scene& scene, std::size_t count, std::uint32_t seed) {
+  std::vector<double> area_sum(scene.triangles.size());  // running sum: the sampling CDF
+  double total = 0.0;
+  for (std::size_t i = 0; i < scene.triangles.size(); ++i) {
+    const glm::uvec3 tri = scene.triangles[i];
+    const glm::vec3 p0 = scene.positions[tri.x];
+    total += 0.5 * double(glm::length(glm::cross(scene.positions[tri.y] - p0, scene.positions[tri.z] - p0)));
+    area_sum[i] = total;
+  }
+  std::vector<gpu::Ray> rays;
+  if (count == 0 || !(total > 0.0)) return rays;
+  const Aabb bounds = scene.bounds();
+  const glm::vec3 centre = bounds.center();
+  const float radius = glm::length(bounds.extent());  // twice the bounding sphere's
+  rays.reserve(count);
+  for (std::size_t i = 0; i < count; ++i) {
+    Rng rng(seed, std::uint32_t(i), 1);  // sample 1: the diffuse bounces use sample 0
+    const float z = 1.0f - 2.0f * rng.next(), phi = 6.2831853f * rng.next();
+    const float s = std::sqrt(std::max(0.0f, 1.0f - z * z));
+    const glm::vec3 origin = centre + radius * glm::vec3(s * std::cos(phi), s * std::sin(phi), z);
+    const double pick = double(rng.next()) * total;
+    const std::size_t t = std::min<std::size_t>(
+        std::size_t(std::upper_bound(area_sum.begin(), area_sum.end(), pick) - area_sum.begin()),
+        area_sum.size() - 1);
+    const glm::uvec3 tri = scene.triangles[t];
+    // Uniform on the triangle: fold the unit square's far half back.
+    float a = rng.next(), b = rng.next();
+    if (a + b > 1.0f) a = 1.0f - a, b = 1.0f - b;
+    const glm::vec3 target = scene.positions[tri.x] + a * (scene.positions[tri.y] - scene.positions[tri.x]) +
+                             b * (scene.positions[tri.z] - scene.positions[tri.x]);
+    rays.push_back({origin, 0.0f, glm::normalize(target - origin), std::numeric_limits<float>::infinity()});
   }
   return rays;
 }
@@ -114,7 +151,8 @@ ConfigStats trace_config(const WideBvh& bvh, const StatsRays& rays, const CullDa
   ConfigStats st;
   st.config = cull.config;
   const std::size_t np = rays.primary.size();
-  hits.resize(np + rays.diffuse.size());
+  const std::size_t nd = rays.diffuse.size();
+  hits.resize(np + nd + rays.aimed.size());
   const std::uint32_t nthreads = resolve_threads(threads);
   // Each set on its own, timed: primary rays are coherent, diffuse ones are not.
   auto trace_set = [&](const std::vector<gpu::Ray>& set, gpu::Hit* out, TraceCounters& total) {
@@ -130,6 +168,7 @@ ConfigStats trace_config(const WideBvh& bvh, const StatsRays& rays, const CullDa
   };
   st.primary_seconds = trace_set(rays.primary, hits.data(), st.primary);
   st.diffuse_seconds = trace_set(rays.diffuse, hits.data() + np, st.diffuse);
+  st.aimed_seconds = trace_set(rays.aimed, hits.data() + np + nd, st.aimed);
   st.mask_seconds = cull.mask_seconds;
   st.codebook_seconds = cull.codebook_seconds;
   st.lut_seconds = cull.lut_seconds;
@@ -151,6 +190,7 @@ StatsReport run_stats(const Scene& scene, const WideBvh& bvh, const StatsRays& r
   report.bvh = bvh.stats;
   report.primary_rays = rays.primary.size();
   report.diffuse_rays = rays.diffuse.size();
+  report.aimed_rays = rays.aimed.size();
 
   CullConfig none;
   none.ray_mask = RayMaskMode::none;
@@ -179,9 +219,11 @@ nlohmann::json to_json(const StatsReport& r) {
                           {"codebook", c.config.codebook == CodebookKind::frequency ? "frequency" : "optimized"},
                           {"primary", to_json(c.primary)},
                           {"diffuse", to_json(c.diffuse)},
+                          {"aimed", to_json(c.aimed)},
                           {"total", to_json(c.total())},
                           {"primary_seconds", c.primary_seconds},
                           {"diffuse_seconds", c.diffuse_seconds},
+                          {"aimed_seconds", c.aimed_seconds},
                           {"mask_seconds", c.mask_seconds},
                           {"codebook_seconds", c.codebook_seconds},
                           {"lut_seconds", c.lut_seconds},
@@ -195,6 +237,7 @@ nlohmann::json to_json(const StatsReport& r) {
                    {"bvh", to_json(r.bvh)},
                    {"primary_rays", r.primary_rays},
                    {"diffuse_rays", r.diffuse_rays},
+                   {"aimed_rays", r.aimed_rays},
                    {"baseline", config_json(r.baseline)}};
   j["configurations"] = nlohmann::json::array();
   for (const ConfigStats& c : r.configs) j["configurations"].push_back(config_json(c));
@@ -206,11 +249,16 @@ std::string format_table(const StatsReport& r) {
   const TraceCounters base = r.baseline.total();
   const double rays = double(std::max<std::uint64_t>(1, base.rays));
   char line[512];
+  std::string aimed;
+  if (r.aimed_rays) {
+    std::snprintf(line, sizeof line, " + %zu aimed", r.aimed_rays);
+    aimed = line;
+  }
   std::snprintf(line, sizeof line,
-                "%s: %zu triangles, %zu primary + %zu diffuse rays; baseline %.1f box + %.1f "
+                "%s: %zu triangles, %zu primary + %zu diffuse%s rays; baseline %.1f box + %.1f "
                 "triangle tests per ray; CPU baseline %.2f M primary, %.2f M diffuse rays/s; BVH "
                 "build %.3f s\n\n",
-                r.scene.c_str(), r.triangles, r.primary_rays, r.diffuse_rays,
+                r.scene.c_str(), r.triangles, r.primary_rays, r.diffuse_rays, aimed.c_str(),
                 double(base.box_tests) / rays, double(base.tri_tests) / rays,
                 double(r.primary_rays) / r.baseline.primary_seconds * 1e-6,
                 double(r.diffuse_rays) / r.baseline.diffuse_seconds * 1e-6, r.bvh.build_seconds);

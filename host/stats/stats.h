@@ -1,9 +1,10 @@
 // stats.h: the paper's "relative intersections" experiment on the CPU.
 //
 // A deterministic ray set (primary rays of the scene camera at pixel centres, plus
-// one cosine-weighted diffuse bounce from every primary hit) is traced once without
-// culling and once per configuration over the same BVH; every configuration's hits
-// are compared with the baseline's and its counters reported relative to it.
+// one cosine-weighted diffuse bounce from every primary hit, plus optionally rays
+// aimed at the surface from around the scene) is traced once without culling and
+// once per configuration over the same BVH; every configuration's hits are compared
+// with the baseline's and its counters reported relative to it.
 // Entry point: run_stats().
 #pragma once
 #include <cstdint>
@@ -22,6 +23,7 @@ namespace subcull {
 struct StatsRays {
   std::vector<gpu::Ray> primary;  // width x height, row-major from the top-left
   std::vector<gpu::Ray> diffuse;  // one per primary hit
+  std::vector<gpu::Ray> aimed;    // make_aimed_rays(), empty unless asked for
 };
 
 // Primary rays through pixel centres of a width x height image of the scene camera;
@@ -30,10 +32,17 @@ struct StatsRays {
 StatsRays make_stats_rays(const Scene& scene, const WideBvh& bvh, std::uint32_t width,
                           std::uint32_t height, std::uint32_t seed, std::uint32_t threads = 0);
 
+// `count` rays from uniform points on a sphere around the scene (centred on its
+// bounds, radius the bounds' diagonal) to area-weighted uniform points on its
+// triangles, drawn from (seed, ray): ../shared/REFERENCE-COUNTS.md's "aimed" set,
+// nearly all of which hit, where most camera rays of a hair scene pass between the
+// strands.
+std::vector<gpu::Ray> make_aimed_rays(const Scene& scene, std::size_t count, std::uint32_t seed);
+
 struct ConfigStats {
   CullConfig config;
-  TraceCounters primary, diffuse;
-  double primary_seconds = 0.0, diffuse_seconds = 0.0;  // CPU trace time, all threads
+  TraceCounters primary, diffuse, aimed;
+  double primary_seconds = 0.0, diffuse_seconds = 0.0, aimed_seconds = 0.0;  // CPU trace time, all threads
   double build_seconds = 0.0;   // masks + codebook + LUT
   double mask_seconds = 0.0, codebook_seconds = 0.0, lut_seconds = 0.0;
   std::size_t mask_bytes = 0, lut_bytes = 0, children = 0;
@@ -45,6 +54,7 @@ struct ConfigStats {
   TraceCounters total() const {
     TraceCounters t = primary;
     t += diffuse;
+    t += aimed;
     return t;
   }
 };
@@ -53,7 +63,7 @@ struct StatsReport {
   std::string scene;
   std::size_t triangles = 0;
   BvhStats bvh;
-  std::size_t primary_rays = 0, diffuse_rays = 0;
+  std::size_t primary_rays = 0, diffuse_rays = 0, aimed_rays = 0;
   ConfigStats baseline;
   std::vector<ConfigStats> configs;
 };

@@ -124,24 +124,26 @@ TEST(AppRender, SameSeedIsTheSameImageAndAnotherSeedIsNot) {
 TEST(AppStats, CullingKeepsTheHitsAndSavesTriangleTests) {
   const fs::path dir = test::temp_dir("app_stats");
   const fs::path json_file = dir / "stats.json", md_file = dir / "stats.md";
-  const AppRun r = run_app({"stats", "--size", "32x32", "--res", "4", "--json", json_file.string(),
-                            "--markdown", md_file.string()},
+  const AppRun r = run_app({"stats", "--size", "32x32", "--res", "4", "--aimed", "300", "--json",
+                            json_file.string(), "--markdown", md_file.string()},
                            dir);
   ASSERT_EQ(r.exit_code, 0) << r.err;
   const nlohmann::json j = nlohmann::json::parse(read_text_file(json_file));
   EXPECT_EQ(j.at("primary_rays").get<std::uint64_t>(), 32u * 32u);
   EXPECT_GT(j.at("diffuse_rays").get<std::uint64_t>(), 0u);
+  EXPECT_EQ(j.at("aimed_rays").get<std::uint64_t>(), 300u);
 
   const nlohmann::json& base = j.at("baseline");
   EXPECT_EQ(base.at("total").at("children_culled").get<std::uint64_t>(), 0u);
   EXPECT_EQ(base.at("voxels_set").get<double>(), 0.0);
   EXPECT_EQ(base.at("primary").at("children_culled").get<std::uint64_t>(), 0u);
   EXPECT_EQ(base.at("diffuse").at("children_culled").get<std::uint64_t>(), 0u);
+  EXPECT_EQ(base.at("aimed").at("rays").get<std::uint64_t>(), 300u);
   const std::uint64_t base_tri = base.at("total").at("tri_tests").get<std::uint64_t>();
   const std::uint64_t base_rays = base.at("total").at("rays").get<std::uint64_t>();
   EXPECT_GT(base_tri, 0u);
-  EXPECT_EQ(base_rays, j.at("primary_rays").get<std::uint64_t>() +
-                           j.at("diffuse_rays").get<std::uint64_t>());
+  EXPECT_EQ(base_rays, j.at("primary_rays").get<std::uint64_t>() + j.at("diffuse_rays").get<std::uint64_t>() +
+                           j.at("aimed_rays").get<std::uint64_t>());
 
   const nlohmann::json& configs = j.at("configurations");
   ASSERT_TRUE(configs.is_array());
@@ -163,6 +165,7 @@ TEST(AppStats, CullingKeepsTheHitsAndSavesTriangleTests) {
   // The table on stdout is the Markdown file, one row per configuration.
   const std::string md = read_text_file(md_file);
   EXPECT_EQ(md, r.out);
+  EXPECT_NE(md.find(" + 300 aimed rays"), std::string::npos) << md;
   std::size_t rows = 0;
   for (std::size_t p = md.find("\n| R"); p != std::string::npos; p = md.find("\n| R", p + 1)) ++rows;
   EXPECT_EQ(rows, configs.size());
