@@ -1,12 +1,14 @@
 #!/usr/bin/env python3
 """Summarizes the `subcull stats --json` files of tools/bench-cpu.sh (out/bench/*.json)
 as two Markdown tables (R = 4 and R = 6): relative (box + triangle) / box / triangle
-tests per configuration and scene, in % of each scene's baseline."""
+tests per configuration and scene, in % of each scene's baseline.
+  tools/stats_summary.py [FOLDER] [SET]   SET: total (default), primary, diffuse or aimed"""
 import json
 import os
 import sys
 
 folder = sys.argv[1] if len(sys.argv) > 1 else "out/bench"
+ray_set = sys.argv[2] if len(sys.argv) > 2 else "total"
 order = ["testhair1_ribbons", "ponytail_ribbons", "cocoa_temple", "cornfield_crossing", "scene",
          "ravenbridge_mansion", "oacmpdm1", "stanford-bunny", "armadillo_armadillo", "bunny_bunny_hr"]
 kinds = ["exact raw dda", "exact raw lut", "approx1 raw lut", "approx2 raw lut", "approx3 raw lut",
@@ -14,7 +16,7 @@ kinds = ["exact raw dda", "exact raw lut", "approx1 raw lut", "approx2 raw lut",
 
 
 def rel(c, b, key):
-    return 100.0 * c["total"][key] / b["total"][key]
+    return 100.0 * c[ray_set][key] / b[ray_set][key]
 
 
 for res in (4, 6):
@@ -28,9 +30,9 @@ for res in (4, 6):
         j = json.load(open(path))
         b = j["baseline"]
         configs = {c["name"]: c for c in j["configurations"]}
-        rays = b["total"]["rays"]
+        rays = b[ray_set]["rays"]
         row = [os.path.basename(j["scene"]), str(j["triangles"]),
-               "%.1f" % (b["total"]["box_tests"] / rays), "%.1f" % (b["total"]["tri_tests"] / rays)]
+               "%.1f" % (b[ray_set]["box_tests"] / rays), "%.1f" % (b[ray_set]["tri_tests"] / rays)]
         for k in kinds:
             c = configs[f"R{res} {k}"]
             row.append("%.1f / %.1f / %.1f" % (rel(c, b, "intersections"), rel(c, b, "box_tests"),
