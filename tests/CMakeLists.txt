@@ -27,7 +27,7 @@ target_link_libraries(subcull_tests_view PRIVATE X11::X11)
 # GPU vs CPU throughput benchmark (prints a table; not a test).
 add_executable(subcull_gpu_bench gpu/bench/gpu_trace_bench.cpp)
 target_compile_options(subcull_gpu_bench PRIVATE ${SUBCULL_WARNINGS})
-target_include_directories(subcull_gpu_bench PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/gpu)
+target_include_directories(subcull_gpu_bench PRIVATE ${CMAKE_CURRENT_SOURCE_DIR} ${CMAKE_CURRENT_SOURCE_DIR}/gpu)
 target_link_libraries(subcull_gpu_bench PRIVATE subcull_host)
 
 # Mask build CPU time against the BVH build (prints a table; not a test).

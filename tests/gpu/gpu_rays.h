@@ -20,6 +20,7 @@
 #include "common/parallel.h"
 #include "cull/culling.h"
 #include "gpu/gpu_tracer.h"
+#include "random_rays.h"
 #include "scene/scene.h"
 #include "trace/cpu_tracer.h"
 #include "trace/traversal.h"
@@ -95,90 +96,6 @@ inline Scene box_maze_scene(std::uint32_t layers) {
   triangle({-1.0f, -1.0f, back}, {1.0f, -1.0f, back}, {0.0f, 1.0f, back});
   s.materials.resize(1);
   return s;
-}
-
-// Incoherent rays that reach every branch of the traversal and the culling: origins
-// inside and around the bounds with random directions (many start inside boxes: the
-// inner-cell LUT), rays aimed at triangle centroids and vertices from outside,
-// directions with zero components (with origins exactly on child box planes, so the
-// slab test sees 0 * inf = NaN), and [tmin, tmax] windows.
-inline std::vector<gpu::Ray> random_rays(const TestScene& ts, std::uint32_t count, std::uint32_t seed) {
-  const Scene& scene = ts.scene;
-  std::mt19937 rng(seed);
-  const Aabb b = scene.bounds();
-  const glm::vec3 centre = b.center(), half = 0.5f * b.extent();
-  const float radius = glm::length(half) * 2.0f + 1e-3f;
-  const float inf = std::numeric_limits<float>::infinity();
-  std::uniform_real_distribution<float> unit(-1.0f, 1.0f), fraction(0.0f, 1.0f);
-  std::uniform_int_distribution<std::size_t> pick(0, scene.triangles.size() - 1);
-  std::uniform_int_distribution<std::size_t> pick_child(0, ts.bvh.children.size() - 1);
-  std::uniform_int_distribution<int> axis(0, 2);
-  auto direction = [&] {
-    for (;;) {
-      const glm::vec3 d(unit(rng), unit(rng), unit(rng));
-      const float l = glm::length(d);
-      if (l > 0.1f && l <= 1.0f) return d / l;
-    }
-  };
-  auto inside = [&] { return centre + 1.2f * half * glm::vec3(unit(rng), unit(rng), unit(rng)); };
-  auto centroid = [&] {
-    const std::size_t t = pick(rng);
-    return (scene_vertex(scene, t, 0) + scene_vertex(scene, t, 1) + scene_vertex(scene, t, 2)) / 3.0f;
-  };
-  std::vector<gpu::Ray> rays;
-  rays.reserve(count);
-  for (std::uint32_t i = 0; i < count; ++i) {
-    switch (i % 7) {
-      case 0: rays.push_back({inside(), 0.0f, direction(), inf}); break;
-      case 1: {
-        const glm::vec3 o = centre + radius * direction();
-        rays.push_back({o, 0.0f, centroid() - o, inf});
-        break;
-      }
-      case 2: {  // at a vertex: shared edges and vertices, the watertight fallback
-        const glm::vec3 o = centre + radius * direction();
-        const std::size_t t = pick(rng);
-        rays.push_back({o, 0.0f, scene_vertex(scene, t, axis(rng)) - o, inf});
-        break;
-      }
-      case 3: {  // one or two zero direction components
-        glm::vec3 d = direction();
-        d[axis(rng)] = 0.0f;
-        if (fraction(rng) < 0.3f) d[axis(rng)] = 0.0f;
-        if (d == glm::vec3(0.0f)) d.x = 1.0f;
-        rays.push_back({inside(), 0.0f, d, inf});
-        break;
-      }
-      case 4: {  // origin on a child box plane, parallel to it: NaN slabs
-        const gpu::BvhChild& c = ts.bvh.children[pick_child(rng)];
-        const int a = axis(rng);
-        glm::vec3 o = c.lo + (c.hi - c.lo) * glm::vec3(fraction(rng), fraction(rng), fraction(rng));
-        o[a] = fraction(rng) < 0.5f ? c.lo[a] : c.hi[a];
-        glm::vec3 d = direction();
-        d[a] = 0.0f;
-        if (d == glm::vec3(0.0f)) d[(a + 1) % 3] = 1.0f;
-        o -= d * (radius * fraction(rng));
-        rays.push_back({o, 0.0f, d, inf});
-        break;
-      }
-      case 5: {  // a window around a target
-        const glm::vec3 o = inside(), target = centroid();
-        const glm::vec3 d = target - o;
-        rays.push_back({o, 0.5f * fraction(rng), d, 0.5f + fraction(rng)});
-        break;
-      }
-      default: {  // secondary-like: from a triangle point, tmin just above 0
-        const std::size_t t = pick(rng);
-        float w1 = fraction(rng), w2 = fraction(rng);
-        if (w1 + w2 > 1.0f) w1 = 1.0f - w1, w2 = 1.0f - w2;
-        const glm::vec3 p = scene_vertex(scene, t, 0) + w1 * (scene_vertex(scene, t, 1) - scene_vertex(scene, t, 0)) +
-                            w2 * (scene_vertex(scene, t, 2) - scene_vertex(scene, t, 0));
-        rays.push_back({p, 1e-4f * radius, direction(), inf});
-        break;
-      }
-    }
-  }
-  return rays;
 }
 
 // Camera-like rays: from one eye outside the bounds to random points inside them.

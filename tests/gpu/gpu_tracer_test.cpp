@@ -28,7 +28,7 @@ struct RaySet {
 
 std::vector<RaySet> ray_sets(const TestScene& ts, std::uint32_t seed) {
   std::vector<RaySet> sets;
-  sets.push_back({"random", test::random_rays(ts, kRays, seed)});
+  sets.push_back({"random", test::random_rays(ts.scene, kRays, seed)});
   sets.push_back({"camera", test::camera_rays(ts.scene, kRays, seed + 1)});
   return sets;
 }
@@ -111,7 +111,7 @@ TEST_P(GpuTraceCulling, DefaultSceneMatchesCpu) {
     EXPECT_LT(counters.intersections(), plain.counters.intersections()) << what;
   }
   // Any hit with culling.
-  const std::vector<gpu::Ray> rays = test::random_rays(ts, kRays, 41);
+  const std::vector<gpu::Ray> rays = test::random_rays(ts.scene, kRays, 41);
   const CpuResult cpu = cpu_trace(ts.bvh, &cull, rays, true);
   TraceCounters counters;
   const std::vector<gpu::Hit> hits = gpu_trace(tracer, rays, counters, true);
@@ -137,7 +137,7 @@ TEST_F(GpuTrace, Width2And8MatchCpu) {
     options.width = width;
     ts.bvh = build_wide_bvh(ts.scene, options);
     ASSERT_EQ(ts.bvh.width, width);
-    const std::vector<gpu::Ray> rays = test::random_rays(ts, 5000, 51);
+    const std::vector<gpu::Ray> rays = test::random_rays(ts.scene, 5000, 51);
     for (const CullData* cull : {static_cast<const CullData*>(nullptr), &ts.cull(4)}) {
       const std::string what = "width " + std::to_string(width) + (cull ? "/R4" : "/none");
       gpu::GpuTracer tracer(ctx(), ts.bvh, cull);
@@ -170,7 +170,7 @@ TEST_F(GpuTrace, PortableKernelMatchesCpu) {
   for (const CullData* c : {static_cast<const CullData*>(nullptr), &cull}) {
     gpu::GpuTracer tracer(ctx(), ts.bvh, c, o);
     EXPECT_FALSE(tracer.fast_variant());
-    const std::vector<gpu::Ray> rays = test::random_rays(ts, kRays, 51);
+    const std::vector<gpu::Ray> rays = test::random_rays(ts.scene, kRays, 51);
     const CpuResult cpu = cpu_trace(ts.bvh, c, rays);
     TraceCounters counters;
     const std::vector<gpu::Hit> hits = gpu_trace(tracer, rays, counters);
@@ -189,7 +189,7 @@ TEST_F(GpuTrace, StagingChunksAnd2DGrid) {
   o.chunk_rays = 7000;
   o.max_groups_x = 5;
   gpu::GpuTracer tracer(ctx(), ts.bvh, &cull, o);
-  const std::vector<gpu::Ray> rays = test::random_rays(ts, kRays, 61);
+  const std::vector<gpu::Ray> rays = test::random_rays(ts.scene, kRays, 61);
   const CpuResult cpu = cpu_trace(ts.bvh, &cull, rays);
   for (std::uint32_t kind : {gpu::SC_RAY_KIND_SECONDARY, gpu::SC_RAY_KIND_SHADOW}) {
     std::vector<gpu::Hit> hits(rays.size());

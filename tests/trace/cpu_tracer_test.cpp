@@ -12,6 +12,7 @@
 
 #include "bvh/bvh.h"
 #include "bvh/test_scenes.h"
+#include "random_rays.h"
 #include "scene/scene.h"
 #include "test_support.h"
 #include "trace/cpu_tracer.h"
@@ -44,67 +45,6 @@ gpu::Hit brute_force(const Scene& scene, const gpu::Ray& ray) {
     }
   }
   return best;
-}
-
-// A mix of rays: random origins in and around the bounds with random directions, rays
-// aimed at triangle centroids from inside and outside (most hit), some with a zero
-// direction component or two, and some with a window [tmin, tmax] around the target.
-std::vector<gpu::Ray> make_rays(const Scene& scene, std::uint32_t count, std::uint32_t seed) {
-  std::mt19937 rng(seed);
-  const Aabb b = scene.bounds();
-  const glm::vec3 centre = b.center(), half = 0.5f * b.extent();
-  const float radius = glm::length(half) * 2.0f + 1e-3f;
-  std::uniform_real_distribution<float> unit(-1.0f, 1.0f), fraction(0.0f, 1.0f);
-  std::uniform_int_distribution<std::size_t> pick(0, scene.triangles.size() - 1);
-  std::uniform_int_distribution<int> axis(0, 2);
-  auto direction = [&] {
-    for (;;) {
-      const glm::vec3 d(unit(rng), unit(rng), unit(rng));
-      const float l = glm::length(d);
-      if (l > 0.1f && l <= 1.0f) return d / l;
-    }
-  };
-  auto inside = [&] { return centre + 1.2f * half * glm::vec3(unit(rng), unit(rng), unit(rng)); };
-  auto target = [&] {
-    const std::size_t t = pick(rng);
-    return (vertex(scene, t, 0) + vertex(scene, t, 1) + vertex(scene, t, 2)) / 3.0f;
-  };
-  std::vector<gpu::Ray> rays;
-  rays.reserve(count);
-  for (std::uint32_t i = 0; i < count; ++i) {
-    switch (i % 6) {
-      case 0: rays.push_back(make_ray(inside(), direction())); break;
-      case 1: {
-        const glm::vec3 o = centre + radius * direction();
-        rays.push_back(make_ray(o, target() - o));
-        break;
-      }
-      case 2: {
-        const glm::vec3 o = inside();
-        rays.push_back(make_ray(o, target() - o));
-        break;
-      }
-      case 3: {  // one zero component (+0 or -0): the origin shares that coordinate with the target
-        glm::vec3 d = direction();
-        d[axis(rng)] = i % 12 < 6 ? 0.0f : -0.0f;
-        if (d == glm::vec3(0.0f)) d.x = 1.0f;
-        rays.push_back(make_ray(target() - radius * d, d));
-        break;
-      }
-      case 4: {  // axis-aligned, either sign, the other components +0 or -0
-        glm::vec3 d(i % 12 < 6 ? 0.0f : -0.0f);
-        d[axis(rng)] = unit(rng) < 0.0f ? -1.0f : 1.0f;
-        rays.push_back(make_ray(target() - radius * d, d));
-        break;
-      }
-      default: {  // a window around the target
-        const glm::vec3 o = centre + radius * direction();
-        rays.push_back(make_ray(o, target() - o, 0.3f + 0.6f * fraction(rng), 1.0f + fraction(rng)));
-        break;
-      }
-    }
-  }
-  return rays;
 }
 
 // Whether the triangle `prim` is hit by the ray exactly as `hit` says.
@@ -192,7 +132,7 @@ BvhBuildOptions options_for(std::uint32_t width, std::uint32_t leaf) {
 // Brute force once per scene, then every configuration.
 void check_scene(const Scene& scene, std::uint32_t ray_count, std::uint32_t seed,
                  const std::vector<std::pair<std::uint32_t, std::uint32_t>>& configs) {
-  const std::vector<gpu::Ray> rays = make_rays(scene, ray_count, seed);
+  const std::vector<gpu::Ray> rays = test::random_rays(scene, ray_count, seed);
   const std::vector<gpu::Hit> expected = brute_force_all(scene, rays);
   for (const auto& [width, leaf] : configs) {
     SCOPED_TRACE("width " + std::to_string(width) + " leaf " + std::to_string(leaf));
@@ -224,7 +164,7 @@ TEST(ClosestHit, MatchesBruteForceOnTinyScenes) {
   for (std::uint32_t n : {1u, 2u, 17u}) {
     SCOPED_TRACE(std::to_string(n) + " triangles");
     const Scene scene = test::random_triangles(n, 100 + n);
-    const std::vector<gpu::Ray> rays = make_rays(scene, 600, n);
+    const std::vector<gpu::Ray> rays = test::random_rays(scene, 600, n);
     const std::vector<gpu::Hit> expected = brute_force_all(scene, rays);
     for (const auto& [width, leaf] : kAllConfigs)
       EXPECT_EQ(compare_with_brute_force(scene, build_wide_bvh(scene, options_for(width, leaf)), rays, expected).errors,
@@ -316,7 +256,7 @@ TEST(Traversal, RaysInBoxFacePlanesHit) {
 TEST(Counters, SaneAndBatchEqualsSingleRays) {
   const Scene scene = test::random_triangles(20000, 31);
   const WideBvh bvh = build_wide_bvh(scene);
-  const std::vector<gpu::Ray> rays = make_rays(scene, 5000, 5);
+  const std::vector<gpu::Ray> rays = test::random_rays(scene, 5000, 5);
 
   TraceCounters single, single_any;
   std::vector<gpu::Hit> single_hits(rays.size());
@@ -394,7 +334,7 @@ TEST(CullingHook, RejectingEverythingCullsEveryHitChild) {
   const Scene scene = test::random_triangles(2000, 41);
   const WideBvh bvh = build_wide_bvh(scene);
   TraceCounters c;
-  for (const gpu::Ray& ray : make_rays(scene, 500, 6)) {
+  for (const gpu::Ray& ray : test::random_rays(scene, 500, 6)) {
     EXPECT_EQ(closest_hit_filtered(bvh, ray, c, [](std::uint32_t, float, float) { return false; }).prim,
               gpu::SC_NO_HIT);
     EXPECT_FALSE(any_hit_filtered(bvh, ray, c, [](std::uint32_t, float, float) { return false; }));
@@ -432,7 +372,7 @@ TEST(CullingHook, CulledLeavesHideTheirTriangles) {
   };
   TraceCounters c;
   int hits = 0;
-  for (const gpu::Ray& ray : make_rays(scene, 1500, 7)) {
+  for (const gpu::Ray& ray : test::random_rays(scene, 1500, 7)) {
     const gpu::Hit want = brute_force(visible, ray);
     const gpu::Hit got = closest_hit_filtered(bvh, ray, c, filter);
     ASSERT_EQ(got.t, want.t);

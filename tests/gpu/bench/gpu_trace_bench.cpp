@@ -76,7 +76,7 @@ int main(int argc, char** argv) {
 
     test::TestScene& ts = scene_arg == "default" ? test::default_scene() : test::file_scene(scene_arg);
     std::vector<gpu::Ray> rays = test::camera_rays(ts.scene, count / 2, 1);
-    const std::vector<gpu::Ray> incoherent = test::random_rays(ts, count - count / 2, 2);
+    const std::vector<gpu::Ray> incoherent = test::random_rays(ts.scene, count - count / 2, 2);
     rays.insert(rays.end(), incoherent.begin(), incoherent.end());
 
     gpu::VulkanContext ctx;
