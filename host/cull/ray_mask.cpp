@@ -17,22 +17,6 @@ std::size_t RayMaskLut::packed_bytes() const {
   return row * (face_face.size() + inner_face.size());
 }
 
-int face_cell(int face_res, int face, const glm::vec3& u) {
-  const int axis = face >> 1;
-  const int b = (axis + 1) % 3, c = (axis + 2) % 3;
-  const float f = float(face_res);
-  const int i = std::clamp(int(u[b] * f), 0, face_res - 1);
-  const int j = std::clamp(int(u[c] * f), 0, face_res - 1);
-  return (face * face_res + i) * face_res + j;
-}
-
-int inner_cell(int face_res, const glm::vec3& u) {
-  const float f = float(face_res);
-  int k[3];
-  for (int a = 0; a < 3; ++a) k[a] = std::clamp(int(u[a] * f), 0, face_res - 1);
-  return (k[2] * face_res + k[1]) * face_res + k[0];
-}
-
 void face_cell_bounds(int face_res, int cell, dvec3& lo, dvec3& hi) {
   constexpr double kThickness = 1.0 / 1024.0;  // well inside the first voxel layer
   const int j = cell % face_res, i = (cell / face_res) % face_res, face = cell / (face_res * face_res);

@@ -24,6 +24,7 @@
 // the segment (a supercover where the segment crosses edges or corners); the exact
 // ray mask, for measuring what the masks can do.
 #pragma once
+#include <algorithm>
 #include <cstdint>
 #include <vector>
 
@@ -65,10 +66,23 @@ struct WeightedRows {
 WeightedRows sample_row_weights(const RayMaskLut& lut, int samples = 1 << 12);
 
 // The face cell of a point on (or near) face `face` = axis * 2 + side (side 1: the
-// hi face); u is the point in box-normalized coordinates [0, 1]^3.
-int face_cell(int face_res, int face, const glm::vec3& u);
+// hi face); u is the point in box-normalized coordinates [0, 1]^3. Inline: every
+// culling lookup of the CPU traversal takes one or two.
+inline int face_cell(int face_res, int face, const glm::vec3& u) {
+  const int axis = face >> 1;
+  const int b = (axis + 1) % 3, c = (axis + 2) % 3;
+  const float f = float(face_res);
+  const int i = std::clamp(int(u[b] * f), 0, face_res - 1);
+  const int j = std::clamp(int(u[c] * f), 0, face_res - 1);
+  return (face * face_res + i) * face_res + j;
+}
 // The inner cell of a point inside the box, box-normalized.
-int inner_cell(int face_res, const glm::vec3& u);
+inline int inner_cell(int face_res, const glm::vec3& u) {
+  const float f = float(face_res);
+  int k[3];
+  for (int a = 0; a < 3; ++a) k[a] = std::clamp(int(u[a] * f), 0, face_res - 1);
+  return (k[2] * face_res + k[1]) * face_res + k[0];
+}
 
 // The box-normalized bounds of a face cell (with its hair of thickness) and of an
 // inner cell; exposed for tests.
