@@ -362,11 +362,12 @@ int run_stats(const std::vector<std::string>& argv) {
   check_output_folders(args, {"json", "markdown"});
   const std::vector<int> resolutions = parse_resolutions(args.get("res", "4,6"));
   const std::uint32_t seed = args.get_uint("seed", 1, 0, 0xFFFFFFFFu);
+  const std::uint32_t aimed = args.get_uint("aimed", 0, 0, 100'000'000u);
   const BvhBuildOptions bo = bvh_options(args);
   const Scene scene = load(scene_argument(args, false));
   const WideBvh bvh = build_wide_bvh(scene, bo);
   StatsRays rays = make_stats_rays(scene, bvh, w, h, seed, bo.threads);
-  rays.aimed = make_aimed_rays(scene, args.get_uint("aimed", 0, 0, 100'000'000u), seed);
+  rays.aimed = make_aimed_rays(scene, aimed, seed);
   std::vector<CullConfig> configs;
   for (int r : resolutions)
     for (const CullConfig& c : args.has("ray-masks") || args.has("object-masks") || args.has("storage") || args.has("face-res")

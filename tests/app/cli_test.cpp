@@ -233,6 +233,7 @@ TEST(AppCli, BadOptionValuesAreExitTwo) {
       {"info", "--leaf-size", "17"},      {"stats", "--size", "0x10"},
       {"stats", "--res", "1"},            {"stats", "--res", "4,"},
       {"stats", "--res", "99999999999"},  {"stats", "--res", "-4"},
+      {"stats", "--aimed", "many"},       {"stats", "--aimed", "-1"},
       {"render", "--bvh-width", "3"},     {"info", "--help=yes"},
       {"info", "default", "default"},     {"trace", "default"},
   };
