@@ -73,7 +73,7 @@ std::string CullConfig::name() const {
 }
 
 std::size_t CullData::mask_bytes() const {
-  const std::size_t row = ((std::size_t(config.res) * config.res * config.res + 31) / 32) * 4;
+  const std::size_t row = mask_row_bytes(config.res);
   const std::size_t masks_part = config.compressed ? codes.size() + kMaskContexts * kCodebookSize * row
                                                    : masks.size() * row;
   return masks_part;

@@ -50,8 +50,10 @@ struct CullData {
     return config.compressed ? codes[record] == kAllSetIndex : masks[record] == all_set;
   }
   VoxelMask all_set;
-  // Bytes of mask data on the device: codes (1 per child) + codebook tables, or the
-  // raw masks (R^3 bits rounded up to 32-bit words per child). The LUT apart.
+  // Bytes of mask data: codes (1 per child; on the device they fill unused bits of the
+  // child records) + codebook tables, or the raw masks; each pattern or mask
+  // mask_row_bytes(). The LUT apart. The device's buffers hold exactly this
+  // (DeviceBvh::mask_bytes() plus the codes).
   std::size_t mask_bytes() const;
   std::size_t lut_bytes() const { return config.ray_mask == RayMaskMode::lut ? lut.packed_bytes() : 0; }
 };

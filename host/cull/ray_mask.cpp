@@ -13,8 +13,7 @@ namespace subcull {
 using dvec3 = glm::dvec3;
 
 std::size_t RayMaskLut::packed_bytes() const {
-  const std::size_t row = ((std::size_t(res) * res * res + 31) / 32) * 4;
-  return row * (face_face.size() + inner_face.size());
+  return mask_row_bytes(res) * (face_face.size() + inner_face.size());
 }
 
 void face_cell_bounds(int face_res, int cell, dvec3& lo, dvec3& hi) {

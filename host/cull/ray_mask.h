@@ -47,7 +47,7 @@ struct RayMaskLut {
 
   int face_cells() const { return 6 * face_res * face_res; }
   int inner_cells() const { return face_res * face_res * face_res; }
-  // Bytes of the tables with rows packed to ceil(R^3 / 32) 32-bit words.
+  // Bytes of the tables, each row mask_row_bytes() (as the device holds them).
   std::size_t packed_bytes() const;
 };
 

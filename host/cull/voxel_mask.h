@@ -4,6 +4,7 @@
 #pragma once
 #include <array>
 #include <bit>
+#include <cstddef>
 #include <cstdint>
 
 namespace subcull {
@@ -54,6 +55,13 @@ struct VoxelMask {
 };
 
 inline int voxel_index(int res, int x, int y, int z) { return x + res * (y + res * z); }
+
+// Bytes of one stored mask (a codebook pattern, a raw child mask or a LUT row): R^3
+// bits in whole 64-bit words, as the device holds and reads them (RG32UI texels). R = 6
+// takes 32 bytes, not the 27 its bits need.
+inline constexpr std::size_t mask_row_bytes(int res) {
+  return (static_cast<std::size_t>(res) * res * res + 63) / 64 * 8;
+}
 
 
 struct VoxelMaskHash {

@@ -18,10 +18,9 @@ constexpr std::uint32_t kMinStack = 16;
 static_assert(kCodebookSize == SC_CODEBOOK_SIZE && kAllSetIndex == SC_CODE_ALL_SET);
 static_assert(kMaskContexts - 1 <= SC_META_CONTEXT_MASK, "mask contexts must fit meta bits 8..15");
 
-// Words of one packed mask row (ceil(R^3 / 32)).
-// 32-bit words per packed mask: R^3 bits in whole 64-bit words (MASK_WORDS of
-// traverse.glsl), so the kernels can read rows 64 bits at a time.
-std::uint32_t mask_words(std::uint32_t res) { return (res * res * res + 63u) / 64u * 2u; }
+// 32-bit words per packed mask: R^3 bits in whole 64-bit words (mask_row_bytes();
+// MASK_WORDS of traverse.glsl), so the kernels can read rows 64 bits at a time.
+std::uint32_t mask_words(std::uint32_t res) { return static_cast<std::uint32_t>(mask_row_bytes(int(res)) / 4); }
 
 void pack_mask(const VoxelMask& mask, std::uint32_t words, std::vector<std::uint32_t>& out) {
   for (std::uint32_t k = 0; k < words; ++k)

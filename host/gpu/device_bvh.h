@@ -46,6 +46,10 @@ class DeviceBvh {
   std::uint32_t root() const { return root_; }
   glm::vec3 center() const { return center_; }
   std::uint64_t bytes() const;  // scene and mask data
+  // The codebook tables (or raw masks) and the ray-mask LUT as uploaded; 0 without
+  // culling. CullData::mask_bytes() and lut_bytes() count the same.
+  std::uint64_t mask_bytes() const { return codebook_.size(); }
+  std::uint64_t lut_bytes() const { return lut_.size(); }
   // The leaf-ordered triangles (Triangle[], WideBvh::triangles), for shading by address.
   VkDeviceAddress triangles_address() const { return triangles_.address(); }
 

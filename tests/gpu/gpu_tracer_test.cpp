@@ -8,6 +8,7 @@
 
 #include <gtest/gtest.h>
 
+#include "gpu/device_bvh.h"
 #include "gpu_test_support.h"
 
 namespace subcull {
@@ -110,6 +111,15 @@ TEST_P(GpuTraceCulling, DefaultSceneMatchesCpu) {
     EXPECT_GT(counters.children_culled, 0u) << what;
     EXPECT_LT(counters.intersections(), plain.counters.intersections()) << what;
   }
+  // The mask and table bytes that stats and render report are what the device holds:
+  // R^3 bits in whole 64-bit words per pattern, mask or row (8 bytes at R = 4, 32 at 6).
+  const std::size_t row = res == 4 ? 8 : 32;
+  const std::size_t patterns = compressed ? std::size_t(kMaskContexts) * kCodebookSize : ts.bvh.children.size();
+  const gpu::DeviceBvh device(ctx(), ts.bvh, &cull);
+  EXPECT_EQ(device.mask_bytes(), patterns * row);
+  EXPECT_EQ(cull.mask_bytes(), device.mask_bytes() + (compressed ? ts.bvh.children.size() : 0));
+  EXPECT_EQ(device.lut_bytes(), (cull.lut.face_face.size() + cull.lut.inner_face.size()) * row);
+  EXPECT_EQ(cull.lut_bytes(), device.lut_bytes());
   // Any hit with culling.
   const std::vector<gpu::Ray> rays = test::random_rays(ts.scene, kRays, 41);
   const CpuResult cpu = cpu_trace(ts.bvh, &cull, rays, true);
