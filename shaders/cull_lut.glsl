@@ -58,15 +58,35 @@ vec3 box_normalized(vec3 origin, vec3 dir, vec3 lo, vec3 inv_extent, float t) {
   return r;
 }
 
+// mask_grid_box() of object_masks.h: the child's box, an axis thinner than 1/128 of the
+// longest grown by 1/256 of the longest on both sides (the same float operations).
+void mask_grid_box(vec3 box_lo, vec3 box_hi, out vec3 lo, out vec3 hi) {
+  precise vec3 e = box_hi - box_lo;
+  precise float pad = max(max(e.x, e.y), e.z) * SC_MASK_GRID_PAD;
+  precise float two_pad = pad + pad;
+  precise vec3 grown_lo = box_lo - pad;
+  precise vec3 grown_hi = box_hi + pad;
+  lo = vec3(e.x < two_pad ? grown_lo.x : box_lo.x, e.y < two_pad ? grown_lo.y : box_lo.y,
+            e.z < two_pad ? grown_lo.z : box_lo.z);
+  hi = vec3(e.x < two_pad ? grown_hi.x : box_hi.x, e.y < two_pad ? grown_hi.y : box_hi.y,
+            e.z < two_pad ? grown_hi.z : box_hi.z);
+}
+
 // False when the child's mask (codebook pattern, or with SC_CULL_LUT_RAW its own mask,
-// child record `record`) and the ray's LUT row share no voxel. t_near and t_far: the
-// child's slab distances (slab_distances()).
-bool keep_child(SlabRay slab, vec3 dir, BvhChild child, uint record, vec3 t_near, vec3 t_far, float t_entry) {
+// child record `record`) and the ray's LUT row share no voxel. The row is that of the
+// ray's segment on the child's mask grid, as RayCuller::ray_mask() finds it.
+bool keep_child(SlabRay slab, vec3 dir, float tmin, BvhChild child, uint record) {
   const uint code = child.meta & SC_META_CODE_MASK;
   if (code == SC_CODE_ALL_SET) return true;  // nothing to cull: skip the lookup
-  const vec3 lo = child.lo, hi = child.hi;
-  // maskable(): positive extent on every axis (positive form: NaN keeps).
-  if (!(hi.x > lo.x && hi.y > lo.y && hi.z > lo.z)) return true;
+  vec3 lo, hi;
+  mask_grid_box(child.lo, child.hi, lo, hi);
+  // maskable(): a positive, finite extent on every axis (positive forms: NaN keeps).
+  precise vec3 extent = hi - lo;
+  if (!(extent.x > 0.0 && extent.y > 0.0 && extent.z > 0.0 && extent.x < SC_INF && extent.y < SC_INF &&
+        extent.z < SC_INF))
+    return true;
+  vec3 t_near, t_far;
+  slab_distances(slab, lo, hi, t_near, t_far);
 
   // The entry face is the near plane of the axis with the largest near distance, the
   // exit face the far plane of the smallest far distance (face = axis * 2 + side; the
@@ -87,7 +107,8 @@ bool keep_child(SlabRay slab, vec3 dir, BvhChild child, uint record, vec3 t_near
   SC_FACES(1, y)
   SC_FACES(2, z)
 #undef SC_FACES
-  const bool start_inner = t_entry > box_entry;
+  const bool start_inner = tmin > box_entry;
+  const float t_start = start_inner ? tmin : box_entry;
   precise float error = segment_error(dir, lo, hi, box_exit) * float(RES);
   // C++: if (!(double(error) < tolerance)) keep. CULL_TOLERANCE is the tolerance
   // rounded up to float, which makes the float comparison the same test.
@@ -96,7 +117,7 @@ bool keep_child(SlabRay slab, vec3 dir, BvhChild child, uint record, vec3 t_near
     const int face_cells = 6 * int(FACE_RES * FACE_RES);
     const int exit_cell =
         face_cell(exit_face, box_normalized(slab.origin, dir, lo, inv_extent, box_exit));
-    const vec3 start = box_normalized(slab.origin, dir, lo, inv_extent, t_entry);
+    const vec3 start = box_normalized(slab.origin, dir, lo, inv_extent, t_start);
     uint row;
     if (start_inner) {
       row = uint(face_cells * face_cells) + uint(inner_cell(start) * face_cells + exit_cell);

@@ -255,14 +255,12 @@ Hit traverse_bvh(Ray ray, uint root, inout TraversalCounts c) {
       is_record = CULL_MODE != SC_CULL_NONE;
       if (t_visit > tmax) continue;  // a closer hit was found since the push
     }
-    // Culling point: the child's mask against the ray's LUT row, with the box test's
-    // entry distance from the push and the slab distances recomputed (the same floats).
+    // Culling point: the child's mask against the ray's LUT row (keep_child() finds the
+    // row from the child's record, read again).
     if (CULL_MODE != SC_CULL_NONE && is_record) {
       BvhChild child;
       load_child(ref, child.lo, child.hi, child.ref, child.meta);
-      vec3 t_near, t_far;
-      slab_distances(slab, child.lo, child.hi, t_near, t_far);
-      if (!keep_child(slab, ray.dir, child, ref, t_near, t_far, t_visit)) {
+      if (!keep_child(slab, ray.dir, ray.tmin, child, ref)) {
         ++culled;
         continue;
       }

@@ -106,13 +106,13 @@ CullData build_cull_data(const WideBvh& bvh, const CullConfig& config, std::uint
   return cull;
 }
 
-bool RayCuller::ray_mask(const gpu::BvhChild& box, float t_entry, float /*t_exit*/,
-                         VoxelMask& out) const {
-  if (!maskable(box.lo, box.hi)) return false;
+bool RayCuller::ray_mask(const gpu::BvhChild& child, VoxelMask& out) const {
+  const Aabb box = mask_grid_box(child);
+  if (!maskable(box)) return false;
   const int res = cull_.config.res;
 
-  // Which slab planes bound the box interval: the entry axis has the largest near
-  // distance, the exit axis the smallest far distance (NaN slabs never win).
+  // Which slab planes bound the grid box's interval: the entry axis has the largest
+  // near distance, the exit axis the smallest far distance (NaN slabs never win).
   float box_entry = -std::numeric_limits<float>::infinity();
   float box_exit = std::numeric_limits<float>::infinity();
   int entry_axis = 0, exit_axis = 0;
@@ -127,9 +127,11 @@ bool RayCuller::ray_mask(const gpu::BvhChild& box, float t_entry, float /*t_exit
   // The segment runs to the box exit, not to the current tmax: a float hit distance
   // can be far off for a sliver triangle, so a closer bound could exclude the point
   // where the ray truly meets it. It starts at the entry face, or inside the box when
-  // the ray starts there (t_entry = tmin > box_entry): every reported hit is truly
-  // beyond tmin, which the triangle test's error bound guarantees.
-  const bool start_inner = t_entry > box_entry;
+  // the ray starts there (tmin > box_entry): every reported hit is truly beyond tmin,
+  // which the triangle test's error bound guarantees. (Where the grid is the child's
+  // box, the start is the box test's entry distance max(tmin, box_entry).)
+  const bool start_inner = ray_.tmin > box_entry;
+  const float t_start = start_inner ? ray_.tmin : box_entry;
   // The guard: a voxel the float math may wrongly leave out lies within the error of
   // the triangle, so the object mask has it while the error is below its tolerance.
   const float error = segment_error(ray_, box, box_exit) * float(res);  // voxel units
@@ -137,7 +139,7 @@ bool RayCuller::ray_mask(const gpu::BvhChild& box, float t_entry, float /*t_exit
 
   if (cull_.config.ray_mask == RayMaskMode::dda) {
     const glm::dvec3 o(ray_.origin), d(ray_.dir);
-    out = dda_ray_mask(box.lo, box.hi, res, o + double(t_entry) * d, o + double(box_exit) * d,
+    out = dda_ray_mask(box.lo, box.hi, res, o + double(t_start) * d, o + double(box_exit) * d,
                        double(error));
     return true;
   }
@@ -149,20 +151,20 @@ bool RayCuller::ray_mask(const gpu::BvhChild& box, float t_entry, float /*t_exit
                                   normalized(box_exit));
   const std::size_t fc = std::size_t(lut.face_cells());
   if (start_inner) {
-    out = lut.inner_face[inner_cell(lut.face_res, normalized(t_entry)) * fc + exit_cell];
+    out = lut.inner_face[inner_cell(lut.face_res, normalized(t_start)) * fc + exit_cell];
   } else {
     const int entry_face = entry_axis * 2 + slab_.near_is_hi[entry_axis];
-    out = lut.face_face[face_cell(lut.face_res, entry_face, normalized(t_entry)) * fc + exit_cell];
+    out = lut.face_face[face_cell(lut.face_res, entry_face, normalized(t_start)) * fc + exit_cell];
   }
   return true;
 }
 
-bool RayCuller::operator()(std::uint32_t record, float t_entry, float t_exit) const {
+bool RayCuller::operator()(std::uint32_t record, float /*t_entry*/, float /*t_exit*/) const {
   if (cull_.config.ray_mask == RayMaskMode::none) return true;
   const gpu::BvhChild& child = bvh_.children[record];
   if (cull_.child_all_set(record)) return true;  // nothing to cull: skip the lookup
   VoxelMask ray;
-  if (!ray_mask(child, t_entry, t_exit, ray)) return true;
+  if (!ray_mask(child, ray)) return true;
   return ray.intersects(cull_.child_mask(record, child));
 }
 

@@ -79,7 +79,7 @@ CodebookData codebook_data(const WideBvh& bvh, int res, int face_res = 0);
 // on this child; a ray mask is used only while it is below the object masks'
 // tolerance. Errors of o + t d grow with t |d|, not with the box, hence the check
 // per ray and box.
-inline float segment_error(const gpu::Ray& ray, const gpu::BvhChild& box, float t_exit) {
+inline float segment_error(const gpu::Ray& ray, const Aabb& box, float t_exit) {
   // Points o + t d carry about 3 ulps of t |d| (the slab distance and the product)
   // plus 2 of their own magnitude; the watertight test decides a hit with about 4
   // ulps of the vertices' distance from the origin. Doubled for safety.
@@ -101,9 +101,11 @@ class RayCuller {
 
   bool operator()(std::uint32_t record, float t_entry, float t_exit) const;
 
-  // The ray mask of the segment [t_entry, t_exit] on a child box; false when this
-  // ray/box pair is not culled (flat box, float error above the mask tolerance).
-  bool ray_mask(const gpu::BvhChild& box, float t_entry, float t_exit, VoxelMask& out) const;
+  // The ray mask of the child's segment on its mask grid (mask_grid_box()): from where
+  // the ray enters the grid box, or from its origin inside it, to where it leaves.
+  // False when this ray/box pair is not culled (a box with no grid, float error above
+  // the mask tolerance).
+  bool ray_mask(const gpu::BvhChild& box, VoxelMask& out) const;
 
  private:
   const WideBvh& bvh_;

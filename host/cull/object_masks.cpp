@@ -43,8 +43,10 @@ bool parse_mask_build(const std::string& word, MaskBuild& build, int& approx_dep
   return true;
 }
 
-bool maskable(const glm::vec3& lo, const glm::vec3& hi) {
-  return hi.x > lo.x && hi.y > lo.y && hi.z > lo.z;
+bool maskable(const Aabb& grid) {
+  constexpr float kInf = std::numeric_limits<float>::infinity();
+  const glm::vec3 e = grid.hi - grid.lo;  // positive forms: NaN is not maskable
+  return e.x > 0.0f && e.y > 0.0f && e.z > 0.0f && e.x < kInf && e.y < kInf && e.z < kInf;
 }
 
 namespace {
@@ -420,9 +422,10 @@ void add_subtree(VoxelMask& mask, const GridFrame& grid, int res, double grow, c
 }
 
 VoxelMask exact_mask(const WideBvh& bvh, const gpu::BvhChild& child, int res, double tolerance) {
-  if (!maskable(child.lo, child.hi)) return VoxelMask::all_set(res);
+  const Aabb g = mask_grid_box(child);
+  if (!maskable(g)) return VoxelMask::all_set(res);
   VoxelMask mask;
-  add_subtree(mask, GridFrame(child.lo, child.hi, res), res, tolerance + kRounding, bvh, child.ref,
+  add_subtree(mask, GridFrame(g.lo, g.hi, res), res, tolerance + kRounding, bvh, child.ref,
               VoxelMask::all_set(res));
   return mask;
 }
@@ -441,8 +444,10 @@ struct ApproxBuilder {
       const gpu::BvhChild& child = bvh.children[c];
       if (levels > 1 && !gpu::is_leaf(child.ref))
         gather(mask, grid, child.ref, levels - 1);
-      else
-        map_mask(mask, grid, res, tolerance + kRounding, masks[c], child.lo, child.hi);
+      else {
+        const Aabb g = mask_grid_box(child);  // where masks[c] lies
+        map_mask(mask, grid, res, tolerance + kRounding, masks[c], g.lo, g.hi);
+      }
     }
   }
 
@@ -454,12 +459,13 @@ struct ApproxBuilder {
     }
     const std::uint32_t first = gpu::inner_first(child.ref), n = gpu::inner_count(child.ref);
     for (std::uint32_t c = first; c < first + n; ++c) build(c);
-    if (!maskable(child.lo, child.hi)) {
+    const Aabb g = mask_grid_box(child);
+    if (!maskable(g)) {
       masks[record] = VoxelMask::all_set(res);
       return;
     }
     VoxelMask mask;
-    gather(mask, GridFrame(child.lo, child.hi, res), child.ref, depth);
+    gather(mask, GridFrame(g.lo, g.hi, res), child.ref, depth);
     masks[record] = mask;
   }
 };
@@ -500,12 +506,13 @@ std::vector<VoxelMask> build_object_masks(const WideBvh& bvh, const ObjectMaskOp
   // The root's children last: their descendants are now final.
   for (std::uint32_t c = first; c < first + n; ++c) {
     const gpu::BvhChild& child = bvh.children[c];
-    if (gpu::is_leaf(child.ref) || !maskable(child.lo, child.hi)) {
+    const Aabb g = mask_grid_box(child);
+    if (gpu::is_leaf(child.ref) || !maskable(g)) {
       if (!gpu::is_leaf(child.ref)) masks[c] = VoxelMask::all_set(options.res);
       continue;
     }
     VoxelMask mask;
-    builder.gather(mask, GridFrame(child.lo, child.hi, options.res), child.ref, options.approx_depth);
+    builder.gather(mask, GridFrame(g.lo, g.hi, options.res), child.ref, options.approx_depth);
     masks[c] = mask;
   }
   return masks;

@@ -7,6 +7,7 @@
 // child's grid that it comes within the tolerance of. Both err toward "set": every
 // voxel within the tolerance of a subtree triangle is set.
 #pragma once
+#include <algorithm>
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -14,6 +15,7 @@
 #include <glm/glm.hpp>
 
 #include "bvh/bvh.h"
+#include "common/geometry.h"
 #include "cull/voxel_mask.h"
 
 namespace subcull {
@@ -35,9 +37,32 @@ struct ObjectMaskOptions {
 std::string mask_build_name(MaskBuild build, int approx_depth);
 bool parse_mask_build(const std::string& word, MaskBuild& build, int& approx_depth);
 
-// A box can carry a mask only with a positive extent on every axis; other children
-// get the all-set mask (never culled).
-bool maskable(const glm::vec3& lo, const glm::vec3& hi);
+// The box a child's mask grid spans: its box, with every axis thinner than 1/128 of its
+// longest one grown by 1/256 of the longest on both sides (SC_MASK_GRID_PAD of
+// subcull_layout.h). Architecture and leaves are full of boxes flat or nearly flat on
+// an axis (half the crypt's leaves), whose own grid would have voxels of no depth that
+// float error cannot place; in the grown grid the triangles take the middle layers
+// and rays the same cells as in any other box. The grid holds the box, so masks and
+// ray masks stay conservative. The kernel's twin is mask_grid_box() in cull_lut.glsl:
+// the same float operations, so both cull the same children.
+inline Aabb mask_grid_box(const glm::vec3& lo, const glm::vec3& hi) {
+  const glm::vec3 e = hi - lo;
+  const float pad = std::max(std::max(e.x, e.y), e.z) * gpu::SC_MASK_GRID_PAD;  // exact: a power of 2
+  Aabb g{lo, hi};
+  for (int a = 0; a < 3; ++a) {
+    if (e[a] < pad + pad) {
+      g.lo[a] = lo[a] - pad;
+      g.hi[a] = hi[a] + pad;
+    }
+  }
+  return g;
+}
+inline Aabb mask_grid_box(const gpu::BvhChild& child) { return mask_grid_box(child.lo, child.hi); }
+
+// A grid box can carry a mask only with a positive, finite extent on every axis (a
+// point box, or one whose extent overflows, cannot); other children get the all-set
+// mask and are never culled.
+bool maskable(const Aabb& grid);
 
 // One mask per child record: result[i] belongs to bvh.children[i].
 std::vector<VoxelMask> build_object_masks(const WideBvh& bvh, const ObjectMaskOptions& options);

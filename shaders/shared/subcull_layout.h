@@ -41,6 +41,13 @@ struct BvhChild {
   uint meta;
 };
 
+// Mask grids (mask_grid_box() in object_masks.h and cull_lut.glsl): an axis of a child
+// box thinner than 2 * SC_MASK_GRID_PAD of its longest is grown by SC_MASK_GRID_PAD of
+// the longest on both sides. A power of 2, so the scaling is exact on both sides. Of
+// 2^-4 .. 2^-14 measured on the shared scenes, 2^-8 culled most: a thicker grid blurs
+// where the ray crosses the plane, a thinner one fails the float error guard more often.
+SC_CONST float SC_MASK_GRID_PAD = 0.00390625;  // 2^-8
+
 // A triangle in leaf order. prim is the index of the triangle in the loaded scene.
 struct Triangle {
   vec3 v0;

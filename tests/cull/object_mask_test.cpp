@@ -7,6 +7,7 @@
 #include "bvh/bvh.h"
 #include "cull/object_masks.h"
 #include "scene/hair.h"
+#include "bvh/test_scenes.h"
 
 namespace subcull {
 namespace {
@@ -119,21 +120,40 @@ TEST(ObjectMask, EveryPointOfTheTriangleIsInASetVoxel) {
 }
 
 // The tree build prunes descendants inside one voxel; the result must equal every
-// triangle of the subtree voxelized on its own.
+// triangle of the subtree voxelized on its own in the child's mask grid. The flat grid
+// has boxes of no depth (every one grown into a mask grid), the hair of every shape.
 TEST(ObjectMask, TreeMasksEqualTheirTrianglesVoxelizedOneByOne) {
-  const WideBvh bvh = build_wide_bvh(make_hair_scene(HairStyle::curly));
-  for (int res : {4, 6}) {
-    const std::vector<VoxelMask> masks = build_object_masks(bvh, {.res = res});
-    ASSERT_EQ(masks.size(), bvh.children.size());
-    for (std::size_t i = 0; i < masks.size(); ++i) {
-      const gpu::BvhChild& child = bvh.children[i];
-      VoxelMask direct;
-      const TriangleRange range = subtree_triangles(bvh, child.ref);
-      for (std::uint32_t t = range.first; t < range.first + range.count; ++t) {
-        const gpu::Triangle& tri = bvh.triangles[t];
-        add_triangle(direct, child.lo, child.hi, res, 1.0 / 32.0, tri.v0, tri.v1, tri.v2);
+  for (const Scene& scene : {make_hair_scene(HairStyle::curly), test::flat_grid(40, 5)}) {
+    const WideBvh bvh = build_wide_bvh(scene);
+    std::size_t grown = 0;
+    for (const gpu::BvhChild& child : bvh.children) {
+      const Aabb g = mask_grid_box(child);
+      ASSERT_TRUE(g.contains(Aabb{child.lo, child.hi}));
+      grown += g.lo != child.lo || g.hi != child.hi;
+    }
+    if (scene.source == "grid") {
+      EXPECT_EQ(grown, bvh.children.size()) << "every box of a plane is flat";
+    }
+    for (int res : {4, 6}) {
+      const std::vector<VoxelMask> masks = build_object_masks(bvh, {.res = res});
+      ASSERT_EQ(masks.size(), bvh.children.size());
+      std::size_t sparse = 0;
+      for (std::size_t i = 0; i < masks.size(); ++i) {
+        const gpu::BvhChild& child = bvh.children[i];
+        const Aabb g = mask_grid_box(child);
+        VoxelMask direct;
+        const TriangleRange range = subtree_triangles(bvh, child.ref);
+        for (std::uint32_t t = range.first; t < range.first + range.count; ++t) {
+          const gpu::Triangle& tri = bvh.triangles[t];
+          add_triangle(direct, g.lo, g.hi, res, 1.0 / 32.0, tri.v0, tri.v1, tri.v2);
+        }
+        ASSERT_EQ(masks[i], direct) << scene.source << " R=" << res << " record " << i;
+        sparse += masks[i].count() <= res * res * 2;
       }
-      ASSERT_EQ(masks[i], direct) << "R=" << res << " record " << i;
+      // In its grown grid a plane takes the middle layers: at most 2 of R.
+      if (scene.source == "grid") {
+        EXPECT_EQ(sparse, masks.size()) << "R=" << res;
+      }
     }
   }
 }

@@ -87,7 +87,10 @@ class TrialGenerator {
     if (glm::length(dir) == 0.0f) dir = {1, 0, 0};
     dir = glm::normalize(dir);
     const float dist = chance(0.3) ? uniform(0, 1) * scale : std::pow(10.0f, uniform(0, 3)) * scale;
-    t.ray = {target - dir * dist, 0.0f, dir, std::numeric_limits<float>::infinity()};
+    // Sometimes the segment starts on the way (tmin > 0): past the entry of a box, or
+    // inside a thin box's grown mask grid.
+    const float tmin = chance(0.2) ? uniform(0, 1) * dist : 0.0f;
+    t.ray = {target - dir * dist, tmin, dir, std::numeric_limits<float>::infinity()};
     return t;
   }
 
@@ -97,21 +100,24 @@ class TrialGenerator {
   std::mt19937_64 rng_;
 };
 
-std::string describe(const Trial& t, float e0, float e1, float th) {
+std::string describe(const Trial& t, float th) {
   char buf[1024];
   std::snprintf(buf, sizeof buf,
                 "\nbox (%.9g %.9g %.9g)-(%.9g %.9g %.9g)\ntri (%.9g %.9g %.9g) (%.9g %.9g %.9g) "
-                "(%.9g %.9g %.9g)\nray o (%.9g %.9g %.9g) d (%.9g %.9g %.9g) seg [%.9g, %.9g] hit %.9g\n",
+                "(%.9g %.9g %.9g)\nray o (%.9g %.9g %.9g) d (%.9g %.9g %.9g) tmin %.9g hit %.9g\n",
                 t.box.lo.x, t.box.lo.y, t.box.lo.z, t.box.hi.x, t.box.hi.y, t.box.hi.z, t.v[0].x,
                 t.v[0].y, t.v[0].z, t.v[1].x, t.v[1].y, t.v[1].z, t.v[2].x, t.v[2].y, t.v[2].z,
                 t.ray.origin.x, t.ray.origin.y, t.ray.origin.z, t.ray.dir.x, t.ray.dir.y, t.ray.dir.z,
-                e0, e1, th);
+                t.ray.tmin, th);
   return buf;
 }
 
 struct Tally {
   std::uint64_t hits = 0, lut_checked = 0, dda_checked = 0, approx_checked = 0;
+  std::uint64_t grown_checked = 0;  // LUT checks on a mask grid grown from a thin box
 };
+
+bool grown(const Aabb& grid, const gpu::BvhChild& box) { return grid.lo != box.lo || grid.hi != box.hi; }
 
 void run_trials(int res, std::uint64_t trials, Tally& tally) {
   CullData cull;
@@ -134,46 +140,45 @@ void run_trials(int res, std::uint64_t trials, Tally& tally) {
     float t0, t1;
     ASSERT_TRUE(intersect_box(slab, t.box, t.ray.tmin, t.ray.tmax, t0, t1))
         << "box test lost a hit, trial " << n;
-    if (!maskable(t.box.lo, t.box.hi)) continue;
+    // The object mask lies in the child's mask grid, the box itself unless it is thin.
+    const Aabb grid = mask_grid_box(t.box);
+    ASSERT_TRUE(grid.contains(Aabb{t.box.lo, t.box.hi})) << "trial " << n;
+    if (!maskable(grid)) continue;
 
     VoxelMask object;
-    add_triangle(object, t.box.lo, t.box.hi, res, tol, t.v[0], t.v[1], t.v[2]);
+    add_triangle(object, grid.lo, grid.hi, res, tol, t.v[0], t.v[1], t.v[2]);
     ASSERT_TRUE(object.any()) << "triangle set no voxel, trial " << n;
 
-    // Two segments: the whole box interval, and one shortened by a closer bound
-    // just past the hit (as after an earlier hit in the same box); the ray mask must
-    // not depend on the bound.
-    const float shortened = std::nextafter(th, std::numeric_limits<float>::infinity());
-    for (float tmax : {t.ray.tmax, std::min(t1, shortened)}) {
-      float e0, e1;
-      // (Rounding can put the hit a hair before the box entry; no segment then.)
-      if (!intersect_box(slab, t.box, t.ray.tmin, tmax, e0, e1)) continue;
-      VoxelMask lut_mask, dda_mask;
-      const bool lut_ok = RayCuller(no_bvh, cull, t.ray).ray_mask(t.box, e0, e1, lut_mask);
-      const bool dda_ok = RayCuller(no_bvh, dda, t.ray).ray_mask(t.box, e0, e1, dda_mask);
-      if (lut_ok) {
-        ++tally.lut_checked;
-        ASSERT_TRUE(lut_mask.intersects(object)) << "LUT culled a hit, R=" << res << " trial " << n;
-      }
-      if (dda_ok) {
-        ++tally.dda_checked;
-        ASSERT_TRUE(dda_mask.intersects(object))
-            << "DDA culled a hit, R=" << res << " trial " << n << describe(t, e0, e1, th)
-            << " dda " << std::hex << dda_mask.words[0] << " obj " << object.words[0];
-      }
+    // The ray mask is the segment's from the grid's entry (or tmin) to its exit: it
+    // does not depend on a closer bound found before (tmax), which a float hit
+    // distance of a sliver could put before the true hit.
+    VoxelMask lut_mask, dda_mask;
+    const bool lut_ok = RayCuller(no_bvh, cull, t.ray).ray_mask(t.box, lut_mask);
+    const bool dda_ok = RayCuller(no_bvh, dda, t.ray).ray_mask(t.box, dda_mask);
+    if (lut_ok) {
+      ++tally.lut_checked;
+      tally.grown_checked += grown(grid, t.box);
+      ASSERT_TRUE(lut_mask.intersects(object)) << "LUT culled a hit, R=" << res << " trial " << n << describe(t, th);
+    }
+    if (dda_ok) {
+      ++tally.dda_checked;
+      ASSERT_TRUE(dda_mask.intersects(object))
+          << "DDA culled a hit, R=" << res << " trial " << n << describe(t, th) << " dda " << std::hex
+          << dda_mask.words[0] << " obj " << object.words[0];
     }
 
     // The approximated mask of the parent box (the child's mask mapped onto it).
-    if (!maskable(t.parent.lo, t.parent.hi)) continue;
+    const Aabb parent_grid = mask_grid_box(t.parent);
+    if (!maskable(parent_grid)) continue;
     VoxelMask mapped;
-    add_mapped_mask(mapped, t.parent.lo, t.parent.hi, res, tol, object, t.box.lo, t.box.hi);
+    add_mapped_mask(mapped, parent_grid.lo, parent_grid.hi, res, tol, object, grid.lo, grid.hi);
     VoxelMask direct;
-    add_triangle(direct, t.parent.lo, t.parent.hi, res, tol, t.v[0], t.v[1], t.v[2]);
+    add_triangle(direct, parent_grid.lo, parent_grid.hi, res, tol, t.v[0], t.v[1], t.v[2]);
     ASSERT_TRUE(direct.subset_of(mapped)) << "mapped mask misses an exact voxel, trial " << n;
     float p0, p1;
     ASSERT_TRUE(intersect_box(slab, t.parent, t.ray.tmin, t.ray.tmax, p0, p1));
     VoxelMask ray_mask;
-    if (RayCuller(no_bvh, cull, t.ray).ray_mask(t.parent, p0, p1, ray_mask)) {
+    if (RayCuller(no_bvh, cull, t.ray).ray_mask(t.parent, ray_mask)) {
       ++tally.approx_checked;
       ASSERT_TRUE(ray_mask.intersects(mapped)) << "approximated mask culled a hit, trial " << n;
     }
@@ -185,10 +190,16 @@ class Conservative : public ::testing::TestWithParam<int> {};
 TEST_P(Conservative, MillionRandomHitsAreNeverCulled) {
   Tally tally;
   run_trials(GetParam(), 1'000'000, tally);
-  // The trials must mostly exercise the tables, not fall to the precision guard.
+  std::printf("R=%d: %llu hits, %llu LUT checks (%llu on grown grids), %llu DDA, %llu mapped\n", GetParam(),
+              (unsigned long long)tally.hits, (unsigned long long)tally.lut_checked,
+              (unsigned long long)tally.grown_checked, (unsigned long long)tally.dda_checked,
+              (unsigned long long)tally.approx_checked);
+  // The trials must mostly exercise the tables, not fall to the precision guard, and
+  // many must be on the grids of thin and flat boxes.
   EXPECT_GT(tally.hits, 700'000u);
-  EXPECT_GT(tally.lut_checked, tally.hits);  // two segments per hit, most checked
-  EXPECT_GT(tally.dda_checked, tally.hits);
+  EXPECT_GT(tally.lut_checked, tally.hits * 2 / 3);
+  EXPECT_GT(tally.dda_checked, tally.hits * 2 / 3);
+  EXPECT_GT(tally.grown_checked, tally.hits / 20);
   EXPECT_GT(tally.approx_checked, tally.hits / 2);
 }
 

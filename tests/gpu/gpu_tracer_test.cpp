@@ -8,6 +8,7 @@
 
 #include <gtest/gtest.h>
 
+#include "bvh/test_scenes.h"
 #include "gpu/device_bvh.h"
 #include "gpu_test_support.h"
 
@@ -273,6 +274,30 @@ TEST_F(GpuTrace, ARayLongerThanTheDriversLoopLimitIsAnErrorNotAWrongHit) {
   }
 }
 
+// Every box of a plane is flat on an axis (as half the leaves of architecture are):
+// such a box is culled in its grown mask grid (mask_grid_box()), which the kernel
+// grows with the same floats as the C++, so it culls the same children and no hit.
+TEST_F(GpuTrace, FlatBoxesCullLikeTheCpu) {
+  TestScene ts;
+  ts.scene = test::flat_grid(64, 7);
+  ts.bvh = build_wide_bvh(ts.scene);
+  for (int res : {4, 6}) {
+    const CullData& cull = ts.cull(res);
+    gpu::GpuTracer tracer(ctx(), ts.bvh, &cull);
+    const std::vector<gpu::Ray> rays = test::random_rays(ts.scene, kRays, 51);
+    const CpuResult plain = cpu_trace(ts.bvh, nullptr, rays);
+    const CpuResult cpu = cpu_trace(ts.bvh, &cull, rays);
+    TraceCounters counters;
+    const std::vector<gpu::Hit> hits = gpu_trace(tracer, rays, counters);
+    const std::string what = "plane/" + cull.config.name();
+    expect_hits_match(what, cpu.hits, hits, rays, on_lavapipe());
+    expect_hits_match(what + " vs off", plain.hits, hits, rays, on_lavapipe());
+    EXPECT_EQ(counters, cpu.counters) << what;
+    EXPECT_GT(counters.children_culled, 0u) << what;
+    EXPECT_LT(counters.intersections(), plain.counters.intersections()) << what;
+  }
+}
+
 // ---- Shared scenes ---------------------------------------------------------------
 
 class GpuSharedScene : public GpuTest {
@@ -312,6 +337,14 @@ TEST_F(GpuSharedScene, HairCullingMatchesCpuAndSavesIntersections) {
   SUBCULL_REQUIRE_SHARED_SCENE(path, "hair_tressfx_testhair1/testhair1_ribbons.glb");
   TestScene& ts = test::file_scene(path);
   const auto [off, on] = check("hair", ts, ts.cull(4), 81);
+  EXPECT_LT(on, off);
+}
+
+// Half the crypt's leaves are flat boxes (walls, floors): culled in grown grids.
+TEST_F(GpuSharedScene, CryptCullingMatchesCpuAndSavesIntersections) {
+  SUBCULL_REQUIRE_SHARED_SCENE(path, "arch_openarena_oacmpdm1_crypt/oacmpdm1.glb");
+  TestScene& ts = test::file_scene(path);
+  const auto [off, on] = check("crypt", ts, ts.cull(4), 85);
   EXPECT_LT(on, off);
 }
 
