@@ -61,7 +61,9 @@ set(SUBCULL_SHADER_VARIANTS
   "wf_shade|wf_shade.comp|-DSC_WF=1"
   "wf_accumulate|wf_accumulate.comp|-DSC_WF=1"
   # tests/gpu/bench/load_bench.cpp: buffer-address loads against texel fetches.
-  "load_bench|load_bench.comp|-DSC_BENCH=1")
+  "load_bench|load_bench.comp|-DSC_BENCH=1"
+  # tests/gpu/bench/gpu_trace_bench.cpp: the traversal's box test with nothing around it.
+  "slab_bench|slab_bench.comp|-DSC_BENCH=1")
 
 set(subcull_shader_sources)
 foreach(variant IN LISTS SUBCULL_SHADER_VARIANTS)

@@ -22,5 +22,7 @@ std::span<const std::uint32_t> wf_accumulate();
 
 // Random record reads, four ways (tests/gpu/bench/load_bench.cpp).
 std::span<const std::uint32_t> load_bench();
+// Box tests and nothing else (tests/gpu/bench/gpu_trace_bench.cpp).
+std::span<const std::uint32_t> slab_bench();
 
 }  // namespace subcull::gpu::spirv

@@ -12,6 +12,12 @@
 // thread and on all threads. GPU: after warm-up (lavapipe compiles at the first
 // dispatch); "kernel" is the timestamped dispatch, "wall" includes the ray upload and
 // hit readback. Medians over REPEATS runs.
+//
+// Last row: the same rays through a pure slab-test kernel (shaders/slab_bench.comp:
+// each ray against 64 consecutive child records, the traversal's record fetch and slab
+// test and nothing else), interleaved with the others. Its box tests per second are
+// the device's peak for box testing; the baseline traversal's share of it is printed
+// after the table (issue 4 asks for at least a quarter).
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -23,8 +29,13 @@
 
 #include "common/error.h"
 #include "common/parallel.h"
+#include "gpu/buffer.h"
+#include "gpu/compute_pipeline.h"
+#include "gpu/device_bvh.h"
 #include "gpu/gpu_tracer.h"
+#include "gpu/spirv.h"
 #include "gpu/vulkan_context.h"
+#include "trace/traversal.h"
 #include "gpu_rays.h"
 
 using namespace subcull;
@@ -64,6 +75,32 @@ double cpu_seconds(const WideBvh& bvh, const CullData* cull, std::span<const gpu
   counters = {};
   for (const TraceCounters& p : partial) counters += p;
   return s;
+}
+
+// The slab kernel: each ray tests kSlabBoxes consecutive child records from a first
+// one picked by its index (wrapping at the end), as slab_bench.comp does.
+constexpr std::uint32_t kSlabBoxes = 64;
+std::uint32_t slab_first_record(std::uint32_t ray, std::uint32_t records) { return ray * 2654435761u % records; }
+
+struct SlabPush {
+  gpu::uvec2 rays, out_words;
+  std::uint32_t ray_count, record_count, boxes, pad;
+};
+
+// The boxes the slab kernel must find hit: the C++ slab test on the same records.
+std::uint64_t cpu_slab_hits(const WideBvh& bvh, std::span<const gpu::Ray> rays) {
+  const auto records = static_cast<std::uint32_t>(bvh.children.size());
+  std::uint64_t hits = 0;
+  for (std::size_t i = 0; i < rays.size(); ++i) {
+    const SlabRay slab(rays[i]);
+    std::uint32_t record = slab_first_record(std::uint32_t(i), records);
+    for (std::uint32_t k = 0; k < kSlabBoxes; ++k) {
+      float t0, t1;
+      hits += intersect_box(slab, bvh.children[record], rays[i].tmin, rays[i].tmax, t0, t1);
+      record = record + 1 == records ? 0 : record + 1;
+    }
+  }
+  return hits;
 }
 
 }  // namespace
@@ -107,8 +144,39 @@ int main(int argc, char** argv) {
       if (gpu_only) cpu_seconds(ts.bvh, c.cull, rays, 0, c.cpu_counters);
       configs.push_back(std::move(c));
     }
+    // The slab kernel, on the baseline's device BVH.
+    const gpu::DeviceBvh slab_bvh(ctx, ts.bvh, nullptr);
+    const gpu::ComputePipeline slab(ctx, "slab bench", gpu::spirv::slab_bench(), slab_bvh.constants(false, false),
+                                    std::uint32_t(sizeof(SlabPush)), &slab_bvh.traversal_set());
+    const gpu::Buffer slab_rays = gpu::make_buffer(ctx, "slab rays", std::span<const gpu::Ray>(rays));
+    gpu::Buffer slab_out(ctx, "slab hits", rays.size() * 8, gpu::Memory::readback);
+    const gpu::TimestampPool slab_time(ctx, 2);
+    const SlabPush slab_push{gpu::address_words(slab_rays.address()), gpu::address_words(slab_out.address()),
+                             std::uint32_t(rays.size()), std::uint32_t(ts.bvh.children.size()), kSlabBoxes, 0};
+    std::vector<double> slab_kernel, slab_cpu;
+    std::uint64_t slab_hits = 0;
+    auto run_slab = [&]() {
+      const double start_cpu = process_cpu_seconds();
+      ctx.submit_and_wait("slab bench", [&](VkCommandBuffer cmd) {
+        slab_time.reset(cmd);
+        slab_time.write(cmd, 0, VK_PIPELINE_STAGE_TOP_OF_PIPE_BIT);
+        slab.dispatch(cmd, &slab_push, std::uint32_t((rays.size() + 255) / 256));
+        slab_time.write(cmd, 1, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT);
+      });
+      const double cpu = process_cpu_seconds() - start_cpu;
+      std::vector<gpu::uvec2> out(rays.size());
+      slab_out.download(std::span<gpu::uvec2>(out));
+      slab_hits = 0;
+      for (const gpu::uvec2& o : out) slab_hits += o.x;
+      return std::pair{slab_time.seconds(0, 1), cpu};
+    };
+    run_slab();  // warm-up: lavapipe compiles at the first dispatch
+
     std::vector<gpu::Hit> hits(rays.size());
     for (int r = 0; r < repeats; ++r) {
+      const auto [kernel_s, cpu_s] = run_slab();
+      slab_kernel.push_back(kernel_s);
+      slab_cpu.push_back(cpu_s);
       for (Config& c : configs) {
         if (!gpu_only) {
           c.cpu1.push_back(cpu_seconds(ts.bvh, c.cull, rays, 1, c.cpu_counters));
@@ -136,6 +204,19 @@ int main(int argc, char** argv) {
                   median(c.kernel) / baseline_kernel, double(c.gpu_counters.box_tests) * 1e-6 / median(c.kernel),
                   median(c.kernel_cpu), median(c.kernel_cpu) / baseline_cpu);
     }
+    const double slab_tests = double(rays.size()) * kSlabBoxes;
+    std::printf("| slab-test kernel (%u boxes per ray) | | | %.3f | | %.0f | | %.3f | %.1f | %.3f | %.3f |\n",
+                kSlabBoxes, m / median(slab_kernel), slab_tests, median(slab_kernel) / baseline_kernel,
+                slab_tests * 1e-6 / median(slab_kernel), median(slab_cpu), median(slab_cpu) / baseline_cpu);
+    const double base_rate = double(configs[0].gpu_counters.box_tests) / median(configs[0].kernel);
+    const double base_rate_cpu = double(configs[0].gpu_counters.box_tests) / baseline_cpu;
+    std::printf("\nbaseline traversal's box tests per second over the slab-test kernel's: %.3f by kernel time, "
+                "%.3f by kernel CPU time (issue 4's target: at least 0.25)\n",
+                base_rate / (slab_tests / median(slab_kernel)), base_rate_cpu / (slab_tests / median(slab_cpu)));
+    if (slab_hits != cpu_slab_hits(ts.bvh, rays))
+      std::printf("WARNING: the slab kernel found %llu boxes hit, the C++ slab test %llu\n",
+                  static_cast<unsigned long long>(slab_hits),
+                  static_cast<unsigned long long>(cpu_slab_hits(ts.bvh, rays)));
     return 0;
   } catch (const InputError& e) {
     std::fprintf(stderr, "error: %s\n", e.what());
