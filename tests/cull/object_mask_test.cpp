@@ -1,5 +1,7 @@
 // Object masks: the separable voxelization against a plain per-voxel separating-axis
 // test, points of the triangle always covered, and the mapped (approximated) masks.
+#include <cmath>
+#include <limits>
 #include <random>
 
 #include <gtest/gtest.h>
@@ -116,6 +118,48 @@ TEST(ObjectMask, EveryPointOfTheTriangleIsInASetVoxel) {
                 z = std::clamp(int(g.z), 0, res - 1);
       ASSERT_TRUE(m.test(voxel_index(res, x, y, z))) << "R=" << res << " trial " << n;
     }
+  }
+}
+
+// The mask grid of a box: thin axes (under 2^-7 of the longest) grown by 2^-8 of the
+// longest on both sides, the others left as they are; a point box or one whose extent
+// overflows has no grid.
+TEST(MaskGridBox, GrowsOnlyThinAxesAndHoldsTheBox) {
+  constexpr float kInf = std::numeric_limits<float>::infinity();
+  // Flat on z: z grows by 8 / 256 on each side, x and y stay.
+  Aabb g = mask_grid_box(glm::vec3(0, 0, 5), glm::vec3(8, 2, 5));
+  EXPECT_EQ(g.lo, glm::vec3(0, 0, 5.0f - 0.03125f));
+  EXPECT_EQ(g.hi, glm::vec3(8, 2, 5.0f + 0.03125f));
+  EXPECT_TRUE(maskable(g));
+  EXPECT_FALSE(maskable(Aabb{glm::vec3(0, 0, 5), glm::vec3(8, 2, 5)}));
+  // Just under and at the threshold (2 * pad = 1/16 of 8 = 0.0625 on y).
+  g = mask_grid_box(glm::vec3(0), glm::vec3(8, 0.0624f, 1));
+  EXPECT_EQ(g.lo.y, -0.03125f);
+  EXPECT_EQ(g.hi.y, 0.0624f + 0.03125f);
+  g = mask_grid_box(glm::vec3(0), glm::vec3(8, 0.0625f, 1));
+  EXPECT_EQ(g.lo, glm::vec3(0));
+  EXPECT_EQ(g.hi, glm::vec3(8, 0.0625f, 1));
+  // Thin on two axes: a sliver along x.
+  g = mask_grid_box(glm::vec3(1, 1, 1), glm::vec3(3, 1, 1.001f));
+  EXPECT_LT(g.lo.y, 1.0f);
+  EXPECT_LT(g.lo.z, 1.0f);
+  EXPECT_EQ(g.lo.x, 1.0f);
+  EXPECT_TRUE(maskable(g));
+  // A point has nothing to grow by; a box wider than float has no finite grid.
+  EXPECT_FALSE(maskable(mask_grid_box(glm::vec3(2), glm::vec3(2))));
+  EXPECT_FALSE(maskable(mask_grid_box(glm::vec3(-3e38f, 0, 0), glm::vec3(3e38f, 1, 0))));
+  EXPECT_FALSE(maskable(Aabb{glm::vec3(0), glm::vec3(kInf, 1, 1)}));
+  // Random boxes, some flat, some huge: the grid always holds the box.
+  std::mt19937 rng(17);
+  std::uniform_real_distribution<float> u(-1, 1);
+  for (int n = 0; n < 100000; ++n) {
+    const float scale = std::pow(10.0f, 30.0f * u(rng));
+    glm::vec3 lo(u(rng), u(rng), u(rng)), hi = lo;
+    for (int a = 0; a < 3; ++a) hi[a] += n % 4 == a ? 0.0f : std::abs(u(rng)) * std::pow(10.0f, 3.0f * u(rng));
+    lo *= scale;
+    hi *= scale;
+    g = mask_grid_box(lo, hi);
+    ASSERT_TRUE(g.contains(Aabb{lo, hi})) << n;
   }
 }
 
