@@ -14,6 +14,7 @@
 #include "common/error.h"
 #include "common/parallel.h"
 #include "cull/culling.h"
+#include "cull/object_masks.h"
 #include "gpu/gpu_tracer.h"
 #include "gpu/vulkan_context.h"
 #include "io/image_io.h"
@@ -84,6 +85,13 @@ int run_info(const std::vector<std::string>& argv) {
               double(scene.triangle_count()) / s.build_seconds * 1e-6);
   std::printf("memory       %.2f MiB (%.1f bytes per triangle)\n", double(s.bytes) / (1 << 20),
               double(s.bytes) / double(scene.triangle_count()));
+  std::size_t thin = 0, thin_leaves = 0;
+  for (const gpu::BvhChild& c : bvh.children) {
+    thin += has_grown_grid(c);
+    thin_leaves += has_grown_grid(c) && gpu::is_leaf(c.ref);
+  }
+  std::printf("thin boxes   %zu of %zu child records (%zu leaves) get a grown mask grid\n", thin,
+              bvh.children.size(), thin_leaves);
   return 0;
 }
 

@@ -105,7 +105,7 @@ class RayCuller {
   // the ray enters the grid box, or from its origin inside it, to where it leaves.
   // False when this ray/box pair is not culled (a box with no grid, float error above
   // the mask tolerance).
-  bool ray_mask(const gpu::BvhChild& box, VoxelMask& out) const;
+  bool ray_mask(const gpu::BvhChild& child, VoxelMask& out) const;
 
  private:
   const WideBvh& bvh_;

@@ -39,10 +39,10 @@ bool parse_mask_build(const std::string& word, MaskBuild& build, int& approx_dep
 
 // The box a child's mask grid spans: its box, with every axis thinner than 1/128 of its
 // longest one grown by 1/256 of the longest on both sides (SC_MASK_GRID_PAD of
-// subcull_layout.h). Architecture and leaves are full of boxes flat or nearly flat on
-// an axis (half the crypt's leaves), whose own grid would have voxels of no depth that
-// float error cannot place; in the grown grid the triangles take the middle layers
-// and rays the same cells as in any other box. The grid holds the box, so masks and
+// subcull_layout.h). Walls, floors and other axis-aligned geometry make boxes flat or
+// nearly flat on an axis (half the crypt's leaf boxes), whose own grid would have
+// voxels of no depth that float error cannot place; in the grown grid the triangles
+// take the middle layers and rays the same cells as in any other box. The grid holds the box, so masks and
 // ray masks stay conservative. The kernel's twin is mask_grid_box() in cull_lut.glsl:
 // the same float operations, so both cull the same children.
 inline Aabb mask_grid_box(const glm::vec3& lo, const glm::vec3& hi) {
@@ -58,6 +58,11 @@ inline Aabb mask_grid_box(const glm::vec3& lo, const glm::vec3& hi) {
   return g;
 }
 inline Aabb mask_grid_box(const gpu::BvhChild& child) { return mask_grid_box(child.lo, child.hi); }
+// Whether the child is thin enough for its grid to be grown.
+inline bool has_grown_grid(const gpu::BvhChild& child) {
+  const Aabb g = mask_grid_box(child);
+  return g.lo != child.lo || g.hi != child.hi;
+}
 
 // A grid box can carry a mask only with a positive, finite extent on every axis (a
 // point box, or one whose extent overflows, cannot); other children get the all-set

@@ -63,7 +63,6 @@ inline constexpr std::size_t mask_row_bytes(int res) {
   return (static_cast<std::size_t>(res) * res * res + 63) / 64 * 8;
 }
 
-
 struct VoxelMaskHash {
   std::size_t operator()(const VoxelMask& m) const {
     std::uint64_t h = 0x9E3779B97F4A7C15ull;

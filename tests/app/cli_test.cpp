@@ -117,6 +117,8 @@ TEST(AppCli, InfoOfAnObjCountsItsTriangles) {
   EXPECT_EQ(r.exit_code, 0) << r.err;
   EXPECT_TRUE(std::regex_search(r.out, std::regex("(^|\\n)triangles +2\\n"))) << r.out;
   EXPECT_TRUE(contains(r.out, "bvh width    2")) << r.out;
+  // Two triangles in the plane z = 0: one leaf, flat on z.
+  EXPECT_TRUE(contains(r.out, "thin boxes   1 of 1 child records (1 leaves)")) << r.out;
 }
 
 TEST(AppCli, MissingSceneFileIsExitTwoWithOneLineNamingIt) {

@@ -171,9 +171,8 @@ TEST(ObjectMask, TreeMasksEqualTheirTrianglesVoxelizedOneByOne) {
     const WideBvh bvh = build_wide_bvh(scene);
     std::size_t grown = 0;
     for (const gpu::BvhChild& child : bvh.children) {
-      const Aabb g = mask_grid_box(child);
-      ASSERT_TRUE(g.contains(Aabb{child.lo, child.hi}));
-      grown += g.lo != child.lo || g.hi != child.hi;
+      ASSERT_TRUE(mask_grid_box(child).contains(Aabb{child.lo, child.hi}));
+      grown += has_grown_grid(child);
     }
     if (scene.source == "grid") {
       EXPECT_EQ(grown, bvh.children.size()) << "every box of a plane is flat";
