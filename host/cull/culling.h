@@ -28,7 +28,7 @@ struct CullConfig {
   bool compressed = true;                        // 1-byte codebook index per child
   CodebookKind codebook = CodebookKind::optimized;
   int face_res = 0;                              // LUT face cells per edge, 0: R
-  double tolerance = 1.0 / 32.0;                 // object-mask growth, voxel units
+  double tolerance = kMaskTolerance;             // object-mask growth, voxel units
 
   // A short name, e.g. "R4 exact cb-opt lut".
   std::string name() const;

@@ -22,13 +22,20 @@ namespace subcull {
 
 enum class MaskBuild { exact, approx };
 
+// The default growth of every voxel, in voxel units. The traversal culls with a mask
+// only while its float error bound is below this (segment_error() in culling.h), so a
+// smaller tolerance gives tighter masks but more lookups that the guard skips. Of 1/4
+// to 1/256 measured on the shared scenes, 1/64 culled most (docs/benchmarks.md, "The
+// masks' tolerance").
+inline constexpr double kMaskTolerance = 1.0 / 64.0;
+
 struct ObjectMaskOptions {
   int res = 4;                 // R, 2..kMaxGridRes
   MaskBuild build = MaskBuild::exact;
   int approx_depth = 1;        // levels below an inner child whose masks are mapped
   // Voxels are grown by this much (voxel units) on every side: a voxel within it of a
   // triangle is set. It must exceed the traversal's float error (see culling.h).
-  double tolerance = 1.0 / 32.0;
+  double tolerance = kMaskTolerance;
   std::uint32_t threads = 0;   // 0: all hardware threads
 };
 

@@ -188,7 +188,7 @@ TEST(ObjectMask, TreeMasksEqualTheirTrianglesVoxelizedOneByOne) {
         const TriangleRange range = subtree_triangles(bvh, child.ref);
         for (std::uint32_t t = range.first; t < range.first + range.count; ++t) {
           const gpu::Triangle& tri = bvh.triangles[t];
-          add_triangle(direct, g.lo, g.hi, res, 1.0 / 32.0, tri.v0, tri.v1, tri.v2);
+          add_triangle(direct, g.lo, g.hi, res, kMaskTolerance, tri.v0, tri.v1, tri.v2);
         }
         ASSERT_EQ(masks[i], direct) << scene.source << " R=" << res << " record " << i;
         sparse += masks[i].count() <= res * res * 2;
