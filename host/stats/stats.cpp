@@ -217,6 +217,10 @@ nlohmann::json to_json(const StatsReport& r) {
                           {"approx_depth", c.config.approx_depth},
                           {"compressed", c.config.compressed},
                           {"codebook", c.config.codebook == CodebookKind::frequency ? "frequency" : "optimized"},
+                          // What the masks and the table were built with, to reproduce them.
+                          {"face_res", c.config.face_res ? c.config.face_res : c.config.res},
+                          {"tolerance", c.config.tolerance},
+                          {"mask_grid_pad", double(gpu::SC_MASK_GRID_PAD)},
                           {"primary", to_json(c.primary)},
                           {"diffuse", to_json(c.diffuse)},
                           {"aimed", to_json(c.aimed)},

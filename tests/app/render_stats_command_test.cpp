@@ -152,6 +152,9 @@ TEST(AppStats, CullingKeepsTheHitsAndSavesTriangleTests) {
   for (const nlohmann::json& c : configs) {
     SCOPED_TRACE(c.at("name").get<std::string>());
     EXPECT_EQ(c.at("res").get<int>(), 4);
+    EXPECT_EQ(c.at("face_res").get<int>(), 4);  // F = R by default
+    EXPECT_EQ(c.at("tolerance").get<double>(), 1.0 / 64.0);
+    EXPECT_EQ(c.at("mask_grid_pad").get<double>(), 1.0 / 256.0);
     EXPECT_EQ(c.at("hit_mismatches").get<std::uint64_t>(), 0u);
     EXPECT_EQ(c.at("total").at("rays").get<std::uint64_t>(), base_rays);
     EXPECT_GT(c.at("voxels_set").get<double>(), 0.0);  // tightness: some voxel set, not all
