@@ -213,10 +213,10 @@ int main(int argc, char** argv) {
     std::printf("\nbaseline traversal's box tests per second over the slab-test kernel's: %.3f by kernel time, "
                 "%.3f by kernel CPU time (issue 4's target: at least 0.25)\n",
                 base_rate / (slab_tests / median(slab_kernel)), base_rate_cpu / (slab_tests / median(slab_cpu)));
-    if (slab_hits != cpu_slab_hits(ts.bvh, rays))
+    const std::uint64_t cpu_hits = cpu_slab_hits(ts.bvh, rays);
+    if (slab_hits != cpu_hits)
       std::printf("WARNING: the slab kernel found %llu boxes hit, the C++ slab test %llu\n",
-                  static_cast<unsigned long long>(slab_hits),
-                  static_cast<unsigned long long>(cpu_slab_hits(ts.bvh, rays)));
+                  static_cast<unsigned long long>(slab_hits), static_cast<unsigned long long>(cpu_hits));
     return 0;
   } catch (const InputError& e) {
     std::fprintf(stderr, "error: %s\n", e.what());
