@@ -37,7 +37,9 @@ std::vector<CullConfig> all_configs() {
   return configs;
 }
 
-void expect_same_hits_everywhere(const std::filesystem::path& path, bool expect_gain) {
+// max_tri_ratio: when below 1, every configuration's triangle tests must stay under
+// that share of the baseline's.
+void expect_same_hits_everywhere(const std::filesystem::path& path, bool expect_gain, double max_tri_ratio = 1.0) {
   const Prepared p = prepare(path, 96);
   ASSERT_GT(p.rays.diffuse.size(), 500u) << "too few primary hits to test bounces";
   const StatsReport report = run_stats(p.scene, p.bvh, p.rays, all_configs());
@@ -55,6 +57,7 @@ void expect_same_hits_everywhere(const std::filesystem::path& path, bool expect_
       EXPECT_LT(t.intersections(), base.intersections()) << c.config.name();
       EXPECT_GT(t.children_culled, 0u) << c.config.name();
     }
+    EXPECT_LT(double(t.tri_tests), max_tri_ratio * double(base.tri_tests)) << c.config.name();
   }
 }
 
@@ -73,9 +76,13 @@ TEST(CullingScenes, ScanKeepsEveryHit) {
   expect_same_hits_everywhere(path, false);
 }
 
-TEST(CullingScenes, InteriorKeepsEveryHit) {
+// Half the crypt's leaf boxes are flat (walls, floors), culled in grown mask grids
+// (mask_grid_box()): every configuration keeps under 85% of the baseline's triangle
+// tests (the reference implementation: 85.8% with exact masks at R = 4). Without the
+// grown grids they kept 87-95% here.
+TEST(CullingScenes, InteriorKeepsEveryHitAndCullsItsFlatBoxes) {
   SUBCULL_REQUIRE_SHARED_SCENE(path, "arch_openarena_oacmpdm1_crypt/oacmpdm1.glb");
-  expect_same_hits_everywhere(path, false);
+  expect_same_hits_everywhere(path, true, 0.85);
 }
 
 TEST(CullingScenes, DefaultSceneKeepsEveryHitAndCullsWork) {
