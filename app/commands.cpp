@@ -87,8 +87,9 @@ int run_info(const std::vector<std::string>& argv) {
               double(s.bytes) / double(scene.triangle_count()));
   std::size_t thin = 0, thin_leaves = 0;
   for (const gpu::BvhChild& c : bvh.children) {
-    thin += has_grown_grid(c);
-    thin_leaves += has_grown_grid(c) && gpu::is_leaf(c.ref);
+    if (!has_grown_grid(c)) continue;
+    ++thin;
+    thin_leaves += gpu::is_leaf(c.ref);
   }
   std::printf("thin boxes   %zu of %zu child records (%zu leaves) get a grown mask grid\n", thin,
               bvh.children.size(), thin_leaves);

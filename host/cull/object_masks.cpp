@@ -459,6 +459,12 @@ struct ApproxBuilder {
     }
     const std::uint32_t first = gpu::inner_first(child.ref), n = gpu::inner_count(child.ref);
     for (std::uint32_t c = first; c < first + n; ++c) build(c);
+    build_inner(record);
+  }
+
+  // An inner child's mask from its descendants' (which must be final).
+  void build_inner(std::uint32_t record) {
+    const gpu::BvhChild& child = bvh.children[record];
     const Aabb g = mask_grid_box(child);
     if (!maskable(g)) {
       masks[record] = VoxelMask::all_set(res);
@@ -504,17 +510,8 @@ std::vector<VoxelMask> build_object_masks(const WideBvh& bvh, const ObjectMaskOp
     for (std::size_t i = b; i < e; ++i) builder.build(tasks[i]);
   });
   // The root's children last: their descendants are now final.
-  for (std::uint32_t c = first; c < first + n; ++c) {
-    const gpu::BvhChild& child = bvh.children[c];
-    const Aabb g = mask_grid_box(child);
-    if (gpu::is_leaf(child.ref) || !maskable(g)) {
-      if (!gpu::is_leaf(child.ref)) masks[c] = VoxelMask::all_set(options.res);
-      continue;
-    }
-    VoxelMask mask;
-    builder.gather(mask, GridFrame(g.lo, g.hi, options.res), child.ref, options.approx_depth);
-    masks[c] = mask;
-  }
+  for (std::uint32_t c = first; c < first + n; ++c)
+    if (!gpu::is_leaf(bvh.children[c].ref)) builder.build_inner(c);
   return masks;
 }
 

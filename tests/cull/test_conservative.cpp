@@ -117,8 +117,6 @@ struct Tally {
   std::uint64_t grown_checked = 0;  // LUT checks on a mask grid grown from a thin box
 };
 
-bool grown(const Aabb& grid, const gpu::BvhChild& box) { return grid.lo != box.lo || grid.hi != box.hi; }
-
 void run_trials(int res, std::uint64_t trials, Tally& tally) {
   CullData cull;
   cull.config.res = res;
@@ -157,7 +155,7 @@ void run_trials(int res, std::uint64_t trials, Tally& tally) {
     const bool dda_ok = RayCuller(no_bvh, dda, t.ray).ray_mask(t.box, dda_mask);
     if (lut_ok) {
       ++tally.lut_checked;
-      tally.grown_checked += grown(grid, t.box);
+      tally.grown_checked += has_grown_grid(t.box);
       ASSERT_TRUE(lut_mask.intersects(object)) << "LUT culled a hit, R=" << res << " trial " << n << describe(t, th);
     }
     if (dda_ok) {

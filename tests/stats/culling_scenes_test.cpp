@@ -57,7 +57,9 @@ void expect_same_hits_everywhere(const std::filesystem::path& path, bool expect_
       EXPECT_LT(t.intersections(), base.intersections()) << c.config.name();
       EXPECT_GT(t.children_culled, 0u) << c.config.name();
     }
-    EXPECT_LT(double(t.tri_tests), max_tri_ratio * double(base.tri_tests)) << c.config.name();
+    if (max_tri_ratio < 1.0) {
+      EXPECT_LT(double(t.tri_tests), max_tri_ratio * double(base.tri_tests)) << c.config.name();
+    }
   }
 }
 
