@@ -157,13 +157,25 @@ ConfigStats trace_config(const WideBvh& bvh, const StatsRays& rays, const CullDa
   // Each set on its own, timed: primary rays are coherent, diffuse ones are not.
   auto trace_set = [&](const std::vector<gpu::Ray>& set, gpu::Hit* out, TraceCounters& total) {
     std::vector<TraceCounters> per_thread(nthreads);
+    std::vector<CullingByLevel> levels(nthreads);
     const auto start = std::chrono::steady_clock::now();
     parallel_for(set.size(), 1024, threads, [&](std::size_t b, std::size_t e, std::uint32_t t) {
-      for (std::size_t i = b; i < e; ++i)
-        out[i] = closest_hit_filtered(bvh, set[i], per_thread[t], RayCuller(bvh, cull, set[i]));
+      CullingByLevel& level = levels[t];
+      for (std::size_t i = b; i < e; ++i) {
+        const RayCuller culler(bvh, cull, set[i]);
+        // The culler's decisions, counted by the level of the child (a leaf or not).
+        auto filter = [&](std::uint32_t record, float t_entry, float t_exit) {
+          const bool keep = culler(record, t_entry, t_exit);
+          if (gpu::is_leaf(bvh.children[record].ref)) ++level.leaf_turns, level.leaf_culled += !keep;
+          else ++level.inner_turns, level.inner_culled += !keep;
+          return keep;
+        };
+        out[i] = closest_hit_filtered(bvh, set[i], per_thread[t], filter);
+      }
     });
     const double seconds = seconds_since(start);
     for (const TraceCounters& c : per_thread) total += c;
+    for (const CullingByLevel& l : levels) st.levels += l;
     return seconds;
   };
   st.primary_seconds = trace_set(rays.primary, hits.data(), st.primary);
@@ -225,6 +237,10 @@ nlohmann::json to_json(const StatsReport& r) {
                           {"diffuse", to_json(c.diffuse)},
                           {"aimed", to_json(c.aimed)},
                           {"total", to_json(c.total())},
+                          {"culling_by_level", {{"inner_turns", c.levels.inner_turns},
+                                                {"inner_culled", c.levels.inner_culled},
+                                                {"leaf_turns", c.levels.leaf_turns},
+                                                {"leaf_culled", c.levels.leaf_culled}}},
                           {"primary_seconds", c.primary_seconds},
                           {"diffuse_seconds", c.diffuse_seconds},
                           {"aimed_seconds", c.aimed_seconds},
@@ -268,17 +284,20 @@ std::string format_table(const StatsReport& r) {
                 double(r.diffuse_rays) / r.baseline.diffuse_seconds * 1e-6, r.bvh.build_seconds);
   out << line;
   out << "| configuration | relative intersections | relative box tests | relative triangle tests | "
-         "children culled / box hits | voxels set | mask build / BVH build | mask bytes per child | "
-         "LUT KiB | hit mismatches |\n";
-  out << "|---|---|---|---|---|---|---|---|---|---|\n";
+         "children culled / box hits | inner / leaf children culled at their turn | voxels set | "
+         "mask build / BVH build | mask bytes per child | LUT KiB | hit mismatches |\n";
+  out << "|---|---|---|---|---|---|---|---|---|---|---|\n";
+  auto share = [](std::uint64_t part, std::uint64_t whole) {
+    return 100.0 * double(part) / double(std::max<std::uint64_t>(1, whole));
+  };
   for (const ConfigStats& c : r.configs) {
     const TraceCounters t = c.total();
     std::snprintf(line, sizeof line,
-                  "| %s | %.1f%% | %.1f%% | %.1f%% | %.1f%% | %.1f%% | %.0f%% | %.2f | %.0f | %llu |\n",
+                  "| %s | %.1f%% | %.1f%% | %.1f%% | %.1f%% | %.1f%% / %.1f%% | %.1f%% | %.0f%% | %.2f | %.0f | %llu |\n",
                   c.config.name().c_str(), 100.0 * double(t.intersections()) / double(base.intersections()),
                   100.0 * double(t.box_tests) / double(base.box_tests),
-                  100.0 * double(t.tri_tests) / double(base.tri_tests),
-                  100.0 * double(t.children_culled) / double(std::max<std::uint64_t>(1, t.box_hits)),
+                  100.0 * double(t.tri_tests) / double(base.tri_tests), share(t.children_culled, t.box_hits),
+                  share(c.levels.inner_culled, c.levels.inner_turns), share(c.levels.leaf_culled, c.levels.leaf_turns),
                   100.0 * c.voxels_set, 100.0 * (c.mask_seconds + c.codebook_seconds) / r.bvh.build_seconds,
                   double(c.mask_bytes) / double(std::max<std::size_t>(1, c.children)),
                   double(c.lut_bytes) / 1024.0, (unsigned long long)c.mismatches);

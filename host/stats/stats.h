@@ -39,9 +39,25 @@ StatsRays make_stats_rays(const Scene& scene, const WideBvh& bvh, std::uint32_t 
 // strands.
 std::vector<gpu::Ray> make_aimed_rays(const Scene& scene, std::size_t count, std::uint32_t seed);
 
+// The children the culling test was offered when their turn came (their box hit, and
+// no closer hit since), inner children and leaves apart, and how many of each it
+// culled, over every ray of a configuration. Culling an inner child saves its
+// subtree, a leaf only its triangles, and the codebook keeps the two unequally.
+struct CullingByLevel {
+  std::uint64_t inner_turns = 0, inner_culled = 0;
+  std::uint64_t leaf_turns = 0, leaf_culled = 0;
+
+  CullingByLevel& operator+=(const CullingByLevel& o) {
+    inner_turns += o.inner_turns, inner_culled += o.inner_culled;
+    leaf_turns += o.leaf_turns, leaf_culled += o.leaf_culled;
+    return *this;
+  }
+};
+
 struct ConfigStats {
   CullConfig config;
   TraceCounters primary, diffuse, aimed;
+  CullingByLevel levels;  // all three sets
   double primary_seconds = 0.0, diffuse_seconds = 0.0, aimed_seconds = 0.0;  // CPU trace time, all threads
   double build_seconds = 0.0;   // masks + codebook + LUT
   double mask_seconds = 0.0, codebook_seconds = 0.0, lut_seconds = 0.0;

@@ -161,6 +161,11 @@ TEST(AppStats, CullingKeepsTheHitsAndSavesTriangleTests) {
     EXPECT_LT(c.at("voxels_set").get<double>(), 1.0);
     // Culling only removes work: never more triangle tests than the baseline.
     EXPECT_LE(c.at("total").at("tri_tests").get<std::uint64_t>(), base_tri);
+    // The culled children by level add up to the culled counter.
+    const nlohmann::json& levels = c.at("culling_by_level");
+    EXPECT_EQ(levels.at("inner_culled").get<std::uint64_t>() + levels.at("leaf_culled").get<std::uint64_t>(),
+              c.at("total").at("children_culled").get<std::uint64_t>());
+    EXPECT_GT(levels.at("leaf_turns").get<std::uint64_t>(), 0u);
     if (c.at("total").at("tri_tests").get<std::uint64_t>() < base_tri) some_saves = true;
   }
   EXPECT_TRUE(some_saves) << "no configuration tested fewer triangles than the baseline";

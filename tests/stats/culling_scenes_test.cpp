@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cstdio>
 #include <limits>
+#include <string>
 #include <utility>
 #include <vector>
 
@@ -37,6 +38,20 @@ std::vector<CullConfig> all_configs() {
   return configs;
 }
 
+// The culling by level adds up to the traversal's counters: a culled child was a leaf
+// or an inner child, and every inner child kept at its turn is visited, as is each
+// ray's root (never offered to the filter).
+void expect_levels_add_up(const ConfigStats& c) {
+  const TraceCounters t = c.total();
+  const CullingByLevel& l = c.levels;
+  EXPECT_EQ(l.inner_culled + l.leaf_culled, t.children_culled) << c.config.name();
+  EXPECT_EQ(t.nodes_visited, t.rays + l.inner_turns - l.inner_culled) << c.config.name();
+  EXPECT_LE(l.inner_culled, l.inner_turns) << c.config.name();
+  EXPECT_LE(l.leaf_culled, l.leaf_turns) << c.config.name();
+  EXPECT_LE(l.inner_turns + l.leaf_turns, t.box_hits) << c.config.name();
+  EXPECT_GT(l.leaf_turns, 0u) << c.config.name();
+}
+
 // max_tri_ratio: when below 1, every configuration's triangle tests must stay under
 // that share of the baseline's.
 void expect_same_hits_everywhere(const std::filesystem::path& path, bool expect_gain, double max_tri_ratio = 1.0) {
@@ -45,7 +60,9 @@ void expect_same_hits_everywhere(const std::filesystem::path& path, bool expect_
   const StatsReport report = run_stats(p.scene, p.bvh, p.rays, all_configs());
   const TraceCounters base = report.baseline.total();
   EXPECT_EQ(base.children_culled, 0u);
+  expect_levels_add_up(report.baseline);
   for (const ConfigStats& c : report.configs) {
+    expect_levels_add_up(c);
     const TraceCounters t = c.total();
     EXPECT_EQ(c.mismatches, 0u) << c.config.name();
     EXPECT_EQ(t.rays, base.rays) << c.config.name();
@@ -66,6 +83,26 @@ void expect_same_hits_everywhere(const std::filesystem::path& path, bool expect_
 TEST(CullingScenes, HairKeepsEveryHitAndCullsWork) {
   SUBCULL_REQUIRE_SHARED_SCENE(path, "hair_tressfx_testhair1/testhair1_ribbons.glb");
   expect_same_hits_everywhere(path, true);
+}
+
+// What issue 3 says of the simple codebooks: on hair they lose the inner children's
+// culling, which the raw masks have, and the optimized codebook keeps part of it.
+TEST(CullingScenes, HairCodebooksKeepLessInnerCullingThanRawMasks) {
+  SUBCULL_REQUIRE_SHARED_SCENE(path, "hair_tressfx_testhair1/testhair1_ribbons.glb");
+  const Prepared p = prepare(path, 96);
+  const StatsReport report = run_stats(p.scene, p.bvh, p.rays, default_configs(4));
+  auto inner_share = [&](const std::string& name) {
+    for (const ConfigStats& c : report.configs)
+      if (c.config.name() == name) return double(c.levels.inner_culled) / double(std::max<std::uint64_t>(1, c.levels.inner_turns));
+    ADD_FAILURE() << "no configuration " << name;
+    return 0.0;
+  };
+  const double raw = inner_share("R4 exact raw lut"), freq = inner_share("R4 exact cb-freq lut"),
+               opt = inner_share("R4 exact cb-opt lut");
+  EXPECT_GT(raw, 0.08);
+  EXPECT_LT(freq, 0.5 * raw);
+  EXPECT_GT(opt, freq);
+  EXPECT_LT(opt, raw);
 }
 
 TEST(CullingScenes, FoliageKeepsEveryHit) {
