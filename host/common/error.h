@@ -3,17 +3,21 @@
 #include <stdexcept>
 #include <string>
 
+#include "common/text.h"
+
 namespace subcull {
 
 // Bad input: a scene file, option or ray file we cannot use. The app exits with 2.
-// The message is one line that names the file and the problem.
+// The message is one line that names the file and the problem. Messages quote file
+// contents, so they are made printable here: what() is a C string, and a NUL byte
+// quoted from a file would cut the message short.
 struct InputError : std::runtime_error {
-  using std::runtime_error::runtime_error;
+  explicit InputError(const std::string& message) : std::runtime_error(printable_line(message)) {}
 };
 
 // A failure while doing valid work (out of memory, a device fault). Exit code 1.
 struct RuntimeError : std::runtime_error {
-  using std::runtime_error::runtime_error;
+  explicit RuntimeError(const std::string& message) : std::runtime_error(printable_line(message)) {}
 };
 
 }  // namespace subcull

@@ -1,4 +1,4 @@
-// text.h: small string helpers shared by the command line and the stats stage.
+// text.h: small string helpers shared by the command line, the errors and the stats stage.
 #pragma once
 #include <algorithm>
 #include <string>

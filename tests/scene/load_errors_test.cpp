@@ -160,6 +160,14 @@ TEST(LoadErrors, ObjMalformedLines) {
   }
 }
 
+// An error quotes the bad token whatever its bytes: a NUL inside it must not cut the
+// message short (what() is a C string), so the message says where and why in full.
+TEST(LoadErrors, QuotedNulByteKeepsTheWholeMessage) {
+  const fs::path file = temp_dir("err_nul") / "nul.obj";
+  write_file(file, std::string("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 \0\n", 32));
+  expect_input_error(file, "line 4: face vertex index '\\x00' out of range or malformed (3 vertices so far)");
+}
+
 // Every prefix of a valid GLB, and copies with single corrupted bytes, either load or
 // fail with an InputError; nothing else may escape and nothing may crash.
 TEST(LoadErrors, HostileGlbNeverCrashes) {
