@@ -37,7 +37,7 @@ class EntryReader {
   std::vector<std::string> strings(const json& v, const std::string& key) const {
     if (!v.is_array()) fail("'" + key + "' must be an array of strings");
     std::vector<std::string> out;
-    for (const json& item : v) out.push_back(string(item, key));
+    for (std::size_t i = 0; i < v.size(); ++i) out.push_back(string(v[i], key + "[" + std::to_string(i) + "]"));
     return out;
   }
   float number(const json& v, const std::string& key) const {

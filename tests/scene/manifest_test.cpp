@@ -129,6 +129,10 @@ TEST(Manifest, MalformedManifestsFailWithOneLine) {
                         "no area");
   expect_manifest_error(f, R"({"scenes": [{"name": "a", "files": ["x.obj"], "lights": [{"type": "spot"}]}]})",
                         "type");
+  expect_manifest_error(f, R"({"scenes": [{"name": "a", "files": ["x.obj"], "tags": "quick"}]})",
+                        "(a): 'tags' must be an array of strings");
+  expect_manifest_error(f, R"({"scenes": [{"name": "a", "files": ["x.obj"], "tags": ["quick", 7]}]})",
+                        "(a): 'tags[1]' must be a string");
   expect_manifest_error(dir / "absent.json", "", "");  // written empty: malformed
   fs::remove(dir / "absent.json");
   try {
