@@ -80,6 +80,7 @@ file(GLOB SUBCULL_APP_SOURCES CONFIGURE_DEPENDS app/*.cpp)
 add_executable(subcull ${SUBCULL_APP_SOURCES})
 target_compile_options(subcull PRIVATE ${SUBCULL_WARNINGS})
 target_link_libraries(subcull PRIVATE subcull_host)
+target_compile_definitions(subcull PRIVATE SUBCULL_VERSION="${PROJECT_VERSION}")
 
 if(SUBCULL_BUILD_TESTS)
   enable_testing()

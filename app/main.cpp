@@ -25,6 +25,7 @@ commands:
   bench [MANIFEST] every scene x configuration: the paper's tables, plots, Embree
   devices          list the Vulkan devices
   help COMMAND     options of a command
+  --version        print subcull's version
 
 SCENE is a .gltf, .glb, .obj or TressFX .tfx file, a built-in scene ("default",
 "hair-straight", "hair-curly") or the name of a scene in scenes/manifest.json.
@@ -38,6 +39,10 @@ int main(int argc, char** argv) {
   if (args.empty() || args[0] == "--help" || args[0] == "-h") {
     std::fputs(kUsage, args.empty() ? stderr : stdout);
     return args.empty() ? 2 : 0;
+  }
+  if (args[0] == "--version") {
+    std::printf("subcull %s\n", SUBCULL_VERSION);
+    return 0;
   }
   std::string command = args[0];
   args.erase(args.begin());

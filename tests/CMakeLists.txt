@@ -14,7 +14,8 @@ foreach(stage IN ITEMS scene bvh trace cull gpu io render stats view bench app)
   target_link_libraries(subcull_tests_${stage} PRIVATE subcull_host GTest::gtest_main)
   target_compile_definitions(subcull_tests_${stage} PRIVATE
     SUBCULL_SHARED_SCENES="${SUBCULL_SHARED_SCENES}"
-    SUBCULL_APP_PATH="$<TARGET_FILE:subcull>")
+    SUBCULL_APP_PATH="$<TARGET_FILE:subcull>"
+    SUBCULL_VERSION="${PROJECT_VERSION}")
   add_dependencies(subcull_tests_${stage} subcull)
   gtest_discover_tests(subcull_tests_${stage} TEST_PREFIX "${stage}." DISCOVERY_TIMEOUT 60
                        PROPERTIES TIMEOUT 900)

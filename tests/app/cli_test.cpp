@@ -42,6 +42,13 @@ TEST(AppCli, HelpListsTheCommandsOnStdout) {
   EXPECT_TRUE(contains(plain_help.out, "usage: subcull COMMAND"));
 }
 
+TEST(AppCli, VersionIsTheProjectVersionOnStdout) {
+  const AppRun r = run_app({"--version"}, test::temp_dir("app_version"));
+  EXPECT_EQ(r.exit_code, 0);
+  EXPECT_EQ(r.out, std::string("subcull ") + SUBCULL_VERSION + "\n");
+  EXPECT_TRUE(r.err.empty()) << r.err;
+}
+
 TEST(AppCli, NoArgumentsIsBadUsageWithUsageOnStderr) {
   const fs::path dir = test::temp_dir("app_no_args");
   const AppRun r = run_app({}, dir);
