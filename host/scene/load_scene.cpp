@@ -3,9 +3,11 @@
 #include <algorithm>
 #include <cctype>
 #include <cmath>
+#include <cstdio>
 #include <iostream>
 #include <limits>
 #include <system_error>
+#include <vector>
 
 #include "scene/hair.h"
 #include "scene/manifest.h"
@@ -78,6 +80,32 @@ void sanitize_material(Material& m) {
   m.roughness = std::clamp(m.roughness, 0.0f, 1.0f);
 }
 
+// A vertex far out (often a corrupt one) makes float spacing there coarser than the
+// scene's triangles: the traversal's rounding guards then widen every box a ray from
+// that far reaches, and such rays test nearly everything. Warn when the spacing at the
+// largest coordinate exceeds the median triangle's longest edge (sampled).
+void warn_if_beyond_float_precision(const Scene& scene, float max_coordinate,
+                                    const std::filesystem::path& file, const LoadOptions& options) {
+  const float spacing = max_coordinate - std::nextafter(max_coordinate, 0.0f);
+  constexpr std::size_t kSamples = 4096;
+  const std::size_t stride = std::max<std::size_t>(1, scene.triangles.size() / kSamples);
+  std::vector<float> edges;
+  for (std::size_t i = 0; i < scene.triangles.size(); i += stride) {
+    const glm::uvec3 t = scene.triangles[i];
+    const glm::vec3 a = scene.positions[t.x], b = scene.positions[t.y], c = scene.positions[t.z];
+    edges.push_back(std::max(glm::length(b - a), std::max(glm::length(c - b), glm::length(a - c))));
+  }
+  const auto median = edges.begin() + static_cast<std::ptrdiff_t>(edges.size() / 2);
+  std::nth_element(edges.begin(), median, edges.end());
+  if (!(spacing > *median)) return;
+  char text[256];
+  std::snprintf(text, sizeof text,
+                "coordinates reach %.3g, where float spacing (%.3g) exceeds the median triangle (%.3g); "
+                "a corrupt vertex? rays from that far test nearly every box",
+                double(max_coordinate), double(spacing), double(*median));
+  warn(options, file, text);
+}
+
 std::string lowercase(std::string s) {
   for (char& c : s) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
   return s;
@@ -94,6 +122,7 @@ void sanitize(Scene& scene, const std::filesystem::path& file, const LoadOptions
   std::size_t non_finite = 0;
   std::size_t degenerate = 0;
   std::size_t kept = 0;
+  float max_coordinate = 0.0f;  // of the kept triangles' vertices, in magnitude
   scene.source_index.clear();
   scene.source_index.reserve(count);
   for (std::size_t i = 0; i < count; ++i) {
@@ -120,6 +149,8 @@ void sanitize(Scene& scene, const std::filesystem::path& file, const LoadOptions
       ++degenerate;
       continue;
     }
+    const glm::vec3 m = glm::max(glm::abs(a), glm::max(glm::abs(b), glm::abs(c)));
+    max_coordinate = std::max(max_coordinate, std::max(m.x, std::max(m.y, m.z)));
     scene.triangles[kept] = t;
     scene.material_ids[kept] = scene.material_ids[i];
     scene.source_index.push_back(static_cast<std::uint32_t>(i));
@@ -137,6 +168,7 @@ void sanitize(Scene& scene, const std::filesystem::path& file, const LoadOptions
     warn(options, file, "dropped " + std::to_string(degenerate) + " degenerate triangles");
   }
   if (kept == 0) fail(file, "no valid triangles");
+  warn_if_beyond_float_precision(scene, max_coordinate, file, options);
 
   for (Material& m : scene.materials) sanitize_material(m);
   if (!finite(scene.environment)) scene.environment = glm::vec3(0.0f);

@@ -79,5 +79,23 @@ TEST(ObjLoader, NonFiniteAndDegenerateFacesAreDropped) {
   EXPECT_EQ(log.lines.size(), 2u);
 }
 
+// One vertex moved far out (as a corrupt file does) leaves float spacing there coarser
+// than the triangles: a warning says so. Unit triangles 1e5 away are fine (spacing 1/128).
+TEST(ObjLoader, AFarOutVertexBeyondFloatPrecisionIsWarnedOf) {
+  const fs::path dir = temp_dir("obj_far");
+  const std::string square = "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nf 1 2 3\nf 1 3 4\nf 1 2 4\n";
+  write_file(dir / "far.obj", square + "v 1e21 1e21 0\nf 1 2 5\n");
+  WarningLog log;
+  EXPECT_EQ(load_scene(dir / "far.obj", log.options()).triangle_count(), 4u);
+  ASSERT_EQ(log.count("coordinates reach 1e+21, where float spacing"), 1u)
+      << (log.lines.empty() ? "no warning" : log.lines[0]);
+  EXPECT_EQ(log.lines.size(), 1u);
+
+  write_file(dir / "near.obj", "v 100000 0 0\nv 100001 0 0\nv 100001 1 0\nv 100000 1 0\nf 1 2 3\nf 1 3 4\n");
+  WarningLog quiet;
+  load_scene(dir / "near.obj", quiet.options());
+  EXPECT_TRUE(quiet.lines.empty()) << quiet.lines[0];
+}
+
 }  // namespace
 }  // namespace subcull::test
