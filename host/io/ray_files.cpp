@@ -36,12 +36,24 @@ bool finite(const glm::vec3& v) {
   return std::isfinite(v.x) && std::isfinite(v.y) && std::isfinite(v.z);
 }
 
+// Subnormal -> zero of the same sign, as GPUs (lavapipe too) flush them in arithmetic.
+float flush_subnormal(float x) { return std::fpclassify(x) == FP_SUBNORMAL ? std::copysign(0.0f, x) : x; }
+glm::vec3 flush_subnormal(const glm::vec3& v) {
+  return {flush_subnormal(v.x), flush_subnormal(v.y), flush_subnormal(v.z)};
+}
+
 }  // namespace
 
 std::vector<gpu::Ray> read_rays(const std::filesystem::path& path) {
   auto rays = read_records<gpu::Ray>(path, "ray = 8 float32");
   for (std::size_t i = 0; i < rays.size(); ++i) {
-    const gpu::Ray& r = rays[i];
+    gpu::Ray& r = rays[i];
+    // The CPU and the GPU must trace the same ray: a direction of subnormal components
+    // alone would be a ray to the CPU and a zero vector to the device.
+    r.origin = flush_subnormal(r.origin);
+    r.dir = flush_subnormal(r.dir);
+    r.tmin = flush_subnormal(r.tmin);
+    r.tmax = flush_subnormal(r.tmax);
     if (!finite(r.origin) || !finite(r.dir) || std::isnan(r.tmin) || std::isnan(r.tmax) ||
         !(r.tmin <= r.tmax) || (r.dir.x == 0.0f && r.dir.y == 0.0f && r.dir.z == 0.0f))
       throw InputError(path.string() + ": ray " + std::to_string(i) +

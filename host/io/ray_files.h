@@ -14,7 +14,9 @@
 namespace subcull {
 
 // Throws InputError naming the file when it is missing, not a whole number of
-// records, or holds a ray with a non-finite origin/direction or tmin > tmax.
+// records, or holds a ray with a non-finite origin/direction, a zero direction or
+// tmin > tmax. Subnormal values read as zeros of their sign, as the GPU sees them, so
+// that `trace` and `trace --gpu` trace the same rays.
 std::vector<gpu::Ray> read_rays(const std::filesystem::path& path);
 void write_rays(const std::filesystem::path& path, std::span<const gpu::Ray> rays);
 std::vector<gpu::Hit> read_hits(const std::filesystem::path& path);

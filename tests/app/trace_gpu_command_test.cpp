@@ -41,6 +41,36 @@ TEST(TraceGpuCommand, WritesTheCpuHitFileByteForByte) {
   }
 }
 
+// Subnormal components are zeros to the device: rays with some trace as on the CPU,
+// and a direction of subnormals alone (a zero vector there, found by fuzzing to spin
+// the GPU loop into lavapipe's limit) is bad input for both.
+TEST(TraceGpuCommand, SubnormalDirectionsTraceAlikeOrAreRejected) {
+  const auto dir = temp_dir("trace_gpu_subnormal");
+  std::vector<gpu::Ray> rays = rays_at_the_fur_ball(800);
+  const float sub = std::numeric_limits<float>::min() / 8;
+  for (std::size_t i = 0; i < rays.size(); i += 5) rays[i].dir[static_cast<int>(i % 3)] = i % 2 ? sub : -sub;
+  write_rays(dir / "rays.bin", rays);
+  const std::string file = (dir / "rays.bin").string();
+  const AppRun cpu = run_app({"trace", "default", "--rays", file, "--hits", (dir / "cpu.bin").string()}, dir);
+  ASSERT_EQ(cpu.exit_code, 0) << cpu.err;
+  const AppRun gpu = run_app({"trace", "default", "--rays", file, "--hits", (dir / "gpu.bin").string(), "--gpu",
+                              "--validation", "--cull", "lut"}, dir);
+  ASSERT_EQ(gpu.exit_code, 0) << gpu.err;
+  EXPECT_TRUE(read_text_file(dir / "gpu.bin") == read_text_file(dir / "cpu.bin"));
+
+  write_rays(dir / "zero.bin", std::vector<gpu::Ray>{{glm::vec3(-0.5f, 1.0f, 4.0f), 0.0f,
+                                                      glm::vec3(2 * sub, -0.0f, -0.0f),
+                                                      std::numeric_limits<float>::infinity()}});
+  for (const bool on_gpu : {false, true}) {
+    std::vector<std::string> args = {"trace", "default", "--rays", (dir / "zero.bin").string(), "--hits",
+                                     (dir / "zero_hits.bin").string()};
+    if (on_gpu) args.push_back("--gpu");
+    const AppRun r = run_app(args, dir);
+    EXPECT_EQ(r.exit_code, 2) << "gpu " << on_gpu << ": " << r.err;
+    EXPECT_NE(r.err.find("zero.bin: ray 0 is invalid"), std::string::npos) << r.err;
+  }
+}
+
 TEST(TraceGpuCommand, NoVulkanDriverIsOneClearLineAndExitOne) {
   const auto dir = temp_dir("trace_gpu_nodriver");
   write_rays(dir / "rays.bin", rays_at_the_fur_ball(10));

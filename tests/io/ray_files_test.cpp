@@ -121,6 +121,9 @@ TEST(RayFiles, InvalidRayIsInputErrorNamingTheFileAndTheIndex) {
       {"tmin_above_tmax", [](gpu::Ray& r) { r.tmin = 2.0f; r.tmax = 1.0f; }},
       {"nan_tmax", [](gpu::Ray& r) { r.tmax = kNaN; }},
       {"nan_tmin", [](gpu::Ray& r) { r.tmin = kNaN; }},
+      // Nonzero, but only subnormal: the GPU flushes it to a zero direction.
+      {"subnormal_direction",
+       [](gpu::Ray& r) { r.dir = glm::vec3(std::numeric_limits<float>::min() / 2, -0.0f, 0.0f); }},
   };
   for (const Case& c : cases) {
     std::vector<gpu::Ray> rays = sample_rays();
@@ -146,6 +149,30 @@ TEST(RayFiles, BorderlineValidRaysAreAccepted) {
   ASSERT_NO_THROW(back = read_rays(file));
   ASSERT_EQ(back.size(), 3u);
   EXPECT_EQ(back[1].tmax, kInf);
+}
+
+// Subnormal components read as zeros of their sign (what the device computes with);
+// every other value is kept bit for bit.
+TEST(RayFiles, SubnormalValuesReadAsSignedZeros) {
+  const fs::path file = test::temp_dir("io_rays_subnormal") / "sub.bin";
+  const float sub = std::numeric_limits<float>::denorm_min();
+  const float normal_min = std::numeric_limits<float>::min();
+  write_rays(file, std::vector<gpu::Ray>{{glm::vec3(sub, -sub, normal_min), sub,
+                                          glm::vec3(-normal_min / 4, 1.0f, -sub), 1.0f}});
+  const std::vector<gpu::Ray> back = read_rays(file);
+  ASSERT_EQ(back.size(), 1u);
+  const gpu::Ray& r = back[0];
+  EXPECT_EQ(r.origin.x, 0.0f);
+  EXPECT_FALSE(std::signbit(r.origin.x));
+  EXPECT_EQ(r.origin.y, 0.0f);
+  EXPECT_TRUE(std::signbit(r.origin.y));
+  EXPECT_EQ(r.origin.z, normal_min);
+  EXPECT_EQ(r.tmin, 0.0f);
+  EXPECT_EQ(r.dir.x, 0.0f);
+  EXPECT_TRUE(std::signbit(r.dir.x));
+  EXPECT_EQ(r.dir.y, 1.0f);
+  EXPECT_TRUE(std::signbit(r.dir.z));
+  EXPECT_EQ(r.tmax, 1.0f);
 }
 
 TEST(RayFiles, HitsRoundTripBitExact) {
