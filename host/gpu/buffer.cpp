@@ -23,6 +23,12 @@ std::string mib_string(VkDeviceSize bytes) {
   return text;
 }
 
+VkDeviceSize Buffer::max_bytes(const VulkanContext& ctx) {
+  const DeviceFeatures& f = ctx.features();
+  if (!f.max_buffer_bytes || !f.max_allocation_bytes) return std::max(f.max_buffer_bytes, f.max_allocation_bytes);
+  return std::min(f.max_buffer_bytes, f.max_allocation_bytes);
+}
+
 void Buffer::check_size(const VulkanContext& ctx, const std::string& name, VkDeviceSize bytes) {
   const DeviceFeatures& f = ctx.features();
   const bool over_buffer = f.max_buffer_bytes && bytes > f.max_buffer_bytes;

@@ -40,6 +40,8 @@ class Buffer {
 
   // Throws InputError when `bytes` exceeds what one buffer of the device may hold.
   static void check_size(const VulkanContext& ctx, const std::string& name, VkDeviceSize bytes);
+  // The most one buffer of the device may hold (0: no limit known).
+  static VkDeviceSize max_bytes(const VulkanContext& ctx);
 
   bool valid() const { return buffer_ != VK_NULL_HANDLE; }
   VkBuffer handle() const { return buffer_; }

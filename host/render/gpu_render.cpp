@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <limits>
 #include <optional>
 #include <string>
@@ -321,6 +322,17 @@ struct GpuRenderer::Impl {
     result.device = ctx.device_info().name;
     const std::uint64_t pixel_count = std::uint64_t(st.width) * st.height;
     if (pixel_count > 0xFFFFFFFFull) throw InputError("render: more than 2^32 pixels");
+    // The path state is bounded; the image is not: say so in terms of the size.
+    const VkDeviceSize image_bytes = pixel_count * sizeof(glm::vec4), limit = Buffer::max_bytes(ctx);
+    if (limit && image_bytes > limit) {
+      char text[256];
+      std::snprintf(text, sizeof text,
+                    "image too large for the device: %ux%u needs %.1f MiB > %.1f MiB per buffer on %s; "
+                    "render a smaller --size",
+                    st.width, st.height, double(image_bytes) / 1048576.0, double(limit) / 1048576.0,
+                    ctx.device_info().name.c_str());
+      throw InputError(text);
+    }
     const auto paths = static_cast<std::uint32_t>(
         std::min<std::uint64_t>(pixel_count, std::clamp<std::uint32_t>(st.max_paths, 1u, kMaxPaths)));
     reserve(paths, pixel_count);

@@ -8,6 +8,7 @@
 
 #include <gtest/gtest.h>
 
+#include "gpu/buffer.h"
 #include "render/lights.h"
 #include "render_test_support.h"
 #include "test_support.h"
@@ -213,6 +214,25 @@ TEST_F(RenderGpuTest, RejectsBadSettings) {
   st.max_depth = 2;
   st.spp = 0;
   EXPECT_THROW(renderer.render(st), InputError);
+}
+
+// An image larger than one buffer of the device is an error that names the size
+// (checked before anything is allocated); sizes stay within --size's 16384.
+TEST_F(RenderGpuTest, AnImageBeyondTheDevicesBufferLimitNamesTheSize) {
+  const VkDeviceSize limit = gpu::Buffer::max_bytes(ctx());
+  const std::uint64_t pixels = limit / sizeof(glm::vec4) + 1;
+  const auto height = static_cast<std::uint32_t>((pixels + 16383) / 16384);
+  if (limit == 0 || height > 16384) GTEST_SKIP() << "this device holds a 16384x16384 image in one buffer";
+  GpuRenderer renderer(ctx(), default_scene(), default_bvh());
+  RenderSettings st = small_settings(16384, height, 1, 1);
+  try {
+    renderer.render(st);
+    ADD_FAILURE() << "a 16384x" << height << " image was accepted";
+  } catch (const InputError& e) {
+    const std::string m = e.what();
+    EXPECT_NE(m.find("image too large for the device: 16384x" + std::to_string(height)), std::string::npos) << m;
+    EXPECT_NE(m.find("smaller --size"), std::string::npos) << m;
+  }
 }
 
 // The camera ray of test::box_maze_scene() needs more loop steps than lavapipe runs
