@@ -208,6 +208,8 @@ int run_render(const std::vector<std::string>& argv) {
       {"png", "FILE", "also a tone-mapped sRGB PNG preview", ""},
       {"stats", "FILE", "counters per ray kind, stage timings, rays/s, build times, memory as JSON", ""},
       {"heatmap", "FILE", "per-pixel traversal cost (box + triangle tests of all rays) as PNG", ""},
+      {"heatmap-max", "N", "tests per pixel and sample shown brightest (default: the image's maximum; "
+                           "give two renders the same N to compare them)", ""},
       {"spp", "N", "samples per pixel (default " + std::to_string(kDefaultSpp) + ")", ""},
       {"size", "WxH", "image size (default 640x360)", ""},
       {"max-depth", "N", "bounces after the camera ray, 0..64 (default 4)", ""},
@@ -243,6 +245,10 @@ int run_render(const std::vector<std::string>& argv) {
     throw UsageError("--device, --validation and --paths are for the GPU renderer, not --cpu");
   const std::string output = args.get("output", "subcull.exr");
   check_output_folders(args, {"output", "png", "stats", "heatmap"});
+  const float heatmap_max = args.get_float("heatmap-max", 0.0f);
+  if (args.has("heatmap-max") && !(heatmap_max > 0.0f))
+    throw UsageError("--heatmap-max wants a positive number, got '" + args.get("heatmap-max") + "'");
+  if (args.has("heatmap-max") && !args.has("heatmap")) throw UsageError("--heatmap-max needs --heatmap FILE");
 
   const Scene scene = load(scene_argument(args, false));
   const WideBvh bvh = build_wide_bvh(scene, bo);
@@ -278,7 +284,11 @@ int run_render(const std::vector<std::string>& argv) {
 
   write_exr(output, r.image);
   if (args.has("png")) write_png(args.get("png"), r.image);
-  if (args.has("heatmap")) write_png(args.get("heatmap"), heatmap(r.cost, st.width, st.height));
+  // The heatmap's scale: given, or the image's own maximum (recorded in the stats).
+  float heatmap_scale = heatmap_max;
+  if (heatmap_scale <= 0.0f)
+    for (float c : r.cost) heatmap_scale = std::max(heatmap_scale, c);
+  if (args.has("heatmap")) write_png(args.get("heatmap"), heatmap(r.cost, st.width, st.height, heatmap_scale));
   TraceCounters total;
   for (const TraceCounters& c : r.counters) total += c;
   const char* kinds[gpu::SC_RAY_KIND_COUNT] = {"primary", "secondary", "shadow"};
@@ -301,6 +311,11 @@ int run_render(const std::vector<std::string>& argv) {
                     {"target", {cam.target.x, cam.target.y, cam.target.z}},
                     {"yfov_degrees", cam.yfov * 180.0f / 3.14159265358979f}}},
         {"paths_in_flight", r.paths_in_flight}, {"batches", r.batches}};
+    if (args.has("heatmap"))
+      j["heatmap"] = {{"file", args.get("heatmap")},
+                      {"max", heatmap_scale},
+                      {"max_given", args.has("heatmap-max")},
+                      {"unit", "box + triangle tests per pixel and sample, all rays of its paths"}};
     j["bvh"] = to_json(bvh.stats);
     j["masks"] = {{"build_seconds", cull_seconds},     {"mask_seconds", cull.mask_seconds},
                   {"codebook_seconds", cull.codebook_seconds}, {"lut_seconds", cull.lut_seconds},

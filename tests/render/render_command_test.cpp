@@ -4,6 +4,7 @@
 // Vulkan driver.
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <string>
 #include <vector>
 
@@ -12,6 +13,7 @@
 #include <ImfInputFile.h>
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
+#include <stb/stb_image.h>
 
 #include "app/app_runner.h"
 #include "io/image_io.h"
@@ -167,6 +169,50 @@ TEST(RenderCommand, CameraOverrideMovesTheView) {
   EXPECT_EQ(read_exr(dir / "a.exr").width, 24u);
 }
 
+// The pixels of a heatmap PNG near the top of its ramp (yellow-white: green above 200).
+std::size_t bright_pixels(const fs::path& png) {
+  int w = 0, h = 0, channels = 0;
+  stbi_uc* data = stbi_load(png.c_str(), &w, &h, &channels, 3);
+  if (!data) return 0;
+  std::size_t bright = 0;
+  for (int i = 0; i < w * h; ++i) bright += data[3 * i + 1] > 200;
+  stbi_image_free(data);
+  return bright;
+}
+
+// The heatmap is scaled to the image's own maximum, which the stats record, unless
+// --heatmap-max gives the scale (so that two renders compare): four times the maximum
+// leaves no pixel bright, a quarter of it many.
+TEST(RenderCommand, HeatmapScaleIsTheImagesMaximumOrTheGivenOne) {
+  const fs::path dir = temp_dir("render_cmd_heatmap");
+  auto render = [&](const std::string& name, std::vector<std::string> extra) {
+    extra.insert(extra.end(), {"--heatmap", (dir / (name + ".png")).string()});
+    const AppRun r = run_app(render_args(dir, name, extra), dir);
+    return r;
+  };
+  const AppRun own = render("own", {});
+  if (own.exit_code == 1 && own.err.find("no Vulkan device") != std::string::npos) GTEST_SKIP() << own.err;
+  ASSERT_EQ(own.exit_code, 0) << own.err;
+  const nlohmann::json j = nlohmann::json::parse(read_text_file(dir / "own.json")).at("heatmap");
+  const float max = j.at("max").get<float>();
+  EXPECT_GT(max, 0.0f);
+  EXPECT_FALSE(j.at("max_given").get<bool>());
+  const std::size_t own_bright = bright_pixels(dir / "own.png");
+  EXPECT_GE(own_bright, 1u) << "the maximum's pixel is at the top of the ramp";
+
+  char text[32];
+  std::snprintf(text, sizeof text, "%.9g", double(4.0f * max));
+  ASSERT_EQ(render("dim", {"--heatmap-max", text}).exit_code, 0);
+  const nlohmann::json dim = nlohmann::json::parse(read_text_file(dir / "dim.json")).at("heatmap");
+  EXPECT_EQ(dim.at("max").get<float>(), 4.0f * max);
+  EXPECT_TRUE(dim.at("max_given").get<bool>());
+  EXPECT_EQ(bright_pixels(dir / "dim.png"), 0u);
+
+  std::snprintf(text, sizeof text, "%.9g", double(0.25f * max));
+  ASSERT_EQ(render("hot", {"--heatmap-max", text}).exit_code, 0);
+  EXPECT_GT(bright_pixels(dir / "hot.png"), 4 * own_bright);
+}
+
 TEST(RenderCommand, BadOptionsAreUsageErrors) {
   const fs::path dir = temp_dir("render_cmd_usage");
   const std::vector<std::vector<std::string>> cases = {
@@ -175,7 +221,8 @@ TEST(RenderCommand, BadOptionsAreUsageErrors) {
       {"--camera", "1,2,3"},      {"--camera", "0,0,0,0,0,0,40"}, {"--camera", "0,0,5,0,0,0,180"},
       {"--paths", "0"},           {"--cpu", "--device", "0"}, {"--frobnicate"},
       {"--seed", "-1"},           {"a.glb", "b.glb"},        {"--masks", "approx0"},
-      {"--masks", "fast"}};
+      {"--masks", "fast"},        {"--heatmap-max", "2"},    {"--heatmap", "h.png", "--heatmap-max", "0"},
+      {"--heatmap", "h.png", "--heatmap-max", "nan"}};
   for (const auto& extra : cases) {
     std::vector<std::string> args = {"render", "-o", (dir / "x.exr").string()};
     args.insert(args.end(), extra.begin(), extra.end());
