@@ -43,9 +43,21 @@ void print_counters(const char* what, const RenderResult& r) {
                 (unsigned long long)r.counters[k].children_culled);
 }
 
+// The heatmap's per-pixel cost (tests of all its rays, per sample) adds up to the
+// counters' intersections of every ray kind: every test is charged to one pixel.
+void expect_cost_adds_up_to_the_counters(const std::string& name, const RenderResult& r, std::uint32_t spp) {
+  std::uint64_t charged = 0, counted = 0;
+  for (float c : r.cost) charged += std::uint64_t(std::llround(double(c) * spp));
+  for (const TraceCounters& c : r.counters) counted += c.intersections();
+  EXPECT_EQ(charged, counted) << name;
+}
+
 // The same image bit for bit (also as EXR files), the same rays of every kind, and
 // culling saving intersections of every kind that has rays.
-void expect_culling_keeps_the_image(const std::string& name, const RenderResult& off, const RenderResult& on) {
+void expect_culling_keeps_the_image(const std::string& name, const RenderResult& off, const RenderResult& on,
+                                    std::uint32_t spp) {
+  expect_cost_adds_up_to_the_counters(name + " off", off, spp);
+  expect_cost_adds_up_to_the_counters(name + " on", on, spp);
   EXPECT_TRUE(test::bit_identical(off.image, on.image)) << name << ": culling changed the image";
   const auto dir = test::temp_dir("render_cull_" + name);
   write_exr(dir / "off.exr", off.image);
@@ -93,9 +105,9 @@ TEST_F(RenderGpuTest, DefaultSceneCullingOnAndOffAreBitIdentical) {
   print_counters("default, R4 raw", on4_raw);
   ASSERT_EQ(off.counters[kPrimary].rays, 96u * 54u * 2u);
   EXPECT_GT(off.counters[kShadow].rays, 0u);
-  expect_culling_keeps_the_image("default_r4", off, on4);
-  expect_culling_keeps_the_image("default_r6", off, on6);
-  expect_culling_keeps_the_image("default_r4_raw", off, on4_raw);
+  expect_culling_keeps_the_image("default_r4", off, on4, st.spp);
+  expect_culling_keeps_the_image("default_r6", off, on6, st.spp);
+  expect_culling_keeps_the_image("default_r4_raw", off, on4_raw, st.spp);
   // Raw masks are at least as tight as their codebook patterns.
   EXPECT_LE(on4_raw.counters[kPrimary].intersections(), on4.counters[kPrimary].intersections());
   const test::ChannelStats s = test::channel_stats(off.image);
@@ -116,7 +128,7 @@ TEST_F(RenderGpuTest, HairSceneCullingOnAndOffAreBitIdentical) {
   ASSERT_EQ(off.counters[kPrimary].rays, 64u * 64u);
   EXPECT_GT(off.counters[kPrimary].tri_hits, 0u);
   EXPECT_GT(off.counters[kSecondary].rays, 0u);
-  expect_culling_keeps_the_image("hair_r4", off, on);
+  expect_culling_keeps_the_image("hair_r4", off, on, st.spp);
 }
 
 TEST_F(RenderGpuTest, BatchSizeAndRepeatsDoNotChangeTheImage) {
@@ -158,7 +170,7 @@ TEST_F(RenderGpuTest, PortableKernelsWithoutSubgroupReduction) {
   EXPECT_FALSE(off.fast_variant());
   EXPECT_EQ(on.cull_mode(), gpu::SC_CULL_LUT);
   const RenderResult a = off.render(st), b = on.render(st);
-  expect_culling_keeps_the_image("portable", a, b);
+  expect_culling_keeps_the_image("portable", a, b, st.spp);
   const RenderResult fast = render_gpu(ctx(), default_scene(), default_bvh(), st);
   const test::ChannelStats sa = test::channel_stats(a.image), sf = test::channel_stats(fast.image);
   for (int k = 0; k < 3; ++k) EXPECT_NEAR(sa.mean[k], sf.mean[k], 1e-3 * sf.mean[k]);
@@ -411,6 +423,8 @@ TEST_F(RenderGpuTest, DefaultSceneGpuAgreesWithCpu) {
     EXPECT_NEAR(a, b, 0.01 * b) << "ray kind " << k;
   }
   EXPECT_EQ(g.counters[kPrimary].rays, c.counters[kPrimary].rays);
+  expect_cost_adds_up_to_the_counters("gpu", g, st.spp);
+  expect_cost_adds_up_to_the_counters("cpu", c, st.spp);
 }
 
 }  // namespace
