@@ -210,6 +210,7 @@ int run_render(const std::vector<std::string>& argv) {
       {"heatmap", "FILE", "per-pixel traversal cost (box + triangle tests of all rays) as PNG", ""},
       {"heatmap-max", "N", "tests per pixel and sample shown brightest (default: the image's maximum; "
                            "give two renders the same N to compare them)", ""},
+      {"cost", "FILE", "the heatmap's data: box + triangle tests per pixel and sample as float EXR (R = G = B)", ""},
       {"spp", "N", "samples per pixel (default " + std::to_string(kDefaultSpp) + ")", ""},
       {"size", "WxH", "image size (default 640x360)", ""},
       {"max-depth", "N", "bounces after the camera ray, 0..64 (default 4)", ""},
@@ -244,7 +245,7 @@ int run_render(const std::vector<std::string>& argv) {
   if (use_cpu && (args.has("device") || args.has("validation") || args.has("paths")))
     throw UsageError("--device, --validation and --paths are for the GPU renderer, not --cpu");
   const std::string output = args.get("output", "subcull.exr");
-  check_output_folders(args, {"output", "png", "stats", "heatmap"});
+  check_output_folders(args, {"output", "png", "stats", "heatmap", "cost"});
   const float heatmap_max = args.get_float("heatmap-max", 0.0f);
   if (args.has("heatmap-max") && !(heatmap_max > 0.0f))
     throw UsageError("--heatmap-max wants a positive number, got '" + args.get("heatmap-max") + "'");
@@ -289,6 +290,12 @@ int run_render(const std::vector<std::string>& argv) {
   if (heatmap_scale <= 0.0f)
     for (float c : r.cost) heatmap_scale = std::max(heatmap_scale, c);
   if (args.has("heatmap")) write_png(args.get("heatmap"), heatmap(r.cost, st.width, st.height, heatmap_scale));
+  if (args.has("cost")) {
+    Image cost(st.width, st.height);
+    for (std::size_t i = 0; i < cost.pixels.size() && i < r.cost.size(); ++i)
+      cost.pixels[i] = glm::vec4(glm::vec3(r.cost[i]), 1.0f);
+    write_exr(args.get("cost"), cost);
+  }
   TraceCounters total;
   for (const TraceCounters& c : r.counters) total += c;
   const char* kinds[gpu::SC_RAY_KIND_COUNT] = {"primary", "secondary", "shadow"};

@@ -182,21 +182,37 @@ std::size_t bright_pixels(const fs::path& png) {
 
 // The heatmap is scaled to the image's own maximum, which the stats record, unless
 // --heatmap-max gives the scale (so that two renders compare): four times the maximum
-// leaves no pixel bright, a quarter of it many.
-TEST(RenderCommand, HeatmapScaleIsTheImagesMaximumOrTheGivenOne) {
+// leaves no pixel bright, a quarter of it many. --cost writes the data behind it.
+TEST(RenderCommand, HeatmapScaleAndTheCostExr) {
   const fs::path dir = temp_dir("render_cmd_heatmap");
   auto render = [&](const std::string& name, std::vector<std::string> extra) {
     extra.insert(extra.end(), {"--heatmap", (dir / (name + ".png")).string()});
     const AppRun r = run_app(render_args(dir, name, extra), dir);
     return r;
   };
-  const AppRun own = render("own", {});
+  const AppRun own = render("own", {"--cost", (dir / "own_cost.exr").string()});
   if (own.exit_code == 1 && own.err.find("no Vulkan device") != std::string::npos) GTEST_SKIP() << own.err;
   ASSERT_EQ(own.exit_code, 0) << own.err;
-  const nlohmann::json j = nlohmann::json::parse(read_text_file(dir / "own.json")).at("heatmap");
+  const nlohmann::json stats = nlohmann::json::parse(read_text_file(dir / "own.json"));
+  const nlohmann::json& j = stats.at("heatmap");
   const float max = j.at("max").get<float>();
   EXPECT_GT(max, 0.0f);
   EXPECT_FALSE(j.at("max_given").get<bool>());
+  // --cost: the data behind the heatmap, whose largest value is the scale, and whose
+  // values times the samples per pixel add up to the counters' intersections.
+  const Image cost = read_exr(dir / "own_cost.exr");
+  ASSERT_EQ(cost.width, 64u);
+  ASSERT_EQ(cost.height, 36u);
+  float cost_max = 0.0f;
+  std::uint64_t charged = 0;
+  for (const glm::vec4& p : cost.pixels) {
+    ASSERT_EQ(p.x, p.y);
+    ASSERT_EQ(p.x, p.z);
+    cost_max = std::max(cost_max, p.x);
+    charged += std::uint64_t(std::llround(double(p.x) * 2.0));  // render_args: 2 spp
+  }
+  EXPECT_EQ(cost_max, max);
+  EXPECT_EQ(charged, stats.at("counters").at("total").at("intersections").get<std::uint64_t>());
   const std::size_t own_bright = bright_pixels(dir / "own.png");
   EXPECT_GE(own_bright, 1u) << "the maximum's pixel is at the top of the ramp";
 
