@@ -178,7 +178,7 @@ int run_bench(const std::vector<std::string>& argv) {
     try {
       scene = load_manifest_scene(*entry);
     } catch (const InputError& e) {
-      const std::string why = printable_line(e.what());
+      const std::string why = e.what();  // printable already (error.h)
       std::fprintf(stderr, "bench: %s: skipped: %s\n", entry->name.c_str(), why.c_str());
       run.skipped.emplace_back(entry->name, why);
       load_failed = true;

@@ -286,14 +286,12 @@ int run_render(const std::vector<std::string>& argv) {
   write_exr(output, r.image);
   if (args.has("png")) write_png(args.get("png"), r.image);
   // The heatmap's scale: given, or the image's own maximum (recorded in the stats).
-  float heatmap_scale = heatmap_max;
-  if (heatmap_scale <= 0.0f)
-    for (float c : r.cost) heatmap_scale = std::max(heatmap_scale, c);
+  const float heatmap_scale =
+      heatmap_max > 0.0f || r.cost.empty() ? heatmap_max : *std::max_element(r.cost.begin(), r.cost.end());
   if (args.has("heatmap")) write_png(args.get("heatmap"), heatmap(r.cost, st.width, st.height, heatmap_scale));
   if (args.has("cost")) {
     Image cost(st.width, st.height);
-    for (std::size_t i = 0; i < cost.pixels.size() && i < r.cost.size(); ++i)
-      cost.pixels[i] = glm::vec4(glm::vec3(r.cost[i]), 1.0f);
+    for (std::size_t i = 0; i < r.cost.size(); ++i) cost.pixels[i] = glm::vec4(glm::vec3(r.cost[i]), 1.0f);
     write_exr(args.get("cost"), cost);
   }
   TraceCounters total;

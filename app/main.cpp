@@ -69,7 +69,7 @@ int main(int argc, char** argv) {
               << " (see: subcull help " << printable_line(command) << ")\n";
     return 2;
   } catch (const InputError& e) {
-    std::cerr << "subcull: error: " << printable_line(e.what()) << "\n";
+    std::cerr << "subcull: error: " << e.what() << "\n";  // printable already (error.h)
     return 2;
   } catch (const std::bad_alloc&) {
     std::cerr << "subcull: error: out of memory\n";

@@ -12,10 +12,10 @@
 #include <ImfHeader.h>
 #include <ImfOutputFile.h>
 #include <gtest/gtest.h>
-#include <stb/stb_image.h>
 
 #include "common/error.h"
 #include "io/image_io.h"
+#include "decode_png.h"
 #include "test_support.h"
 
 namespace subcull {
@@ -33,20 +33,8 @@ std::uint32_t big_endian32(const std::vector<std::uint8_t>& b, std::size_t at) {
          (std::uint32_t(b[at + 2]) << 8) | std::uint32_t(b[at + 3]);
 }
 
-// Decoded 8-bit RGB of a PNG (stb_image), empty on failure.
-struct Rgb8 {
-  int width = 0, height = 0;
-  std::vector<std::uint8_t> rgb;
-};
-Rgb8 decode_png(const fs::path& path) {
-  Rgb8 out;
-  int channels = 0;
-  stbi_uc* data = stbi_load(path.c_str(), &out.width, &out.height, &channels, 3);
-  if (!data) return out;
-  out.rgb.assign(data, data + std::size_t(out.width) * std::size_t(out.height) * 3);
-  stbi_image_free(data);
-  return out;
-}
+using test::decode_png;
+using test::Rgb8;
 
 float luminance(const glm::vec3& c) { return 0.2126f * c.x + 0.7152f * c.y + 0.0722f * c.z; }
 

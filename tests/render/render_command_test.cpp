@@ -13,9 +13,9 @@
 #include <ImfInputFile.h>
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
-#include <stb/stb_image.h>
 
 #include "app/app_runner.h"
+#include "decode_png.h"
 #include "io/image_io.h"
 #include "test_support.h"
 
@@ -171,12 +171,9 @@ TEST(RenderCommand, CameraOverrideMovesTheView) {
 
 // The pixels of a heatmap PNG near the top of its ramp (yellow-white: green above 200).
 std::size_t bright_pixels(const fs::path& png) {
-  int w = 0, h = 0, channels = 0;
-  stbi_uc* data = stbi_load(png.c_str(), &w, &h, &channels, 3);
-  if (!data) return 0;
+  const Rgb8 image = decode_png(png);
   std::size_t bright = 0;
-  for (int i = 0; i < w * h; ++i) bright += data[3 * i + 1] > 200;
-  stbi_image_free(data);
+  for (std::size_t i = 1; i < image.rgb.size(); i += 3) bright += image.rgb[i] > 200;
   return bright;
 }
 
