@@ -3,7 +3,7 @@
 find_package(GTest CONFIG REQUIRED)
 include(GoogleTest)
 
-foreach(stage IN ITEMS scene bvh trace cull gpu io render stats view bench app)
+foreach(stage IN ITEMS common scene bvh trace cull gpu io render stats view bench app)
   file(GLOB sources CONFIGURE_DEPENDS ${stage}/*.cpp)
   if(NOT sources)
     continue()

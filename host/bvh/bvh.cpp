@@ -20,9 +20,7 @@
 #include <atomic>
 #include <chrono>
 #include <cmath>
-#include <optional>
 #include <string>
-#include <thread>
 
 #include "bvh/binary_bvh.h"
 #include "common/error.h"
@@ -202,10 +200,10 @@ WideBvh build_wide_bvh(const Scene& scene, const BvhBuildOptions& options) {
   bvh.bounds = binary.nodes[0].bounds;
   // Fresh memory costs a page fault per page when first written: the triangles' array
   // takes its faults on another thread while the tree is flattened.
-  std::optional<std::jthread> triangles_alloc;
-  auto alloc_triangles = [&] { bvh.triangles.resize(binary.prims.size()); };
-  if (threads > 1) triangles_alloc.emplace(alloc_triangles);
-  else alloc_triangles();
+  FirstError alloc_error;
+  ThreadGroup triangles_alloc(1);
+  auto alloc_triangles = [&] { alloc_error.run([&] { bvh.triangles.resize(binary.prims.size()); }); };
+  if (threads <= 1 || !triangles_alloc.start(alloc_triangles)) alloc_triangles();
   bvh.children.reserve(binary.nodes.size());
   Flattener flattener(binary, options, bvh);
   if (binary.nodes[0].is_leaf()) {
@@ -224,7 +222,8 @@ WideBvh build_wide_bvh(const Scene& scene, const BvhBuildOptions& options) {
     throw InputError(source_name(scene) + ": too many BVH nodes for the layout");
 
   // Triangles in leaf order.
-  triangles_alloc.reset();  // joins
+  triangles_alloc.join();
+  alloc_error.rethrow();
   parallel_for(binary.prims.size(), kChunk, threads, [&](std::size_t begin, std::size_t end, std::uint32_t) {
     for (std::size_t i = begin; i < end; ++i) {
       const std::uint32_t prim = binary.prims[i];

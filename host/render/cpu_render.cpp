@@ -8,6 +8,7 @@
 #include <thread>
 
 #include "common/error.h"
+#include "common/parallel.h"
 #include "path_shading.h"
 #include "render/camera_rays.h"
 #include "render/lights.h"
@@ -122,8 +123,10 @@ RenderResult render_cpu(const Scene& scene, const WideBvh& bvh, const RenderSett
   std::atomic<std::uint32_t> next_row{0}, rows_done{0};
   std::atomic<std::uint64_t> rays_done{0};
   std::vector<std::array<TraceCounters, gpu::SC_RAY_KIND_COUNT>> per_thread(threads);
-  auto worker = [&](std::uint32_t t) {
-    for (std::uint32_t y; (y = next_row++) < st.height;) {
+  FirstError error;
+  std::atomic<std::uint32_t> running{0};  // workers started and not yet returned
+  auto trace_rows = [&](std::uint32_t t) {
+    for (std::uint32_t y; !error.failed() && (y = next_row++) < st.height;) {
       std::uint64_t rays_before = 0;
       for (const TraceCounters& c : per_thread[t]) rays_before += c.rays;
       for (std::uint32_t x = 0; x < st.width; ++x) {
@@ -140,6 +143,10 @@ RenderResult render_cpu(const Scene& scene, const WideBvh& bvh, const RenderSett
       ++rows_done;
     }
   };
+  auto worker = [&](std::uint32_t t) {
+    error.run([&] { trace_rows(t); });
+    --running;
+  };
   auto report = [&] {
     const std::uint32_t rows = rows_done;
     RenderProgress p;
@@ -150,19 +157,29 @@ RenderResult render_cpu(const Scene& scene, const WideBvh& bvh, const RenderSett
     p.rays = rays_done;
     progress(p);
   };
-  std::vector<std::thread> pool;
-  for (std::uint32_t t = 1; t < threads; ++t) pool.emplace_back(worker, t);
-  if (progress) {
-    std::thread main_worker(worker, 0);
-    while (rows_done < st.height) {
-      report();
-      std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  {
+    // With a progress callback every worker has its own thread and this one reports
+    // until all have returned (also when one failed); without, this one is worker 0.
+    ThreadGroup pool(threads);
+    std::uint32_t t = progress ? 0 : 1;
+    for (; t < threads; ++t) {
+      ++running;
+      if (!pool.start([&worker, t] { worker(t); })) {
+        --running;
+        break;
+      }
     }
-    main_worker.join();
-  } else {
-    worker(0);
+    if (progress && pool.size() > 0) {
+      while (running > 0) {
+        report();
+        std::this_thread::sleep_for(std::chrono::milliseconds(100));
+      }
+    } else {
+      ++running;
+      worker(0);
+    }
   }
-  for (auto& th : pool) th.join();
+  error.rethrow();
   if (progress) report();
   for (const auto& pt : per_thread)
     for (std::uint32_t k = 0; k < gpu::SC_RAY_KIND_COUNT; ++k) result.counters[k] += pt[k];

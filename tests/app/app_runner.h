@@ -43,9 +43,11 @@ inline std::string shell_quote(const std::string& s) {
 }
 
 // Runs SUBCULL_APP_PATH with the arguments; stdout and stderr go to files in `dir`.
-inline AppRun run_app(const std::vector<std::string>& args, const std::filesystem::path& dir) {
+// `shell_prefix` runs in the same shell first (e.g. "ulimit -v 100000; ").
+inline AppRun run_app(const std::vector<std::string>& args, const std::filesystem::path& dir,
+                      const std::string& shell_prefix = "") {
   const std::filesystem::path out = dir / "app_stdout.txt", err = dir / "app_stderr.txt";
-  std::string command = shell_quote(SUBCULL_APP_PATH);
+  std::string command = shell_prefix + "exec " + shell_quote(SUBCULL_APP_PATH);
   for (const std::string& a : args) command += " " + shell_quote(a);
   command += " </dev/null >" + shell_quote(out.string()) + " 2>" + shell_quote(err.string());
   const int status = std::system(command.c_str());

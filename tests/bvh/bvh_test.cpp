@@ -3,10 +3,12 @@
 #include <cstring>
 #include <limits>
 #include <map>
+#include <new>
 #include <string>
 
 #include <gtest/gtest.h>
 
+#include "bvh/binary_bvh.h"
 #include "bvh/bvh.h"
 #include "bvh/bvh_checks.h"
 #include "bvh/test_scenes.h"
@@ -211,6 +213,24 @@ TEST(BvhBuild, SameTreeForAnyThreadCount) {
                           bvh.children.size() * sizeof(gpu::BvhChild)), 0) << threads;
     EXPECT_EQ(std::memcmp(bvh.triangles.data(), reference.triangles.data(),
                           bvh.triangles.size() * sizeof(gpu::Triangle)), 0) << threads;
+  }
+}
+
+// A failure on one of the build's threads (std::bad_alloc, in practice) reaches the
+// caller: before, an exception on a team thread ended the process (std::terminate).
+TEST(BvhBuild, AFailureOnAnyBuildThreadReachesTheCaller) {
+  const std::uint32_t n = 100000;  // large enough for the thread team
+  for (std::uint32_t failing : {1u, n / 2, n - 1}) {
+    BinaryBuildConfig config;
+    config.threads = 4;
+    const PrimBounds bounds = [failing](std::uint32_t i) {
+      if (i == failing) throw std::bad_alloc();
+      Aabb b;
+      b.grow(glm::vec3(float(i), 0.0f, 0.0f));
+      b.grow(glm::vec3(float(i) + 0.5f, 1.0f, 1.0f));
+      return b;
+    };
+    EXPECT_THROW(build_binary_bvh(n, bounds, config), std::bad_alloc) << failing;
   }
 }
 

@@ -1,0 +1,82 @@
+// memory_limit_test.cpp: running out of host memory is one error line and exit code 1,
+// at whatever point of the work it happens. The commands run under address-space
+// limits (ulimit -v) between the least that starts the program and the least that
+// completes the command, so allocations fail in loading, the BVH build's thread team,
+// the masks, the codebook and the multithreaded tracing in turn. Before the threads
+// were made exception-safe (common/parallel.h), many of these limits ended the
+// process with std::terminate (exit 134) or a segfault.
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "app_runner.h"
+#include "test_support.h"
+
+namespace subcull {
+namespace {
+
+using test::AppRun;
+
+#if defined(__SANITIZE_ADDRESS__)
+constexpr bool kSanitized = true;  // ASan reserves terabytes of address space
+#else
+constexpr bool kSanitized = false;
+#endif
+
+AppRun run_limited(const std::vector<std::string>& args, const std::filesystem::path& dir, std::uint64_t kib) {
+  return test::run_app(args, dir, "ulimit -v " + std::to_string(kib) + " || exit 99; ");
+}
+
+// The least limit (KiB, to within `step`) in [lo, hi] at which ok(limit) holds,
+// assuming it holds from some limit on; hi when it never does.
+template <class Ok>
+std::uint64_t least_limit(std::uint64_t lo, std::uint64_t hi, std::uint64_t step, Ok&& ok) {
+  while (hi - lo > step) {
+    const std::uint64_t mid = lo + (hi - lo) / 2;
+    (ok(mid) ? hi : lo) = mid;
+  }
+  return hi;
+}
+
+void expect_clean_failures(const std::vector<std::string>& args, const std::string& name) {
+  const auto dir = test::temp_dir("memory_limit_" + name);
+  const std::uint64_t step = 1024;  // 1 MiB
+  const std::uint64_t starts = least_limit(
+      16 * 1024, 2 * 1024 * 1024, step, [&](std::uint64_t kib) { return run_limited({"--version"}, dir, kib).exit_code == 0; });
+  const std::uint64_t completes = least_limit(
+      starts, 8 * 1024 * 1024, step, [&](std::uint64_t kib) { return run_limited(args, dir, kib).exit_code == 0; });
+  ASSERT_GT(completes, starts + 8 * step) << "too little room between starting and completing to test";
+
+  int out_of_memory = 0;
+  const int kLimits = 12;
+  for (int i = 0; i < kLimits; ++i) {
+    const std::uint64_t kib = starts + (completes - starts) * std::uint64_t(i) / kLimits;
+    const AppRun run = run_limited(args, dir, kib);
+    const std::vector<std::string> lines = run.err_lines();
+    SCOPED_TRACE(name + " under ulimit -v " + std::to_string(kib) + ": " + run.err);
+    if (run.exit_code == 0) continue;  // allocation is not strictly monotonic in the limit
+    EXPECT_EQ(run.exit_code, 1);
+    ASSERT_EQ(lines.size(), 1u);
+    EXPECT_EQ(lines[0].rfind("subcull: error: ", 0), 0u);
+    out_of_memory += lines[0].find("out of memory") != std::string::npos;
+  }
+  EXPECT_GT(out_of_memory, kLimits / 2) << name << ": starts at " << starts << " KiB, completes at " << completes;
+}
+
+TEST(MemoryLimit, TheCpuRenderFailsCleanlyAtEveryStage) {
+  if (kSanitized) GTEST_SKIP() << "address-space limits do not apply under AddressSanitizer";
+  const auto dir = test::temp_dir("memory_limit_render_out");
+  expect_clean_failures({"render", "--cpu", "--threads", "2", "--size", "24x16", "--spp", "1", "-o",
+                         (dir / "x.exr").string()},
+                        "render");
+}
+
+TEST(MemoryLimit, StatsFailCleanlyAtEveryStage) {
+  if (kSanitized) GTEST_SKIP() << "address-space limits do not apply under AddressSanitizer";
+  expect_clean_failures({"stats", "--threads", "2", "--size", "16x16", "--res", "4"}, "stats");
+}
+
+}  // namespace
+}  // namespace subcull
