@@ -37,7 +37,7 @@ endif()
 # host/: the library, one static library per stage (host/<stage>/*.cpp), in data-flow
 # order; each stage links the stages it reads from. subcull_host is all of them.
 set(SUBCULL_STAGES common scene bvh trace cull gpu io render stats view bench)
-set(SUBCULL_DEPS_scene TinyGLTF::TinyGLTF tinyobjloader::tinyobjloader nlohmann_json::nlohmann_json)
+set(SUBCULL_DEPS_scene subcull_common TinyGLTF::TinyGLTF tinyobjloader::tinyobjloader nlohmann_json::nlohmann_json)
 set(SUBCULL_DEPS_bvh subcull_scene)
 set(SUBCULL_DEPS_trace subcull_bvh)
 set(SUBCULL_DEPS_cull subcull_trace)

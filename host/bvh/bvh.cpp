@@ -24,6 +24,7 @@
 
 #include "bvh/binary_bvh.h"
 #include "common/error.h"
+#include "common/host_memory.h"
 #include "common/parallel.h"
 
 namespace subcull {
@@ -178,10 +179,7 @@ class Flattener {
   double sah_ = 0.0;
 };
 
-}  // namespace
-
-WideBvh build_wide_bvh(const Scene& scene, const BvhBuildOptions& options) {
-  validate(scene, options);
+WideBvh build_tree(const Scene& scene, const BvhBuildOptions& options) {
   const auto start = std::chrono::steady_clock::now();
   const std::uint32_t threads = resolve_threads(options.threads);
   validate_triangles(scene, threads);
@@ -197,6 +195,7 @@ WideBvh build_wide_bvh(const Scene& scene, const BvhBuildOptions& options) {
 
   WideBvh bvh;
   bvh.width = options.width;
+  bvh.source = scene.source;
   bvh.bounds = binary.nodes[0].bounds;
   // Fresh memory costs a page fault per page when first written: the triangles' array
   // takes its faults on another thread while the tree is flattened.
@@ -237,6 +236,21 @@ WideBvh build_wide_bvh(const Scene& scene, const BvhBuildOptions& options) {
   bvh.stats.build_seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return bvh;
+}
+
+// The build's peak above the scene, per triangle: the primitive references (32 bytes),
+// the binary tree, its primitive order, the wide tree's child records and the leaf-
+// ordered triangles (48 bytes). Measured: 94 bytes on ponytail-7m, 101 on the mansion.
+constexpr std::uint64_t kBuildBytesPerTriangle = 88;
+
+}  // namespace
+
+WideBvh build_wide_bvh(const Scene& scene, const BvhBuildOptions& options) {
+  validate(scene, options);
+  const std::string name = source_name(scene);
+  check_host_memory(name, "building the BVH of " + std::to_string(scene.triangles.size()) + " triangles",
+                    scene.triangles.size() * kBuildBytesPerTriangle);
+  return naming_out_of_memory(name, "while building the BVH", [&] { return build_tree(scene, options); });
 }
 
 TriangleRange subtree_triangles(const WideBvh& bvh, std::uint32_t ref) {

@@ -8,6 +8,7 @@
 // binary tree's left-to-right order; triangles within a leaf are in Scene order.
 #pragma once
 #include <cstdint>
+#include <string>
 #include <vector>
 
 #include "common/geometry.h"
@@ -57,6 +58,7 @@ struct WideBvh {
   std::vector<gpu::BvhChild> children;   // all nodes' child records, depth first
   std::vector<gpu::Triangle> triangles;  // leaf order; .prim = index into Scene::triangles
   BvhStats stats;
+  std::string source;  // the scene's name (Scene::source), for messages
 };
 
 WideBvh build_wide_bvh(const Scene& scene, const BvhBuildOptions& options = {});

@@ -1,6 +1,8 @@
 // text.h: small string helpers shared by the command line, the errors and the stats stage.
 #pragma once
 #include <algorithm>
+#include <cstdint>
+#include <cstdio>
 #include <string>
 #include <vector>
 
@@ -16,6 +18,13 @@ inline std::vector<std::string> split_list(const std::string& list) {
     pos = comma + 1;
   }
   return words;
+}
+
+// Bytes in MiB with one decimal, without the unit: "3.4".
+inline std::string mib_string(std::uint64_t bytes) {
+  char text[64];
+  std::snprintf(text, sizeof text, "%.1f", static_cast<double>(bytes) / (1024.0 * 1024.0));
+  return text;
 }
 
 // `text` safe to print as one terminal line: control characters (line breaks

@@ -6,6 +6,7 @@
 #include <memory>
 #include <mutex>
 
+#include "common/host_memory.h"
 #include "common/parallel.h"
 
 namespace subcull {
@@ -79,7 +80,9 @@ std::size_t CullData::mask_bytes() const {
   return masks_part;
 }
 
-CullData build_cull_data(const WideBvh& bvh, const CullConfig& config, std::uint32_t threads) {
+namespace {
+
+CullData build(const WideBvh& bvh, const CullConfig& config, std::uint32_t threads) {
   CullData cull;
   cull.config = config;
   cull.all_set = VoxelMask::all_set(config.res);
@@ -104,6 +107,19 @@ CullData build_cull_data(const WideBvh& bvh, const CullConfig& config, std::uint
     cull.codebook_seconds = seconds_since(start);
   }
   return cull;
+}
+
+}  // namespace
+
+CullData build_cull_data(const WideBvh& bvh, const CullConfig& config, std::uint32_t threads) {
+  if (config.ray_mask == RayMaskMode::none) return build(bvh, config, threads);
+  // Every child's raw mask, kept beside its code, and as much again while they are
+  // built and encoded (measured: 75 bytes per child at R = 4 on ponytail-7m, 115 at
+  // R = 6 on the mansion).
+  const std::string name = bvh.source.empty() ? "culling" : bvh.source;
+  check_host_memory(name, "building the object masks of " + std::to_string(bvh.children.size()) + " child boxes",
+                    bvh.children.size() * 2 * sizeof(VoxelMask));
+  return naming_out_of_memory(name, "while building the object masks", [&] { return build(bvh, config, threads); });
 }
 
 bool RayCuller::ray_mask(const gpu::BvhChild& child, VoxelMask& out) const {

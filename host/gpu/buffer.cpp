@@ -2,11 +2,11 @@
 #include "gpu/buffer.h"
 
 #include <algorithm>
-#include <cstdio>
 #include <cstring>
 #include <utility>
 
 #include "common/error.h"
+#include "common/host_memory.h"
 
 namespace subcull::gpu {
 
@@ -16,12 +16,6 @@ constexpr VkDeviceSize kMinBytes = 16;
 constexpr VkDeviceSize kStagingChunk = VkDeviceSize(64) << 20;
 
 }  // namespace
-
-std::string mib_string(VkDeviceSize bytes) {
-  char text[64];
-  std::snprintf(text, sizeof text, "%.1f", static_cast<double>(bytes) / (1024.0 * 1024.0));
-  return text;
-}
 
 VkDeviceSize Buffer::max_bytes(const VulkanContext& ctx) {
   const DeviceFeatures& f = ctx.features();
@@ -88,6 +82,10 @@ Buffer::Buffer(VulkanContext& ctx, std::string name, VkDeviceSize bytes, Memory 
     mai.pNext = &flags;
     mai.allocationSize = req.size;
     mai.memoryTypeIndex = type;
+    // A CPU driver's device memory is host memory, which Linux overcommits: check it
+    // here, or a buffer too large would be met by the OOM killer, not by an error.
+    if (ctx.device_info().type == VK_PHYSICAL_DEVICE_TYPE_CPU)
+      check_host_memory(ctx.device_info().name, "buffer '" + name_ + "'", req.size);
     const VkResult r = vkAllocateMemory(device, &mai, nullptr, &memory_);
     if (r == VK_ERROR_OUT_OF_DEVICE_MEMORY || r == VK_ERROR_OUT_OF_HOST_MEMORY)
       throw InputError("scene too large for the device: buffer '" + name_ + "' (" + mib_string(bytes) +

@@ -84,7 +84,4 @@ Buffer make_buffer(VulkanContext& ctx, std::string name, std::span<const T> data
   return b;
 }
 
-// "12.5" for 12.5 MiB.
-std::string mib_string(VkDeviceSize bytes);
-
 }  // namespace subcull::gpu

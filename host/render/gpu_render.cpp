@@ -5,13 +5,13 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
-#include <cstdio>
 #include <limits>
 #include <optional>
 #include <string>
 #include <vector>
 
 #include "common/error.h"
+#include "common/text.h"
 #include "gpu/buffer.h"
 #include "gpu/compute_pipeline.h"
 #include "gpu/spirv.h"
@@ -325,13 +325,10 @@ struct GpuRenderer::Impl {
     // The path state is bounded; the image is not: say so in terms of the size.
     const VkDeviceSize image_bytes = pixel_count * sizeof(glm::vec4), limit = Buffer::max_bytes(ctx);
     if (limit && image_bytes > limit) {
-      char text[256];
-      std::snprintf(text, sizeof text,
-                    "image too large for the device: %ux%u needs %.1f MiB > %.1f MiB per buffer on %s; "
-                    "render a smaller --size",
-                    st.width, st.height, double(image_bytes) / 1048576.0, double(limit) / 1048576.0,
-                    ctx.device_info().name.c_str());
-      throw InputError(text);
+      throw InputError("image too large for the device: " + std::to_string(st.width) + "x" +
+                       std::to_string(st.height) + " needs " + mib_string(image_bytes) + " MiB > " +
+                       mib_string(limit) + " MiB per buffer on " + ctx.device_info().name +
+                       "; render a smaller --size");
     }
     const auto paths = static_cast<std::uint32_t>(
         std::min<std::uint64_t>(pixel_count, std::clamp<std::uint32_t>(st.max_paths, 1u, kMaxPaths)));

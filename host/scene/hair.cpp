@@ -6,6 +6,7 @@
 #include <cmath>
 #include <limits>
 
+#include "common/host_memory.h"
 #include "scene/pcg32.h"
 #include "scene/scene_internal.h"
 
@@ -253,6 +254,13 @@ Scene make_strand_scene(const Strands& guides, const HairOptions& options, const
       vertices > std::numeric_limits<std::uint32_t>::max()) {
     scene_detail::fail(name, std::to_string(triangles) + " hair triangles are too many (at most 2^32 - 1)");
   }
+  // The arrays the tessellation fills: the follow hairs' points, the vertices, the
+  // triangles and their material ids (the load's peak is 40 bytes per ribbon triangle
+  // on ponytail-7m; this sum is 34).
+  const std::size_t follow_points = guides.points.size() * (std::size_t(options.follow) + 1);
+  check_host_memory(name, "tessellating " + std::to_string(triangles) + " hair triangles",
+                    (follow_points + vertices) * sizeof(glm::vec3) +
+                        triangles * (sizeof(glm::uvec3) + sizeof(std::uint32_t)));
   const float width = hair_width(guides, options);
   if (!(width > 0.0f) || !std::isfinite(width)) scene_detail::fail(name, "the strands have no length");
 

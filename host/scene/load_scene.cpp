@@ -9,6 +9,7 @@
 #include <system_error>
 #include <vector>
 
+#include "common/host_memory.h"
 #include "scene/hair.h"
 #include "scene/manifest.h"
 #include "scene/scene_internal.h"
@@ -187,7 +188,9 @@ Aabb Scene::bounds() const {
   return box;
 }
 
-Scene load_scene(const std::filesystem::path& path, const LoadOptions& options) {
+namespace {
+
+Scene load_scene_file(const std::filesystem::path& path, const LoadOptions& options) {
   using namespace scene_detail;
   if (is_builtin_scene(path.string())) return make_builtin_scene(path.string());
 
@@ -225,6 +228,13 @@ Scene load_scene(const std::filesystem::path& path, const LoadOptions& options) 
   });
   if (!emits && scene.environment == glm::vec3(0.0f)) scene.environment = glm::vec3(1.0f);
   return scene;
+}
+
+}  // namespace
+
+Scene load_scene(const std::filesystem::path& path, const LoadOptions& options) {
+  return naming_out_of_memory(path.string(), "while loading the scene",
+                              [&] { return load_scene_file(path, options); });
 }
 
 Camera fit_camera(const Aabb& bounds, float aspect) {

@@ -8,6 +8,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "common/host_memory.h"
 #include "scene/scene_internal.h"
 
 namespace subcull {
@@ -353,7 +354,9 @@ Manifest load_manifest(const fs::path& path, const fs::path& shared_root) {
   return read_manifest(path, shared_root);
 }
 
-Scene load_manifest_scene(const ManifestEntry& entry, const LoadOptions& options) {
+namespace {
+
+Scene load_manifest_entry(const ManifestEntry& entry, const LoadOptions& options) {
   if (!entry.available) throw InputError(entry.missing);
   if (entry.files.empty()) throw InputError(entry.name + ": no files");
   Frame frame;
@@ -405,6 +408,12 @@ Scene load_manifest_scene(const ManifestEntry& entry, const LoadOptions& options
   }
   scene.source = entry.name;
   return scene;
+}
+
+}  // namespace
+
+Scene load_manifest_scene(const ManifestEntry& entry, const LoadOptions& options) {
+  return naming_out_of_memory(entry.name, "while loading the scene", [&] { return load_manifest_entry(entry, options); });
 }
 
 std::filesystem::path default_manifest_path() {

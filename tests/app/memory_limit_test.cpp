@@ -1,11 +1,13 @@
 // memory_limit_test.cpp: running out of host memory is one error line and exit code 1,
-// at whatever point of the work it happens. The commands run under address-space
+// at whatever point of the work it happens, and a scene that cannot fit the memory
+// left is refused before the work with exit code 2. The commands run under address-space
 // limits (ulimit -v) between the least that starts the program and the least that
 // completes the command, so allocations fail in loading, the BVH build's thread team,
 // the masks, the codebook and the multithreaded tracing in turn. Before the threads
 // were made exception-safe (common/parallel.h), many of these limits ended the
 // process with std::terminate (exit 134) or a segfault.
 #include <cstdint>
+#include <regex>
 #include <string>
 #include <vector>
 
@@ -60,7 +62,10 @@ void expect_clean_failures(const std::vector<std::string>& args, const std::stri
     EXPECT_EQ(run.exit_code, 1);
     ASSERT_EQ(lines.size(), 1u);
     EXPECT_EQ(lines[0].rfind("subcull: error: ", 0), 0u);
-    out_of_memory += lines[0].find("out of memory") != std::string::npos;
+    // Named by its stage ("default: out of host memory while building the BVH"), or by
+    // main() when it happened outside the stages that name it.
+    out_of_memory += lines[0].find("default: out of host memory while ") != std::string::npos ||
+                     lines[0] == "subcull: error: out of memory";
   }
   EXPECT_GT(out_of_memory, kLimits / 2) << name << ": starts at " << starts << " KiB, completes at " << completes;
 }
@@ -76,6 +81,25 @@ TEST(MemoryLimit, TheCpuRenderFailsCleanlyAtEveryStage) {
 TEST(MemoryLimit, StatsFailCleanlyAtEveryStage) {
   if (kSanitized) GTEST_SKIP() << "address-space limits do not apply under AddressSanitizer";
   expect_clean_failures({"stats", "--threads", "2", "--size", "16x16", "--res", "4"}, "stats");
+}
+
+// The checks before the work, with a budget that stands in for a small machine: the
+// refusal names the scene, the stage and both sizes, and nothing is written.
+TEST(MemoryLimit, AScenePastTheHostMemoryIsRefusedBeforeTheWork) {
+  const auto dir = test::temp_dir("memory_budget");
+  const auto out = dir / "x.exr";
+  const AppRun run = test::run_app({"render", "--size", "16x16", "--spp", "1", "-o", out.string()}, dir,
+                                   "SUBCULL_HOST_MEMORY=1048576 ");
+  EXPECT_EQ(run.exit_code, 2);
+  ASSERT_EQ(run.err_lines().size(), 1u) << run.err;
+  EXPECT_TRUE(std::regex_match(run.err_lines()[0],
+                               std::regex("subcull: error: default: scene too large for the host memory: building the "
+                                          "BVH of [0-9]+ triangles needs about [0-9.]+ MiB, [0-9.]+ MiB are available")))
+      << run.err;
+  EXPECT_FALSE(std::filesystem::exists(out));
+  const AppRun bad = test::run_app({"info"}, dir, "SUBCULL_HOST_MEMORY=lots ");
+  EXPECT_EQ(bad.exit_code, 2);
+  EXPECT_EQ(bad.err, "subcull: error: SUBCULL_HOST_MEMORY: 'lots' is not a number of bytes\n");
 }
 
 }  // namespace

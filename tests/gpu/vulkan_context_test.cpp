@@ -18,6 +18,7 @@
 #include "gpu/gpu_tracer.h"
 #include "gpu/spirv.h"
 #include "gpu/texel_buffers.h"
+#include "common/text.h"
 #include "gpu/vulkan_context.h"
 #include "gpu_test_support.h"
 
@@ -50,8 +51,8 @@ TEST_F(GpuContext, ListsDevicesAndChoosesASuitableOne) {
   }
   std::printf("device: %s; subgroup %u, max allocation %s MiB, storage range %s MiB, float64 %d, int64 atomics %d\n",
               ctx().describe().c_str(), ctx().features().subgroup_size,
-              gpu::mib_string(ctx().features().max_allocation_bytes).c_str(),
-              gpu::mib_string(ctx().features().max_storage_range).c_str(), ctx().features().float64,
+              mib_string(ctx().features().max_allocation_bytes).c_str(),
+              mib_string(ctx().features().max_storage_range).c_str(), ctx().features().float64,
               ctx().features().int64_atomics);
 }
 
@@ -97,6 +98,23 @@ TEST_F(GpuContext, BufferBeyondDeviceLimitIsInputError) {
     EXPECT_NE(m.find("'triangles'"), std::string::npos) << m;
     EXPECT_NE(m.find("MiB >"), std::string::npos) << m;
   }
+}
+
+// A CPU driver's device memory is host memory: a buffer beyond what the host has left
+// is refused before it is allocated (the budget stands in for a small machine).
+TEST_F(GpuContext, ACpuDevicesBufferBeyondTheHostMemoryIsInputError) {
+  if (ctx().device_info().type != VK_PHYSICAL_DEVICE_TYPE_CPU) GTEST_SKIP() << "not a CPU device";
+  ASSERT_EQ(setenv("SUBCULL_HOST_MEMORY", std::to_string(std::uint64_t(1) << 20).c_str(), 1), 0);  // below the RSS
+  try {
+    gpu::Buffer b(ctx(), "triangles", VkDeviceSize(64) << 20, gpu::Memory::device);
+    ADD_FAILURE() << "buffer accepted";
+  } catch (const InputError& e) {
+    const std::string m = e.what();
+    EXPECT_NE(m.find(": scene too large for the host memory: buffer 'triangles' needs about 64.0 MiB, 0.0 MiB are available"),
+              std::string::npos) << m;
+  }
+  unsetenv("SUBCULL_HOST_MEMORY");
+  EXPECT_NO_THROW(gpu::Buffer(ctx(), "triangles", VkDeviceSize(64) << 20, gpu::Memory::device));
 }
 
 TEST_F(GpuContext, TexelViewBeyondDeviceLimitIsInputError) {

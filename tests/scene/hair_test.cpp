@@ -2,6 +2,7 @@
 // defaults and the procedural hair scenes.
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
 
 #include "scene/hair.h"
 #include "scene_test_util.h"
@@ -222,6 +223,27 @@ TEST(Hair, BadHairOptionsAndTooManyTrianglesFail) {
     EXPECT_EQ(std::string(e.what()).rfind("big: ", 0), 0u) << e.what();
     EXPECT_NE(std::string(e.what()).find("too many"), std::string::npos) << e.what();
   }
+}
+
+// Follow hairs multiply the triangles before anything is allocated: a count within
+// 2^32 but beyond the host's memory is refused with the estimate, not met by the
+// kernel's OOM killer. A budget of 64 MiB stands in for a small machine.
+TEST(Hair, FollowHairsBeyondTheHostMemoryAreRefusedBeforeTessellating) {
+  const Strands guides = wavy_strands(16, 32);
+  HairOptions o;
+  o.follow = 10000;  // 16 x 10001 x 31 x 2 = 9.9 M ribbon triangles, about 340 MB
+  ASSERT_EQ(setenv("SUBCULL_HOST_MEMORY", std::to_string(64u << 20).c_str(), 1), 0);
+  try {
+    make_strand_scene(guides, o, "guides.tfx");
+    ADD_FAILURE() << "no refusal";
+  } catch (const InputError& e) {
+    const std::string m = e.what();
+    EXPECT_EQ(m.rfind("guides.tfx: scene too large for the host memory: tessellating 9920992 hair triangles needs about ", 0), 0u) << m;
+  }
+  // The same guides with a few follow hairs fit.
+  o.follow = 3;
+  EXPECT_EQ(make_strand_scene(guides, o, "guides.tfx").triangle_count(), 16u * 4u * 31u * 2u);
+  unsetenv("SUBCULL_HOST_MEMORY");
 }
 
 TEST(ProceduralHair, BuiltInScenesLoadByName) {

@@ -87,7 +87,7 @@ int main(int argc, char** argv) {
       }
 
     std::printf("device %s; %u records of 32 bytes (%s MiB), %u invocations x %u reads; medians of %d\n\n",
-                ctx.describe().c_str(), records, gpu::mib_string(data.size()).c_str(), kInvocations, iterations,
+                ctx.describe().c_str(), records, mib_string(data.size()).c_str(), kInvocations, iterations,
                 repeats);
     std::printf("| read of one record | ms | M records/s | relative to 4 x 64-bit |\n|---|---|---|---|\n");
     const double base = median(seconds[0]);
