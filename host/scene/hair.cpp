@@ -9,6 +9,7 @@
 #include "common/host_memory.h"
 #include "scene/pcg32.h"
 #include "scene/scene_internal.h"
+#include "subcull_layout.h"
 
 namespace subcull {
 namespace {
@@ -250,9 +251,11 @@ Scene make_strand_scene(const Strands& guides, const HairOptions& options, const
   const std::uint32_t ring = options.shape == HairOptions::Shape::tube ? options.sides : 2;
   const std::size_t vertices =
       guides.points.size() * (std::size_t(options.follow) + 1) * ring;
-  if (triangles > std::numeric_limits<std::uint32_t>::max() ||
-      vertices > std::numeric_limits<std::uint32_t>::max()) {
-    scene_detail::fail(name, std::to_string(triangles) + " hair triangles are too many (at most 2^32 - 1)");
+  // Refused before tessellating, which takes seconds and gigabytes at this size: the
+  // BVH layout addresses at most 2^27 - 1 triangles, indices are 32 bits.
+  if (triangles > gpu::SC_LEAF_FIRST_MASK || vertices > std::numeric_limits<std::uint32_t>::max()) {
+    scene_detail::fail(name, std::to_string(triangles) + " hair triangles are too many (the BVH layout holds at most " +
+                                 std::to_string(gpu::SC_LEAF_FIRST_MASK) + ")");
   }
   // The arrays the tessellation fills: the follow hairs' points, the vertices, the
   // triangles and their material ids (the load's peak is 40 bytes per ribbon triangle
