@@ -225,6 +225,23 @@ TEST(Hair, BadHairOptionsAndTooManyTrianglesFail) {
   }
 }
 
+// Past the BVH layout's 2^27 - 1 triangles (but within 32-bit indices) is refused
+// before tessellating too, for what it is: the budget keeps a regression from
+// allocating the 11 GB this would take.
+TEST(Hair, FollowHairsPastTheBvhLayoutAreRefusedBeforeTessellating) {
+  const Strands guides = wavy_strands(16, 1000);
+  HairOptions o;
+  o.follow = 10000;  // 16 x 10001 x 999 x 2 = 319.7 M triangles
+  ASSERT_EQ(setenv("SUBCULL_HOST_MEMORY", std::to_string(64u << 20).c_str(), 1), 0);
+  try {
+    make_strand_scene(guides, o, "guides.tfx");
+    ADD_FAILURE() << "no refusal";
+  } catch (const InputError& e) {
+    EXPECT_STREQ(e.what(), "guides.tfx: 319711968 hair triangles are too many (the BVH layout holds at most 134217727)");
+  }
+  unsetenv("SUBCULL_HOST_MEMORY");
+}
+
 // Follow hairs multiply the triangles before anything is allocated: a count within
 // 2^32 but beyond the host's memory is refused with the estimate, not met by the
 // kernel's OOM killer. A budget of 64 MiB stands in for a small machine.
