@@ -26,7 +26,8 @@ std::optional<std::uint64_t> meminfo_available(std::string_view meminfo);
 std::optional<std::uint64_t> available_host_memory();
 
 // Throws InputError "NAME: scene too large for the host memory: WHAT needs about X MiB,
-// Y MiB are available" (exit code 2, as for the device) when `bytes` exceed
+// Y MiB are available" (without "NAME: " when it is empty; exit code 2, as for the
+// device) when `bytes` exceed
 // `available`. The estimates passed here are below what was measured on real scenes,
 // so the check refuses only work that cannot fit.
 void check_host_memory(const std::string& name, const std::string& what, std::uint64_t bytes,

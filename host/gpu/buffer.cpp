@@ -85,7 +85,7 @@ Buffer::Buffer(VulkanContext& ctx, std::string name, VkDeviceSize bytes, Memory 
     // A CPU driver's device memory is host memory, which Linux overcommits: check it
     // here, or a buffer too large would be met by the OOM killer, not by an error.
     if (ctx.device_info().type == VK_PHYSICAL_DEVICE_TYPE_CPU)
-      check_host_memory(ctx.device_info().name, "buffer '" + name_ + "'", req.size);
+      check_host_memory("", "buffer '" + name_ + "' of " + ctx.device_info().name, req.size);
     const VkResult r = vkAllocateMemory(device, &mai, nullptr, &memory_);
     if (r == VK_ERROR_OUT_OF_DEVICE_MEMORY || r == VK_ERROR_OUT_OF_HOST_MEMORY)
       throw InputError("scene too large for the device: buffer '" + name_ + "' (" + mib_string(bytes) +

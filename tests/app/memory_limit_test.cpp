@@ -21,8 +21,8 @@ namespace {
 
 using test::AppRun;
 
-#if defined(__SANITIZE_ADDRESS__)
-constexpr bool kSanitized = true;  // ASan reserves terabytes of address space
+#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
+constexpr bool kSanitized = true;  // the sanitizers reserve terabytes of address space
 #else
 constexpr bool kSanitized = false;
 #endif
@@ -71,7 +71,7 @@ void expect_clean_failures(const std::vector<std::string>& args, const std::stri
 }
 
 TEST(MemoryLimit, TheCpuRenderFailsCleanlyAtEveryStage) {
-  if (kSanitized) GTEST_SKIP() << "address-space limits do not apply under AddressSanitizer";
+  if (kSanitized) GTEST_SKIP() << "address-space limits do not apply under the sanitizers";
   const auto dir = test::temp_dir("memory_limit_render_out");
   expect_clean_failures({"render", "--cpu", "--threads", "2", "--size", "24x16", "--spp", "1", "-o",
                          (dir / "x.exr").string()},
@@ -79,7 +79,7 @@ TEST(MemoryLimit, TheCpuRenderFailsCleanlyAtEveryStage) {
 }
 
 TEST(MemoryLimit, StatsFailCleanlyAtEveryStage) {
-  if (kSanitized) GTEST_SKIP() << "address-space limits do not apply under AddressSanitizer";
+  if (kSanitized) GTEST_SKIP() << "address-space limits do not apply under the sanitizers";
   expect_clean_failures({"stats", "--threads", "2", "--size", "16x16", "--res", "4"}, "stats");
 }
 

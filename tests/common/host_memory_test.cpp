@@ -74,6 +74,12 @@ TEST(HostMemory, ThisMachineHasSomeAndABudgetLowersIt) {
 
 TEST(HostMemory, TheCheckNamesTheSceneTheWorkAndBothSizes) {
   EXPECT_NO_THROW(check_host_memory("s", "w", 100, 100));
+  try {
+    check_host_memory("", "buffer 'x'", 2u << 20, 0);  // no name: the caller adds the scene's
+    FAIL() << "no refusal";
+  } catch (const InputError& e) {
+    EXPECT_STREQ(e.what(), "scene too large for the host memory: buffer 'x' needs about 2.0 MiB, 0.0 MiB are available");
+  }
   EXPECT_NO_THROW(check_host_memory("s", "w", std::uint64_t(1) << 50, std::nullopt));  // unknown: no refusal
   try {
     check_host_memory("hair.tfx", "building the BVH of 7 triangles", 3u << 20, 1u << 20);

@@ -110,8 +110,8 @@ TEST_F(GpuContext, ACpuDevicesBufferBeyondTheHostMemoryIsInputError) {
     ADD_FAILURE() << "buffer accepted";
   } catch (const InputError& e) {
     const std::string m = e.what();
-    EXPECT_NE(m.find(": scene too large for the host memory: buffer 'triangles' needs about 64.0 MiB, 0.0 MiB are available"),
-              std::string::npos) << m;
+    EXPECT_EQ(m, "scene too large for the host memory: buffer 'triangles' of " + ctx().device_info().name +
+                     " needs about 64.0 MiB, 0.0 MiB are available");
   }
   unsetenv("SUBCULL_HOST_MEMORY");
   EXPECT_NO_THROW(gpu::Buffer(ctx(), "triangles", VkDeviceSize(64) << 20, gpu::Memory::device));
