@@ -24,15 +24,12 @@ VkDeviceSize Buffer::max_bytes(const VulkanContext& ctx) {
 }
 
 void Buffer::check_size(const VulkanContext& ctx, const std::string& name, VkDeviceSize bytes) {
-  const DeviceFeatures& f = ctx.features();
-  const bool over_buffer = f.max_buffer_bytes && bytes > f.max_buffer_bytes;
-  const bool over_alloc = f.max_allocation_bytes && bytes > f.max_allocation_bytes;
-  if (!over_buffer && !over_alloc) return;
-  const VkDeviceSize limit = over_alloc ? f.max_allocation_bytes : f.max_buffer_bytes;
+  const VkDeviceSize limit = max_bytes(ctx);
+  if (!limit || bytes <= limit) return;
+  const bool allocation = limit == ctx.features().max_allocation_bytes;
   throw InputError("scene too large for the device: buffer '" + name + "' needs " + mib_string(bytes) +
-                   " MiB > " + mib_string(limit) + " MiB (" +
-                   (over_alloc ? "maxMemoryAllocationSize" : "maxBufferSize") + " of " + ctx.device_info().name +
-                   ")");
+                   " MiB > " + mib_string(limit) + " MiB (" + (allocation ? "maxMemoryAllocationSize" : "maxBufferSize") +
+                   " of " + ctx.device_info().name + ")");
 }
 
 Buffer::Buffer(VulkanContext& ctx, std::string name, VkDeviceSize bytes, Memory memory, bool map_device,
