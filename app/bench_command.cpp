@@ -21,6 +21,7 @@
 #include "common/text.h"
 #include "gpu/vulkan_context.h"
 #include "io/stats_json.h"
+#include "io/write_file.h"
 #include "scene/manifest.h"
 #include "subcull_layout.h"
 #include "wavefront_layout.h"
@@ -67,13 +68,13 @@ std::string read_text(const std::filesystem::path& path) {
 }
 
 void write_outputs(const BenchRun& run, const std::filesystem::path& dir) {
-  write_text(dir / "intersections.md", intersections_markdown(run));
-  write_text(dir / "intersections.csv", intersections_csv(run));
-  write_text(dir / "times.md", times_markdown(run));
-  write_text(dir / "times.csv", times_csv(run));
-  write_text(dir / "scenes.md", scenes_markdown(run));
-  write_text(dir / "scenes.csv", scenes_csv(run));
-  write_text(dir / "report.md", report_markdown(run));
+  write_file(dir / "intersections.md", intersections_markdown(run));
+  write_file(dir / "intersections.csv", intersections_csv(run));
+  write_file(dir / "times.md", times_markdown(run));
+  write_file(dir / "times.csv", times_csv(run));
+  write_file(dir / "scenes.md", scenes_markdown(run));
+  write_file(dir / "scenes.csv", scenes_csv(run));
+  write_file(dir / "report.md", report_markdown(run));
   write_json(dir / "bench.json", to_json(run));
 }
 
@@ -209,7 +210,7 @@ int run_bench(const std::vector<std::string>& argv) {
                std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(), run.skipped.size(),
                out_dir.string().c_str());
   if (args.has("docs")) {
-    write_text(args.get("docs"), replace_generated_section(read_text(args.get("docs")), report));
+    write_file(args.get("docs"), replace_generated_section(read_text(args.get("docs")), report));
     std::fprintf(stderr, "bench: regenerated the bench part of %s\n", args.get("docs").c_str());
   }
 

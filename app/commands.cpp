@@ -20,6 +20,7 @@
 #include "io/image_io.h"
 #include "io/ray_files.h"
 #include "io/stats_json.h"
+#include "io/write_file.h"
 #include "render_options.h"
 #include "render/cpu_render.h"
 #include "render/camera_rays.h"
@@ -409,9 +410,7 @@ int run_stats(const std::vector<std::string>& argv) {
   const std::string table = format_table(report);
   std::fputs(table.c_str(), stdout);
   if (args.has("markdown")) {
-    std::FILE* f = std::fopen(args.get("markdown").c_str(), "w");
-    if (!f || std::fputs(table.c_str(), f) < 0) throw RuntimeError(args.get("markdown") + ": cannot write");
-    std::fclose(f);
+    write_file(args.get("markdown"), table);
   }
   if (args.has("json")) write_json(args.get("json"), to_json(report));
   std::uint64_t mismatches = 0;

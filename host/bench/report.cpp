@@ -562,11 +562,5 @@ std::vector<std::filesystem::path> write_heatmaps(const SceneBench& s, const std
   return written;
 }
 
-void write_text(const std::filesystem::path& path, const std::string& text) {
-  std::ofstream out(path, std::ios::binary);
-  out << text;
-  out.flush();
-  if (!out) throw RuntimeError(path.string() + ": cannot write");
-}
 
 }  // namespace subcull

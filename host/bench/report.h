@@ -65,7 +65,4 @@ std::string file_stem(const std::string& name);
 // written.
 std::vector<std::filesystem::path> write_heatmaps(const SceneBench& scene, const std::filesystem::path& dir);
 
-// Writes text to a file; RuntimeError naming it on failure.
-void write_text(const std::filesystem::path& path, const std::string& text);
-
 }  // namespace subcull

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <string>
 
 #include <ImfArray.h>
 #include <ImfChannelList.h>
@@ -9,9 +10,11 @@
 #include <ImfHeader.h>
 #include <ImfInputFile.h>
 #include <ImfOutputFile.h>
+#include <ImfStdIO.h>
 #include <stb_image_write.h>
 
 #include "common/error.h"
+#include "io/write_file.h"
 
 namespace subcull {
 
@@ -34,15 +37,18 @@ float linear_to_srgb(float v) {
 }  // namespace
 
 void write_exr(const std::filesystem::path& path, const Image& image) {
+  // Encoded in memory, then written by write_file(), which sees a failure at close.
+  Imf::StdOSStream encoded;
   try {
     Imf::Header header(int(image.width), int(image.height));
     for (const char* c : {"R", "G", "B", "A"}) header.channels().insert(c, Imf::Channel(Imf::FLOAT));
-    Imf::OutputFile file(path.c_str(), header);
+    Imf::OutputFile file(encoded, header);
     file.setFrameBuffer(frame_buffer(image, const_cast<float*>(&image.pixels[0].x)));
     file.writePixels(int(image.height));
   } catch (const std::exception& e) {
     throw RuntimeError(path.string() + ": cannot write EXR: " + e.what());
   }
+  write_file(path, encoded.str());
 }
 
 Image read_exr(const std::filesystem::path& path) {
@@ -71,9 +77,20 @@ void write_png(const std::filesystem::path& path, const Image& image, float expo
     for (int c = 0; c < 3; ++c)
       bytes[i * 3 + c] =
           std::uint8_t(std::lround(255.0f * linear_to_srgb(exposure * image.pixels[i][c])));
-  if (!stbi_write_png(path.c_str(), int(image.width), int(image.height), 3, bytes.data(),
-                      int(image.width * 3)))
-    throw RuntimeError(path.string() + ": cannot write PNG");
+  write_png_rgb(path, image.width, image.height, bytes);
+}
+
+void write_png_rgb(const std::filesystem::path& path, std::uint32_t width, std::uint32_t height,
+                   std::span<const std::uint8_t> rgb) {
+  // Encoded in memory, then written by write_file(), which sees a failure at close.
+  std::string encoded;
+  auto append = [](void* context, void* data, int size) {
+    static_cast<std::string*>(context)->append(static_cast<const char*>(data), std::size_t(size));
+  };
+  if (rgb.size() < std::size_t(width) * height * 3 ||
+      !stbi_write_png_to_func(append, &encoded, int(width), int(height), 3, rgb.data(), int(width * 3)))
+    throw RuntimeError(path.string() + ": cannot write PNG: encoding failed");
+  write_file(path, encoded);
 }
 
 Image heatmap(const std::vector<float>& values, std::uint32_t width, std::uint32_t height,

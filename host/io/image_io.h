@@ -2,6 +2,7 @@
 #pragma once
 #include <cstdint>
 #include <filesystem>
+#include <span>
 #include <vector>
 
 #include <glm/glm.hpp>
@@ -28,6 +29,9 @@ void write_exr(const std::filesystem::path& path, const Image& image);
 Image read_exr(const std::filesystem::path& path);
 // Clamped sRGB PNG after an exposure scale (a preview, not data).
 void write_png(const std::filesystem::path& path, const Image& image, float exposure = 1.0f);
+// A PNG of 8-bit RGB rows, row 0 at the top (e.g. what a window showed).
+void write_png_rgb(const std::filesystem::path& path, std::uint32_t width, std::uint32_t height,
+                   std::span<const std::uint8_t> rgb);
 
 // A scalar per pixel (e.g. traversal cost) mapped to a perceptual colour ramp,
 // 0 -> dark, max_value -> bright; max_value <= 0: the image's own maximum.

@@ -5,6 +5,7 @@
 #include <string>
 
 #include "common/error.h"
+#include "io/write_file.h"
 
 namespace subcull {
 
@@ -27,9 +28,7 @@ std::vector<Record> read_records(const std::filesystem::path& path, const char* 
 
 template <typename Record>
 void write_records(const std::filesystem::path& path, std::span<const Record> records) {
-  std::ofstream out(path, std::ios::binary);
-  out.write(reinterpret_cast<const char*>(records.data()), std::streamsize(records.size_bytes()));
-  if (!out) throw RuntimeError(path.string() + ": cannot write");
+  write_file(path, {reinterpret_cast<const char*>(records.data()), records.size_bytes()});
 }
 
 bool finite(const glm::vec3& v) {

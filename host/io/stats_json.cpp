@@ -1,8 +1,7 @@
 #include "io/stats_json.h"
 
-#include <fstream>
-
 #include "common/error.h"
+#include "io/write_file.h"
 
 namespace subcull {
 
@@ -27,9 +26,7 @@ nlohmann::json to_json(const BvhStats& s) {
 }
 
 void write_json(const std::filesystem::path& path, const nlohmann::json& j) {
-  std::ofstream out(path);
-  out << j.dump(2) << "\n";
-  if (!out) throw RuntimeError(path.string() + ": cannot write");
+  write_file(path, j.dump(2) + "\n");
 }
 
 }  // namespace subcull

@@ -9,7 +9,6 @@
 #include <vulkan/vulkan.h>
 #define GLFW_INCLUDE_VULKAN
 #include <GLFW/glfw3.h>
-#include <stb_image_write.h>
 
 #include "common/error.h"
 #include "io/image_io.h"
@@ -99,9 +98,7 @@ void Viewer::save_screenshot(const std::string& stem, const Image& image, const 
   std::vector<std::uint8_t> rgb(std::size_t(width) * height * 3);
   for (std::size_t i = 0; i < rgb.size() / 3; ++i)
     for (int c = 0; c < 3; ++c) rgb[3 * i + c] = rgba[4 * i + c];
-  const std::string png = stem + ".png";
-  if (!stbi_write_png(png.c_str(), int(width), int(height), 3, rgb.data(), int(width * 3)))
-    throw RuntimeError(png + ": cannot write PNG");
+  write_png_rgb(stem + ".png", width, height, rgb);
 }
 
 ViewerReport Viewer::run(const Scene& scene, const WideBvh& bvh) {

@@ -105,6 +105,22 @@ TEST(AppRender, ARayBeyondTheDriversLoopLimitIsOneLineNamingTheScene) {
   EXPECT_NE(r.err.find("65535 iterations"), std::string::npos) << r.err;
 }
 
+// A full disk (/dev/full) behind any one output is one line naming it and exit code 1:
+// the EXR and the PNGs used to fail silently there, after their libraries' checks.
+TEST(AppRender, AFullDiskBehindAnyOutputIsAnError) {
+  if (!fs::exists("/dev/full")) GTEST_SKIP() << "no /dev/full here";
+  const fs::path dir = test::temp_dir("app_render_full_disk");
+  for (const char* option : {"-o", "--png", "--heatmap", "--cost", "--stats"}) {
+    std::vector<std::string> args = {"render", "--size", "16x8", "--spp", "1", "--cpu", "-o", (dir / "x.exr").string()};
+    if (std::string(option) == "-o") args.back() = "/dev/full";
+    else args.insert(args.end(), {option, "/dev/full"});
+    const AppRun r = run_app(args, dir);
+    EXPECT_EQ(r.exit_code, 1) << option;
+    ASSERT_EQ(r.err_lines().size(), 1u) << option << ": " << r.err;
+    EXPECT_EQ(r.err_lines()[0].rfind("subcull: error: /dev/full: cannot write: ", 0), 0u) << option << ": " << r.err;
+  }
+}
+
 TEST(AppRender, SameSeedIsTheSameImageAndAnotherSeedIsNot) {
   const fs::path dir = test::temp_dir("app_render_seeds");
   ASSERT_EQ(run_app(render_args(dir, "first", "7"), dir).exit_code, 0);

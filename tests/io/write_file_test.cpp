@@ -1,0 +1,82 @@
+// write_file_test.cpp: every output file goes through write_file(), which reports a
+// write that fails only when the file is closed. /dev/full stands in for a full disk:
+// it takes the open and fails every write with ENOSPC. Before write_file(), the EXR and
+// PNG writers returned without an error on it (the libraries' buffered streams failed
+// after their own checks), and the render exited 0 with no image.
+#include <cerrno>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <iterator>
+#include <string>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "common/error.h"
+#include "io/image_io.h"
+#include "io/ray_files.h"
+#include "io/stats_json.h"
+#include "io/write_file.h"
+#include "test_support.h"
+
+namespace subcull {
+namespace {
+
+namespace fs = std::filesystem;
+
+const fs::path kFullDisk = "/dev/full";
+
+std::string read_all(const fs::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+}
+
+// Runs write() and expects RuntimeError "/dev/full: cannot write: <strerror(ENOSPC)>".
+template <class Write>
+void expect_full_disk_error(const char* what, Write&& write) {
+  try {
+    write();
+    ADD_FAILURE() << what << ": no error on a full disk";
+  } catch (const RuntimeError& e) {
+    EXPECT_EQ(std::string(e.what()), "/dev/full: cannot write: " + std::string(std::strerror(ENOSPC))) << what;
+  }
+}
+
+TEST(WriteFile, WritesEveryByteAndReplacesTheFile) {
+  const fs::path path = test::temp_dir("write_file") / "bytes.bin";
+  const std::string bytes("a\0b\xff\n", 5);
+  write_file(path, std::string(100000, 'x'));
+  write_file(path, bytes);  // shorter: the old contents go
+  EXPECT_EQ(read_all(path), bytes);
+  write_file(path, "");
+  EXPECT_TRUE(fs::exists(path));
+  EXPECT_EQ(fs::file_size(path), 0u);
+}
+
+TEST(WriteFile, AFolderThatIsNotThereIsAnErrorNamingTheFile) {
+  const fs::path path = test::temp_dir("write_file") / "no_such_folder" / "x.txt";
+  try {
+    write_file(path, "x");
+    FAIL() << "no error";
+  } catch (const RuntimeError& e) {
+    EXPECT_EQ(std::string(e.what()), path.string() + ": cannot write: " + std::strerror(ENOENT));
+  }
+}
+
+TEST(WriteFile, AFullDiskIsAnErrorForEveryKindOfOutput) {
+  if (!fs::exists(kFullDisk)) GTEST_SKIP() << "no /dev/full here";
+  Image image(4, 3);
+  expect_full_disk_error("bytes", [] { write_file(kFullDisk, "x"); });
+  expect_full_disk_error("EXR", [&] { write_exr(kFullDisk, image); });
+  expect_full_disk_error("PNG", [&] { write_png(kFullDisk, image); });
+  expect_full_disk_error("heatmap", [&] { write_png(kFullDisk, heatmap({1.0f, 2.0f}, 2, 1)); });
+  const std::vector<std::uint8_t> rgb(2 * 2 * 3, 7);
+  expect_full_disk_error("RGB PNG", [&] { write_png_rgb(kFullDisk, 2, 2, rgb); });
+  expect_full_disk_error("JSON", [] { write_json(kFullDisk, nlohmann::json{{"a", 1}}); });
+  const std::vector<gpu::Hit> hits(3);
+  expect_full_disk_error("hits", [&] { write_hits(kFullDisk, hits); });
+}
+
+}  // namespace
+}  // namespace subcull
