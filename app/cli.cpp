@@ -112,7 +112,7 @@ std::string format_options(const std::vector<OptionSpec>& specs) {
   return out.str();
 }
 
-void check_output_folders(const Args& args, const std::vector<std::string>& options) {
+void check_output_folders(const Args& args, const std::vector<std::string>& options, bool stems) {
   for (const std::string& option : options) {
     if (!args.has(option)) continue;
     const std::string file = args.get(option);
@@ -120,6 +120,7 @@ void check_output_folders(const Args& args, const std::vector<std::string>& opti
     std::error_code error;
     if (!folder.empty() && !std::filesystem::is_directory(folder, error))
       throw InputError(file + ": the folder " + folder.string() + " does not exist");
+    if (!stems && std::filesystem::is_directory(file, error)) throw InputError(file + ": is a folder, not a file");
   }
 }
 

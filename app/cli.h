@@ -46,8 +46,10 @@ class Args {
 std::string format_options(const std::vector<OptionSpec>& specs);
 
 // Checks, before any work, the files that these options name (those given): each one's
-// folder must exist, so that a long run never ends in "cannot write". InputError
-// "FILE: the folder DIR does not exist".
-void check_output_folders(const Args& args, const std::vector<std::string>& options);
+// folder must exist and the file must not be a folder, so that a long run never ends
+// in "cannot write". InputError "FILE: the folder DIR does not exist" or "FILE: is a
+// folder, not a file". With `stems`, the options name stems (FILE.exr and FILE.png are
+// written), which may share a folder's name.
+void check_output_folders(const Args& args, const std::vector<std::string>& options, bool stems = false);
 
 }  // namespace subcull::app

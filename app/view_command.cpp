@@ -80,7 +80,7 @@ int run_view(const std::vector<std::string>& argv) {
     const std::string ext = file.extension().string();
     if (ext == ".exr" || ext == ".png") file.replace_extension();
     if (file.filename().empty()) throw UsageError("--screenshot wants a file name, got '" + args.get("screenshot") + "'");
-    check_output_folders(args, {"screenshot"});
+    check_output_folders(args, {"screenshot"}, /*stems=*/true);
     o.screenshot = file.string();
   }
   const std::string scene_path = scene_argument(args, false);

@@ -14,8 +14,11 @@ namespace {
 template <typename Record>
 std::vector<Record> read_records(const std::filesystem::path& path, const char* what) {
   std::error_code ec;
+  const auto status = std::filesystem::status(path, ec);
+  if (ec || !std::filesystem::exists(status)) throw InputError(path.string() + ": no such file");
+  if (!std::filesystem::is_regular_file(status)) throw InputError(path.string() + ": not a regular file");
   const auto size = std::filesystem::file_size(path, ec);
-  if (ec) throw InputError(path.string() + ": no such file");
+  if (ec) throw InputError(path.string() + ": cannot read: " + ec.message());
   if (size % sizeof(Record) != 0)
     throw InputError(path.string() + ": size " + std::to_string(size) + " is not a multiple of " +
                      std::to_string(sizeof(Record)) + " bytes (one " + what + ")");

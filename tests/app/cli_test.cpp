@@ -167,6 +167,27 @@ TEST(AppCli, AnOutputFileInAMissingFolderIsExitTwoBeforeAnyWork) {
   EXPECT_FALSE(fs::exists(dir / "image.exr"));
 }
 
+// An output named by an existing folder is found before any work too. The viewer's
+// --screenshot names a stem (STEM.exr, STEM.png), which may be a folder's name.
+TEST(AppCli, AnOutputFileThatIsAFolderIsExitTwoBeforeAnyWork) {
+  const fs::path dir = test::temp_dir("app_output_is_a_folder");
+  const fs::path folder = dir / "a_folder";
+  fs::create_directories(folder);
+  for (const std::vector<std::string>& args :
+       {std::vector<std::string>{"render", "--size", "8x8", "--spp", "1", "-o", folder.string()},
+        std::vector<std::string>{"render", "--size", "8x8", "--spp", "1", "-o", (dir / "image.exr").string(),
+                                 "--stats", folder.string()},
+        std::vector<std::string>{"stats", "--size", "8x8", "--markdown", folder.string()},
+        std::vector<std::string>{"trace", "default", "--rays", (dir / "rays.bin").string(), "--hits",
+                                 folder.string()}}) {
+    const AppRun r = run_app(args, dir);
+    EXPECT_EQ(r.exit_code, 2) << args[0];
+    ASSERT_EQ(r.err_lines().size(), 1u) << args[0] << ": " << r.err;
+    EXPECT_EQ(r.err_lines()[0], "subcull: error: " + folder.string() + ": is a folder, not a file");
+  }
+  EXPECT_FALSE(fs::exists(dir / "image.exr"));
+}
+
 TEST(AppCli, MalformedObjIsExitTwoWithOneLine) {
   const fs::path dir = test::temp_dir("app_malformed_obj");
   struct Case {

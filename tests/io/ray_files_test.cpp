@@ -95,6 +95,20 @@ TEST(RayFiles, MissingRayFileIsInputErrorNamingIt) {
   EXPECT_TRUE(contains(error, file.string())) << "message: '" << error << "'";
 }
 
+TEST(RayFiles, ARayFileThatIsNoRegularFileIsInputErrorSayingSo) {
+  // A folder, a device: they exist, so "no such file" would mislead.
+  const std::filesystem::path folder = test::temp_dir("ray_files_folder");
+  for (const std::filesystem::path& path : {folder, std::filesystem::path("/dev/zero")}) {
+    if (!std::filesystem::exists(path)) continue;
+    try {
+      read_rays(path);
+      ADD_FAILURE() << path << " accepted";
+    } catch (const InputError& e) {
+      EXPECT_EQ(std::string(e.what()), path.string() + ": not a regular file");
+    }
+  }
+}
+
 TEST(RayFiles, SizeNotAMultipleOf32IsInputErrorNamingTheFile) {
   const fs::path dir = test::temp_dir("io_rays_size");
   const std::vector<gpu::Ray> rays = sample_rays();
