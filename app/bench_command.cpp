@@ -165,7 +165,9 @@ int run_bench(const std::vector<std::string>& argv) {
     }
   }
 
-  std::filesystem::create_directories(out_dir);
+  std::error_code made;
+  std::filesystem::create_directories(out_dir, made);
+  if (made) throw InputError(out_dir.string() + ": cannot create the output folder: " + made.message());
   bool load_failed = false;
   const auto start = std::chrono::steady_clock::now();
   for (const ManifestEntry* entry : selected) {

@@ -251,7 +251,8 @@ namespace {
 Manifest read_manifest(const fs::path& path, const std::optional<fs::path>& shared_override) {
   using scene_detail::fail;
   std::error_code ec;
-  if (!fs::is_regular_file(path, ec)) fail(path, "no such file");
+  if (!fs::exists(path, ec)) fail(path, "no such file");
+  if (!fs::is_regular_file(path, ec)) fail(path, "not a regular file");
   std::ifstream in(path, std::ios::binary);
   if (!in) fail(path, "cannot open");
   json doc;

@@ -330,6 +330,17 @@ TEST_F(BenchErrors, DocsWithOneMarkerFailsBeforeTheRun) {
   EXPECT_FALSE(std::filesystem::exists(dir_ / "out" / "bench.json"));
 }
 
+TEST_F(BenchErrors, AnOutputFolderThatCannotBeMadeFailsBeforeTheRun) {
+  const std::filesystem::path file = dir_ / "a_file";
+  std::ofstream(file) << "x";
+  const std::filesystem::path out = file / "out";  // below a file
+  const AppRun r = bench({default_manifest_path().string(), "--quick", "--no-gpu", "--out", out.string()});
+  EXPECT_EQ(r.exit_code, 2);
+  ASSERT_EQ(r.err_lines().size(), 1u) << r.err;
+  EXPECT_EQ(r.err_lines()[0].rfind("subcull: error: " + out.string() + ": cannot create the output folder: ", 0), 0u)
+      << r.err;
+}
+
 TEST_F(BenchErrors, MissingSceneFilesAreReportedAndSkipped) {
   const std::filesystem::path manifest = dir_ / "manifest.json";
   std::ofstream(manifest) << R"({"scenes": [{"name": "gone", "files": ["gone.obj"], "tags": ["quick"]}]})";

@@ -141,6 +141,12 @@ TEST(Manifest, MalformedManifestsFailWithOneLine) {
   } catch (const InputError& e) {
     EXPECT_EQ(std::string(e.what()), (dir / "absent.json").string() + ": no such file");
   }
+  try {
+    load_manifest(dir);  // a folder is there: not "no such file"
+    ADD_FAILURE() << "no error for a folder";
+  } catch (const InputError& e) {
+    EXPECT_EQ(std::string(e.what()), dir.string() + ": not a regular file");
+  }
 }
 
 TEST(Manifest, UpAxisScaleCameraAndEnvironmentApply) {
