@@ -9,8 +9,8 @@
 #include <ImfFrameBuffer.h>
 #include <ImfHeader.h>
 #include <ImfInputFile.h>
+#include <ImfIO.h>
 #include <ImfOutputFile.h>
-#include <ImfStdIO.h>
 #include <stb_image_write.h>
 
 #include "common/error.h"
@@ -29,6 +29,18 @@ Imf::FrameBuffer frame_buffer(const Image& image, float* base) {
   return fb;
 }
 
+// OpenEXR's output through a CheckedFile, so that every write and the close are checked.
+class ExrStream : public Imf::OStream {
+ public:
+  explicit ExrStream(CheckedFile& file) : Imf::OStream(file.name().c_str()), file_(file) {}
+  void write(const char c[], int n) override { file_.write(c, std::size_t(n)); }
+  std::uint64_t tellp() override { return file_.position(); }
+  void seekp(std::uint64_t pos) override { file_.seek(pos); }
+
+ private:
+  CheckedFile& file_;
+};
+
 float linear_to_srgb(float v) {
   v = std::clamp(v, 0.0f, 1.0f);
   return v <= 0.0031308f ? 12.92f * v : 1.055f * std::pow(v, 1.0f / 2.4f) - 0.055f;
@@ -37,18 +49,20 @@ float linear_to_srgb(float v) {
 }  // namespace
 
 void write_exr(const std::filesystem::path& path, const Image& image) {
-  // Encoded in memory, then written by write_file(), which sees a failure at close.
-  Imf::StdOSStream encoded;
+  CheckedFile out(path);
   try {
+    ExrStream stream(out);
     Imf::Header header(int(image.width), int(image.height));
     for (const char* c : {"R", "G", "B", "A"}) header.channels().insert(c, Imf::Channel(Imf::FLOAT));
-    Imf::OutputFile file(encoded, header);
+    Imf::OutputFile file(stream, header);
     file.setFrameBuffer(frame_buffer(image, const_cast<float*>(&image.pixels[0].x)));
     file.writePixels(int(image.height));
+  } catch (const RuntimeError&) {
+    throw;  // the file's own "cannot write: REASON"
   } catch (const std::exception& e) {
     throw RuntimeError(path.string() + ": cannot write EXR: " + e.what());
   }
-  write_file(path, encoded.str());
+  out.close();  // after OutputFile has written its offset table
 }
 
 Image read_exr(const std::filesystem::path& path) {

@@ -6,29 +6,52 @@
 
 #include <cerrno>
 #include <cstring>
-#include <string>
 
 #include "common/error.h"
 
 namespace subcull {
 
-void write_file(const std::filesystem::path& path, std::string_view bytes) {
-  auto fail = [&](int error) {
-    throw RuntimeError(path.string() + ": cannot write: " + std::strerror(error));
-  };
-  const int fd = ::open(path.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0666);
-  if (fd < 0) fail(errno);
-  for (std::size_t done = 0; done < bytes.size();) {
-    const ssize_t n = ::write(fd, bytes.data() + done, bytes.size() - done);
+CheckedFile::CheckedFile(const std::filesystem::path& path) : name_(path.string()) {
+  fd_ = ::open(path.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0666);
+  if (fd_ < 0) fail(errno);
+}
+
+CheckedFile::~CheckedFile() {
+  if (fd_ >= 0) ::close(fd_);
+}
+
+void CheckedFile::fail(int error) {
+  if (!error_) error_ = error;
+  throw RuntimeError(name_ + ": cannot write: " + std::strerror(error));
+}
+
+void CheckedFile::write(const char* data, std::size_t size) {
+  for (std::size_t done = 0; done < size;) {
+    const ssize_t n = ::write(fd_, data + done, size - done);
     if (n < 0 && errno == EINTR) continue;
-    if (n <= 0) {
-      const int error = n < 0 ? errno : EIO;
-      ::close(fd);
-      fail(error);
-    }
+    if (n <= 0) fail(n < 0 ? errno : EIO);
     done += std::size_t(n);
   }
-  if (::close(fd) != 0) fail(errno);
+  position_ += size;
+}
+
+void CheckedFile::seek(std::uint64_t offset) {
+  if (::lseek(fd_, off_t(offset), SEEK_SET) < 0) fail(errno);
+  position_ = offset;
+}
+
+void CheckedFile::close() {
+  const int fd = fd_;
+  fd_ = -1;
+  const bool closed = fd < 0 || ::close(fd) == 0;
+  if (error_) fail(error_);
+  if (!closed) fail(errno);
+}
+
+void write_file(const std::filesystem::path& path, std::string_view bytes) {
+  CheckedFile file(path);
+  file.write(bytes.data(), bytes.size());
+  file.close();
 }
 
 }  // namespace subcull

@@ -3,13 +3,40 @@
 // buffer is flushed at close (a full disk, a quota), after the libraries' own checks
 // (OpenEXR's, stb's, a stream's state before its destructor) have passed.
 #pragma once
+#include <cstdint>
 #include <filesystem>
+#include <string>
 #include <string_view>
 
 namespace subcull {
 
-// Writes `bytes` to `path`, replacing it. Throws RuntimeError "PATH: cannot write: REASON"
-// when the file cannot be opened, a write comes short, or closing it fails.
+// An output file, created or truncated, whose every write, seek and close is checked:
+// a failure throws RuntimeError "PATH: cannot write: REASON".
+class CheckedFile {
+ public:
+  explicit CheckedFile(const std::filesystem::path& path);
+  ~CheckedFile();  // closes without a check: call close() to finish the file
+  CheckedFile(const CheckedFile&) = delete;
+  CheckedFile& operator=(const CheckedFile&) = delete;
+
+  void write(const char* data, std::size_t size);
+  void seek(std::uint64_t offset);
+  std::uint64_t position() const { return position_; }
+  // Throws when closing fails, or when a write or seek failed before: a library that
+  // swallowed that exception (OpenEXR's OutputFile destructor does) cannot hide it.
+  void close();
+  const std::string& name() const { return name_; }
+
+ private:
+  [[noreturn]] void fail(int error);
+
+  std::string name_;
+  int fd_ = -1;
+  int error_ = 0;  // the first failure's errno
+  std::uint64_t position_ = 0;
+};
+
+// Writes `bytes` to `path`, replacing it, through a CheckedFile.
 void write_file(const std::filesystem::path& path, std::string_view bytes);
 
 }  // namespace subcull

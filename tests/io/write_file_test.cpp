@@ -78,5 +78,29 @@ TEST(WriteFile, AFullDiskIsAnErrorForEveryKindOfOutput) {
   expect_full_disk_error("hits", [&] { write_hits(kFullDisk, hits); });
 }
 
+// A library may swallow the exception of a failed write (OpenEXR's OutputFile writes
+// its offset table in its destructor and catches what that throws): close() reports it.
+TEST(WriteFile, CloseReportsAWriteFailureSomeoneSwallowed) {
+  if (!fs::exists(kFullDisk)) GTEST_SKIP() << "no /dev/full here";
+  CheckedFile file(kFullDisk);
+  try {
+    file.write("x", 1);
+  } catch (const RuntimeError&) {
+  }
+  expect_full_disk_error("close", [&] { file.close(); });
+}
+
+TEST(WriteFile, SeeksAndWritesLikeAStream) {
+  const fs::path path = test::temp_dir("write_file") / "seek.bin";
+  CheckedFile file(path);
+  file.write("abcdef", 6);
+  EXPECT_EQ(file.position(), 6u);
+  file.seek(1);
+  file.write("XY", 2);
+  EXPECT_EQ(file.position(), 3u);
+  file.close();
+  EXPECT_EQ(read_all(path), "aXYdef");
+}
+
 }  // namespace
 }  // namespace subcull
