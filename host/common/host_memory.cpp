@@ -129,7 +129,7 @@ std::optional<std::uint64_t> available_host_memory() {
 void check_host_memory(const std::string& name, const std::string& what, std::uint64_t bytes,
                        std::optional<std::uint64_t> available) {
   if (!available || bytes <= *available) return;
-  throw InputError((name.empty() ? "" : name + ": ") + "scene too large for the host memory: " + what +
+  throw InputError((name.empty() ? "" : name + ": ") + "too large for the host memory: " + what +
                    " needs about " + mib_string(bytes) + " MiB, " + mib_string(*available) + " MiB are available");
 }
 

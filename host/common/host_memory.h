@@ -25,7 +25,7 @@ std::optional<std::uint64_t> meminfo_available(std::string_view meminfo);
 // smaller budget. nullopt when nothing is known.
 std::optional<std::uint64_t> available_host_memory();
 
-// Throws InputError "NAME: scene too large for the host memory: WHAT needs about X MiB,
+// Throws InputError "NAME: too large for the host memory: WHAT needs about X MiB,
 // Y MiB are available" (without "NAME: " when it is empty; exit code 2, as for the
 // device) when `bytes` exceed
 // `available`. The estimates passed here are below what was measured on real scenes,

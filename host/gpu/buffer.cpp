@@ -27,9 +27,9 @@ void Buffer::check_size(const VulkanContext& ctx, const std::string& name, VkDev
   const VkDeviceSize limit = max_bytes(ctx);
   if (!limit || bytes <= limit) return;
   const bool allocation = limit == ctx.features().max_allocation_bytes;
-  throw InputError("scene too large for the device: buffer '" + name + "' needs " + mib_string(bytes) +
-                   " MiB > " + mib_string(limit) + " MiB (" + (allocation ? "maxMemoryAllocationSize" : "maxBufferSize") +
-                   " of " + ctx.device_info().name + ")");
+  throw InputError("scene too large for the device: buffer '" + name + "' needs " + mib_string(bytes) + " MiB > " +
+                   mib_string(limit) + " MiB (" + (allocation ? "maxMemoryAllocationSize" : "maxBufferSize") + " of " +
+                   ctx.device_info().name + ")");
 }
 
 Buffer::Buffer(VulkanContext& ctx, std::string name, VkDeviceSize bytes, Memory memory, bool map_device,

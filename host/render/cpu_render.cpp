@@ -8,6 +8,7 @@
 #include <thread>
 
 #include "common/error.h"
+#include "common/host_memory.h"
 #include "common/parallel.h"
 #include "path_shading.h"
 #include "render/camera_rays.h"
@@ -107,6 +108,10 @@ RenderResult render_cpu(const Scene& scene, const WideBvh& bvh, const RenderSett
                         const CullData* cull) {
   if (st.width == 0 || st.height == 0 || st.spp == 0) throw InputError("render: empty image or no samples");
   if (st.first_sample > 0xFFFFFFFFu - st.spp) throw InputError("render: sample index above 2^32");
+  // The image and the per-pixel cost.
+  check_host_memory(scene.source,
+                    "rendering a " + std::to_string(st.width) + "x" + std::to_string(st.height) + " image",
+                    std::uint64_t(st.width) * st.height * (sizeof(glm::vec4) + sizeof(float)));
   const auto start = std::chrono::steady_clock::now();
   RenderResult result;
   result.device = "cpu";

@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "common/error.h"
+#include "common/host_memory.h"
 #include "common/text.h"
 #include "gpu/buffer.h"
 #include "gpu/compute_pipeline.h"
@@ -330,6 +331,9 @@ struct GpuRenderer::Impl {
                        mib_string(limit) + " MiB per buffer on " + ctx.device_info().name +
                        "; render a smaller --size");
     }
+    // The image comes back to the host as sums and costs, then the result's image and cost.
+    check_host_memory("", "rendering a " + std::to_string(st.width) + "x" + std::to_string(st.height) + " image",
+                      pixel_count * 2 * (sizeof(glm::vec4) + sizeof(float)));
     const auto paths = static_cast<std::uint32_t>(
         std::min<std::uint64_t>(pixel_count, std::clamp<std::uint32_t>(st.max_paths, 1u, kMaxPaths)));
     reserve(paths, pixel_count);

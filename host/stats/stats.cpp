@@ -7,6 +7,7 @@
 #include <sstream>
 
 #include "common/error.h"
+#include "common/host_memory.h"
 #include "common/parallel.h"
 #include "common/text.h"
 #include "io/stats_json.h"
@@ -18,6 +19,11 @@ namespace subcull {
 
 StatsRays make_stats_rays(const Scene& scene, const WideBvh& bvh, std::uint32_t width,
                           std::uint32_t height, std::uint32_t seed, std::uint32_t threads) {
+  // The primary and diffuse rays, the primary hits here, and run_stats()'s two hit arrays.
+  const std::uint64_t pixels = std::uint64_t(width) * height;
+  check_host_memory(scene.source,
+                    "tracing the stats rays of a " + std::to_string(width) + "x" + std::to_string(height) + " image",
+                    pixels * (2 * sizeof(gpu::Ray) + sizeof(gpu::Hit) + 4 * sizeof(gpu::Hit)));
   StatsRays rays;
   const CameraFrame frame(scene_camera(scene, float(width) / float(height)), width, height);
   rays.primary.resize(std::size_t(width) * height);
@@ -54,6 +60,8 @@ std::vector<gpu::Ray> make_aimed_rays(const Scene& scene, std::size_t count, std
   }
   std::vector<gpu::Ray> rays;
   if (count == 0 || !(total > 0.0)) return rays;
+  check_host_memory(scene.source, "tracing " + std::to_string(count) + " aimed rays",
+                    count * (sizeof(gpu::Ray) + 2 * sizeof(gpu::Hit)));
   const Aabb bounds = scene.bounds();
   const glm::vec3 centre = bounds.center();
   const float radius = glm::length(bounds.extent());  // twice the bounding sphere's

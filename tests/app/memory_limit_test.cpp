@@ -45,8 +45,9 @@ std::uint64_t least_limit(std::uint64_t lo, std::uint64_t hi, std::uint64_t step
 void expect_clean_failures(const std::vector<std::string>& args, const std::string& name) {
   const auto dir = test::temp_dir("memory_limit_" + name);
   const std::uint64_t step = 1024;  // 1 MiB
-  const std::uint64_t starts = least_limit(
-      16 * 1024, 2 * 1024 * 1024, step, [&](std::uint64_t kib) { return run_limited({"--version"}, dir, kib).exit_code == 0; });
+  const std::uint64_t starts = least_limit(16 * 1024, 2 * 1024 * 1024, step, [&](std::uint64_t kib) {
+    return run_limited({"--version"}, dir, kib).exit_code == 0;
+  });
   const std::uint64_t completes = least_limit(
       starts, 8 * 1024 * 1024, step, [&](std::uint64_t kib) { return run_limited(args, dir, kib).exit_code == 0; });
   ASSERT_GT(completes, starts + 8 * step) << "too little room between starting and completing to test";
@@ -93,13 +94,40 @@ TEST(MemoryLimit, AScenePastTheHostMemoryIsRefusedBeforeTheWork) {
   EXPECT_EQ(run.exit_code, 2);
   ASSERT_EQ(run.err_lines().size(), 1u) << run.err;
   EXPECT_TRUE(std::regex_match(run.err_lines()[0],
-                               std::regex("subcull: error: default: scene too large for the host memory: building the "
-                                          "BVH of [0-9]+ triangles needs about [0-9.]+ MiB, [0-9.]+ MiB are available")))
+                               std::regex("subcull: error: default: too large for the host memory: building the BVH "
+                                          "of [0-9]+ triangles needs about [0-9.]+ MiB, [0-9.]+ MiB are available")))
       << run.err;
   EXPECT_FALSE(std::filesystem::exists(out));
   const AppRun bad = test::run_app({"info"}, dir, "SUBCULL_HOST_MEMORY=lots ");
   EXPECT_EQ(bad.exit_code, 2);
   EXPECT_EQ(bad.err, "subcull: error: SUBCULL_HOST_MEMORY: 'lots' is not a number of bytes\n");
+}
+
+// Work that grows with the image or the ray count is checked too: the CPU and GPU
+// renders' images and the stats rays, each refused with its size before any of it.
+TEST(MemoryLimit, ImagesAndRaySetsPastTheHostMemoryAreRefused) {
+  const auto dir = test::temp_dir("memory_budget_images");
+  const std::string budget = "SUBCULL_HOST_MEMORY=800000000 ";  // 763 MiB for the whole process
+  struct Case {
+    std::vector<std::string> args;
+    std::string what;
+  };
+  const std::vector<Case> cases = {
+      {{"render", "--cpu", "--size", "16384x8192", "-o", (dir / "x.exr").string()}, "rendering a 16384x8192 image"},
+      {{"render", "--size", "8192x8192", "-o", (dir / "x.exr").string()}, "rendering a 8192x8192 image"},
+      {{"stats", "--size", "4096x4096"}, "tracing the stats rays of a 4096x4096 image"},
+  };
+  for (const Case& c : cases) {
+    const AppRun run = test::run_app(c.args, dir, budget);
+    SCOPED_TRACE(c.what + ": " + run.err);
+    if (c.args[1] != "--cpu" && run.exit_code == 1 && run.err.find("Vulkan") != std::string::npos) continue;
+    EXPECT_EQ(run.exit_code, 2);
+    ASSERT_EQ(run.err_lines().size(), 1u);
+    EXPECT_TRUE(std::regex_match(run.err_lines()[0],
+                                 std::regex("subcull: error: default: too large for the host memory: " + c.what +
+                                            " needs about [0-9.]+ MiB, [0-9.]+ MiB are available")));
+  }
+  EXPECT_FALSE(std::filesystem::exists(dir / "x.exr"));
 }
 
 }  // namespace

@@ -78,7 +78,7 @@ TEST(HostMemory, TheCheckNamesTheSceneTheWorkAndBothSizes) {
     check_host_memory("", "buffer 'x'", 2u << 20, 0);  // no name: the caller adds the scene's
     FAIL() << "no refusal";
   } catch (const InputError& e) {
-    EXPECT_STREQ(e.what(), "scene too large for the host memory: buffer 'x' needs about 2.0 MiB, 0.0 MiB are available");
+    EXPECT_STREQ(e.what(), "too large for the host memory: buffer 'x' needs about 2.0 MiB, 0.0 MiB are available");
   }
   EXPECT_NO_THROW(check_host_memory("s", "w", std::uint64_t(1) << 50, std::nullopt));  // unknown: no refusal
   try {
@@ -86,7 +86,7 @@ TEST(HostMemory, TheCheckNamesTheSceneTheWorkAndBothSizes) {
     FAIL() << "no refusal";
   } catch (const InputError& e) {
     EXPECT_STREQ(e.what(),
-                 "hair.tfx: scene too large for the host memory: building the BVH of 7 triangles needs about "
+                 "hair.tfx: too large for the host memory: building the BVH of 7 triangles needs about "
                  "3.0 MiB, 1.0 MiB are available");
   }
 }

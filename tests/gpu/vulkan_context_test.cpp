@@ -110,7 +110,7 @@ TEST_F(GpuContext, ACpuDevicesBufferBeyondTheHostMemoryIsInputError) {
     ADD_FAILURE() << "buffer accepted";
   } catch (const InputError& e) {
     const std::string m = e.what();
-    EXPECT_EQ(m, "scene too large for the host memory: buffer 'triangles' of " + ctx().device_info().name +
+    EXPECT_EQ(m, "too large for the host memory: buffer 'triangles' of " + ctx().device_info().name +
                      " needs about 64.0 MiB, 0.0 MiB are available");
   }
   unsetenv("SUBCULL_HOST_MEMORY");

@@ -255,7 +255,7 @@ TEST(Hair, FollowHairsBeyondTheHostMemoryAreRefusedBeforeTessellating) {
     ADD_FAILURE() << "no refusal";
   } catch (const InputError& e) {
     const std::string m = e.what();
-    EXPECT_EQ(m.rfind("guides.tfx: scene too large for the host memory: tessellating 9920992 hair triangles needs about ", 0), 0u) << m;
+    EXPECT_EQ(m.rfind("guides.tfx: too large for the host memory: tessellating 9920992 hair triangles needs about ", 0), 0u) << m;
   }
   // The same guides with a few follow hairs fit.
   o.follow = 3;
