@@ -168,7 +168,7 @@ int run_bench(const std::vector<std::string>& argv) {
   std::error_code made;
   std::filesystem::create_directories(out_dir, made);
   if (made) throw InputError(out_dir.string() + ": cannot create the output folder: " + made.message());
-  bool load_failed = false;
+  bool load_failed = false;  // a scene was skipped for what it is, not for a missing file
   const auto start = std::chrono::steady_clock::now();
   for (const ManifestEntry* entry : selected) {
     if (!entry->available) {
@@ -190,7 +190,18 @@ int run_bench(const std::vector<std::string>& argv) {
     if (entry->camera) scene.camera = entry->camera;
     const double load_seconds =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - load_start).count();
-    SceneBench b = bench_scene(scene, entry->name, settings, ctx.get());
+    SceneBench b;
+    try {
+      b = bench_scene(scene, entry->name, settings, ctx.get());
+    } catch (const InputError& e) {
+      // Too large for the host memory or the device (checked before the work they
+      // would need): reported like a missing file, and the other scenes still run.
+      const std::string why = e.what();
+      std::fprintf(stderr, "bench: %s: skipped: %s\n", entry->name.c_str(), why.c_str());
+      run.skipped.emplace_back(entry->name, why);
+      load_failed = true;
+      continue;
+    }
     b.tags = entry->tags;
     b.load_seconds = load_seconds;
     write_heatmaps(b, out_dir);
@@ -222,7 +233,7 @@ int run_bench(const std::vector<std::string>& argv) {
   for (const std::string& f : failures) std::fprintf(stderr, "subcull: error: %s\n", f.c_str());
   if (!failures.empty()) return 1;
   if (load_failed) {
-    std::fprintf(stderr, "subcull: error: some scenes could not be loaded (see above)\n");
+    std::fprintf(stderr, "subcull: error: some scenes could not be loaded or run (see above)\n");
     return 2;
   }
   return 0;

@@ -341,6 +341,30 @@ TEST_F(BenchErrors, AnOutputFolderThatCannotBeMadeFailsBeforeTheRun) {
       << r.err;
 }
 
+// A scene too large for the host memory (checked before the work it needs) is skipped
+// and reported like a missing file, and the other scenes still run. The budget stands
+// in for a small machine: 'big' (4.5 M triangles of follow hairs) loads within it, but
+// its BVH does not fit beside it.
+TEST_F(BenchErrors, AScenePastTheHostMemoryIsSkippedAndTheOthersRun) {
+  const std::filesystem::path manifest = dir_ / "mixed.json";
+  std::ofstream(manifest) << R"({"scenes": [
+    {"name": "big", "builtin": "hair-straight", "hair": {"follow": 100}, "tags": ["quick"]},
+    {"name": "small", "builtin": "hair-curly", "tags": ["quick"]}]})";
+  const std::filesystem::path out = dir_ / "mixed_out";
+  const AppRun r = run_app({"bench", manifest.string(), "--quick", "--no-gpu", "--no-embree", "--no-plots", "--size",
+                            "16x16", "--out", out.string()},
+                           dir_, "SUBCULL_HOST_MEMORY=400000000 ");
+  EXPECT_EQ(r.exit_code, 2) << r.err;
+  EXPECT_NE(r.err.find("bench: big: skipped: big: too large for the host memory: building the BVH of "),
+            std::string::npos)
+      << r.err;
+  const nlohmann::json bench = nlohmann::json::parse(std::ifstream(out / "bench.json"));
+  ASSERT_EQ(bench["scenes"].size(), 1u);
+  EXPECT_EQ(bench["scenes"][0]["name"], "small");
+  ASSERT_EQ(bench["skipped"].size(), 1u);
+  EXPECT_EQ(bench["skipped"][0]["scene"], "big");
+}
+
 TEST_F(BenchErrors, MissingSceneFilesAreReportedAndSkipped) {
   const std::filesystem::path manifest = dir_ / "manifest.json";
   std::ofstream(manifest) << R"({"scenes": [{"name": "gone", "files": ["gone.obj"], "tags": ["quick"]}]})";
