@@ -6,18 +6,34 @@
 
 #include <cerrno>
 #include <cstring>
+#include <string>
 
 #include "common/error.h"
 
 namespace subcull {
 
-CheckedFile::CheckedFile(const std::filesystem::path& path) : name_(path.string()) {
-  fd_ = ::open(path.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0666);
-  if (fd_ < 0) fail(errno);
+CheckedFile::CheckedFile(const std::filesystem::path& path) : name_(path.string()), target_(path) {
+  std::error_code ec;
+  if (std::filesystem::is_symlink(path, ec)) {
+    const std::filesystem::path resolved = std::filesystem::weakly_canonical(path, ec);
+    if (!ec) target_ = resolved;
+  }
+  const auto status = std::filesystem::status(target_, ec);
+  if (!std::filesystem::exists(status) || std::filesystem::is_regular_file(status)) {
+    temporary_ = target_;
+    temporary_ += ".subcull-" + std::to_string(::getpid()) + ".tmp";
+  }
+  const std::filesystem::path& open_path = temporary_.empty() ? target_ : temporary_;
+  fd_ = ::open(open_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0666);
+  if (fd_ < 0) {
+    temporary_.clear();  // nothing to remove
+    fail(errno);
+  }
 }
 
 CheckedFile::~CheckedFile() {
   if (fd_ >= 0) ::close(fd_);
+  if (!temporary_.empty()) ::unlink(temporary_.c_str());
 }
 
 void CheckedFile::fail(int error) {
@@ -46,6 +62,10 @@ void CheckedFile::close() {
   const bool closed = fd < 0 || ::close(fd) == 0;
   if (error_) fail(error_);
   if (!closed) fail(errno);
+  if (!temporary_.empty()) {
+    if (::rename(temporary_.c_str(), target_.c_str()) != 0) fail(errno);
+    temporary_.clear();
+  }
 }
 
 void write_file(const std::filesystem::path& path, std::string_view bytes) {

@@ -10,12 +10,16 @@
 
 namespace subcull {
 
-// An output file, created or truncated, whose every write, seek and close is checked:
-// a failure throws RuntimeError "PATH: cannot write: REASON".
+// An output file whose every write, seek and close is checked: a failure throws
+// RuntimeError "PATH: cannot write: REASON". A regular file (or a new one) is written
+// beside its place under a temporary name and renamed over it by close(), so a failed
+// or interrupted write leaves the old file as it was, never a part of the new one; a
+// device or pipe (/dev/null, /dev/stdout) is written in place. Through a symbolic link,
+// the file it points to is replaced.
 class CheckedFile {
  public:
   explicit CheckedFile(const std::filesystem::path& path);
-  ~CheckedFile();  // closes without a check: call close() to finish the file
+  ~CheckedFile();  // without close(): removes the temporary file, leaves the old one
   CheckedFile(const CheckedFile&) = delete;
   CheckedFile& operator=(const CheckedFile&) = delete;
 
@@ -31,6 +35,7 @@ class CheckedFile {
   [[noreturn]] void fail(int error);
 
   std::string name_;
+  std::filesystem::path target_, temporary_;  // temporary_ empty: written in place
   int fd_ = -1;
   int error_ = 0;  // the first failure's errno
   std::uint64_t position_ = 0;

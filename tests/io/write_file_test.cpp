@@ -102,5 +102,46 @@ TEST(WriteFile, SeeksAndWritesLikeAStream) {
   EXPECT_EQ(read_all(path), "aXYdef");
 }
 
+// The files in `dir` whose name starts with `stem` (temporary files left behind).
+std::vector<std::string> files_starting(const fs::path& dir, const std::string& stem) {
+  std::vector<std::string> names;
+  for (const fs::directory_entry& e : fs::directory_iterator(dir))
+    if (e.path().filename().string().rfind(stem, 0) == 0) names.push_back(e.path().filename().string());
+  return names;
+}
+
+TEST(WriteFile, AWriteThatDoesNotFinishLeavesTheOldFileAsItWas) {
+  const fs::path dir = test::temp_dir("write_file_atomic");
+  const fs::path path = dir / "image.exr";
+  write_file(path, "the old image");
+  {
+    CheckedFile file(path);
+    file.write("the first half of a new one", 27);
+    // No close(): as when an exception (a full disk, a failed encoder) leaves the scope.
+  }
+  EXPECT_EQ(read_all(path), "the old image");
+  EXPECT_EQ(files_starting(dir, "image.exr"), std::vector<std::string>{"image.exr"});  // no temporary left
+  write_file(path, "the new image");
+  EXPECT_EQ(read_all(path), "the new image");
+  EXPECT_EQ(files_starting(dir, "image.exr"), std::vector<std::string>{"image.exr"});
+}
+
+TEST(WriteFile, ThroughASymbolicLinkTheFileItPointsToIsReplaced) {
+  const fs::path dir = test::temp_dir("write_file_link");
+  fs::remove(dir / "latest.png");
+  write_file(dir / "run1.png", "old");
+  fs::create_symlink(dir / "run1.png", dir / "latest.png");
+  write_file(dir / "latest.png", "new");
+  EXPECT_TRUE(fs::is_symlink(dir / "latest.png"));
+  EXPECT_EQ(read_all(dir / "run1.png"), "new");
+}
+
+TEST(WriteFile, ADeviceIsWrittenInPlace) {
+  if (!fs::exists("/dev/null")) GTEST_SKIP() << "no /dev/null here";
+  EXPECT_NO_THROW(write_file("/dev/null", "discarded"));
+  EXPECT_TRUE(fs::is_character_file("/dev/null"));  // not replaced by a regular file
+  EXPECT_TRUE(files_starting("/dev", "null.subcull-").empty());
+}
+
 }  // namespace
 }  // namespace subcull
