@@ -14,11 +14,7 @@ namespace subcull {
 
 CheckedFile::CheckedFile(const std::filesystem::path& path) : name_(path.string()), target_(path) {
   std::error_code ec;
-  if (std::filesystem::is_symlink(path, ec)) {
-    const std::filesystem::path resolved = std::filesystem::weakly_canonical(path, ec);
-    if (!ec) target_ = resolved;
-  }
-  const auto status = std::filesystem::status(target_, ec);
+  const auto status = std::filesystem::symlink_status(target_, ec);
   if (!std::filesystem::exists(status) || std::filesystem::is_regular_file(status)) {
     temporary_ = target_;
     temporary_ += ".subcull-" + std::to_string(::getpid()) + ".tmp";

@@ -13,9 +13,9 @@ namespace subcull {
 // An output file whose every write, seek and close is checked: a failure throws
 // RuntimeError "PATH: cannot write: REASON". A regular file (or a new one) is written
 // beside its place under a temporary name and renamed over it by close(), so a failed
-// or interrupted write leaves the old file as it was, never a part of the new one; a
-// device or pipe (/dev/null, /dev/stdout) is written in place. Through a symbolic link,
-// the file it points to is replaced.
+// or interrupted write leaves the old file as it was, never a part of the new one. A
+// symbolic link, a device or a pipe (/dev/null; /dev/stdout, a link to whatever stdout
+// is) is written in place, through the link.
 class CheckedFile {
  public:
   explicit CheckedFile(const std::filesystem::path& path);

@@ -126,7 +126,8 @@ TEST(WriteFile, AWriteThatDoesNotFinishLeavesTheOldFileAsItWas) {
   EXPECT_EQ(files_starting(dir, "image.exr"), std::vector<std::string>{"image.exr"});
 }
 
-TEST(WriteFile, ThroughASymbolicLinkTheFileItPointsToIsReplaced) {
+// Written in place, through the link (/dev/stdout is one: its output must reach stdout).
+TEST(WriteFile, ThroughASymbolicLinkTheFileItPointsToIsWritten) {
   const fs::path dir = test::temp_dir("write_file_link");
   fs::remove(dir / "latest.png");
   write_file(dir / "run1.png", "old");
