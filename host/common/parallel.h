@@ -8,6 +8,7 @@
 #include <cstdint>
 #include <exception>
 #include <mutex>
+#include <new>
 #include <system_error>
 #include <thread>
 #include <utility>
@@ -56,13 +57,16 @@ class ThreadGroup {
   ThreadGroup& operator=(const ThreadGroup&) = delete;
 
   // Starts f on a new thread. False, with nothing started, when the system has no
-  // thread to give (the caller's other threads then take its share of the work).
+  // thread to give, or no memory for one (the caller's other threads then take its
+  // share of the work). Never throws: a team half started must still be stopped.
   template <typename F>
-  bool start(F&& f) {
+  bool start(F&& f) noexcept {
     try {
       threads_.emplace_back(std::forward<F>(f));
       return true;
     } catch (const std::system_error&) {
+      return false;
+    } catch (const std::bad_alloc&) {
       return false;
     }
   }
