@@ -169,6 +169,14 @@ int run_bench(const std::vector<std::string>& argv) {
   std::filesystem::create_directories(out_dir, made);
   if (made) throw InputError(out_dir.string() + ": cannot create the output folder: " + made.message());
   bool load_failed = false;  // a scene was skipped for what it is, not for a missing file
+  // A scene that cannot be loaded, or is too large for the host memory or the device
+  // (checked before the work it would need): reported, and the other scenes still run.
+  auto skip = [&](const ManifestEntry& entry, const InputError& e) {
+    const std::string why = e.what();  // printable already (error.h)
+    std::fprintf(stderr, "bench: %s: skipped: %s\n", entry.name.c_str(), why.c_str());
+    run.skipped.emplace_back(entry.name, why);
+    load_failed = true;
+  };
   const auto start = std::chrono::steady_clock::now();
   for (const ManifestEntry* entry : selected) {
     if (!entry->available) {
@@ -181,10 +189,7 @@ int run_bench(const std::vector<std::string>& argv) {
     try {
       scene = load_manifest_scene(*entry);
     } catch (const InputError& e) {
-      const std::string why = e.what();  // printable already (error.h)
-      std::fprintf(stderr, "bench: %s: skipped: %s\n", entry->name.c_str(), why.c_str());
-      run.skipped.emplace_back(entry->name, why);
-      load_failed = true;
+      skip(*entry, e);
       continue;
     }
     if (entry->camera) scene.camera = entry->camera;
@@ -194,12 +199,7 @@ int run_bench(const std::vector<std::string>& argv) {
     try {
       b = bench_scene(scene, entry->name, settings, ctx.get());
     } catch (const InputError& e) {
-      // Too large for the host memory or the device (checked before the work they
-      // would need): reported like a missing file, and the other scenes still run.
-      const std::string why = e.what();
-      std::fprintf(stderr, "bench: %s: skipped: %s\n", entry->name.c_str(), why.c_str());
-      run.skipped.emplace_back(entry->name, why);
-      load_failed = true;
+      skip(*entry, e);
       continue;
     }
     b.tags = entry->tags;

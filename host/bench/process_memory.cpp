@@ -4,8 +4,8 @@
 #include <sys/resource.h>
 
 #include <fstream>
-#include <sstream>
-#include <string>
+
+#include "common/host_memory.h"
 
 namespace subcull {
 
@@ -21,13 +21,7 @@ bool reset_peak_rss() {
 }
 
 std::uint64_t peak_rss_bytes() {
-  std::ifstream in("/proc/self/status");
-  for (std::string line; std::getline(in, line);) {
-    if (line.rfind("VmHWM:", 0) != 0) continue;
-    std::istringstream fields(line.substr(6));
-    std::uint64_t kib = 0;
-    if (fields >> kib) return kib * 1024;
-  }
+  if (const auto peak = process_status_bytes("VmHWM")) return *peak;
   rusage usage{};
   getrusage(RUSAGE_SELF, &usage);
   return std::uint64_t(usage.ru_maxrss) * 1024;  // KiB on Linux

@@ -562,5 +562,4 @@ std::vector<std::filesystem::path> write_heatmaps(const SceneBench& s, const std
   return written;
 }
 
-
 }  // namespace subcull

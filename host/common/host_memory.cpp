@@ -51,6 +51,11 @@ std::optional<std::uint64_t> keyed_number(std::string_view text, std::string_vie
   return std::nullopt;
 }
 
+// Lowers `bound` to `bytes` when that is known: the least of several known limits.
+void lower_to(std::optional<std::uint64_t>& bound, std::optional<std::uint64_t> bytes) {
+  if (bytes) bound = bound ? std::min(*bound, *bytes) : *bytes;
+}
+
 // The least of (limit - used) over a cgroup and its ancestors, from `root` + `path`.
 std::optional<std::uint64_t> cgroup_room(const fs::path& root, const std::string& path, const char* limit_file,
                                          std::string_view used_key) {
@@ -64,8 +69,7 @@ std::optional<std::uint64_t> cgroup_room(const fs::path& root, const std::string
     if (limit && *limit < kNoLimit) {
       const auto stat = read_small_file(dir / "memory.stat");
       const std::uint64_t used = stat ? keyed_number(*stat, used_key).value_or(0) : 0;
-      const std::uint64_t here = *limit > used ? *limit - used : 0;
-      room = room ? std::min(*room, here) : here;
+      lower_to(room, *limit > used ? *limit - used : 0);
     }
     if (dir == root || !dir.has_parent_path() || dir.parent_path() == dir) break;
     dir = dir.parent_path();
@@ -78,9 +82,6 @@ std::optional<std::uint64_t> cgroup_available() {
   const auto groups = read_small_file("/proc/self/cgroup");
   if (!groups) return std::nullopt;
   std::optional<std::uint64_t> room;
-  auto lower = [&](std::optional<std::uint64_t> r) {
-    if (r) room = room ? std::min(*room, *r) : *r;
-  };
   std::istringstream lines(*groups);
   for (std::string line; std::getline(lines, line);) {
     // "hierarchy-id:controllers:path"; cgroup v2 is "0::path".
@@ -88,11 +89,11 @@ std::optional<std::uint64_t> cgroup_available() {
     if (b == std::string::npos) continue;
     const std::string id = line.substr(0, a), controllers = line.substr(a + 1, b - a - 1), path = line.substr(b + 1);
     if (id == "0" && controllers.empty()) {
-      lower(cgroup_room("/sys/fs/cgroup", path, "memory.max", "anon"));
+      lower_to(room, cgroup_room("/sys/fs/cgroup", path, "memory.max", "anon"));
     } else {
       const std::vector<std::string> names = split_list(controllers);
       if (std::find(names.begin(), names.end(), "memory") != names.end())
-        lower(cgroup_room("/sys/fs/cgroup/memory", path, "memory.limit_in_bytes", "total_rss"));
+        lower_to(room, cgroup_room("/sys/fs/cgroup/memory", path, "memory.limit_in_bytes", "total_rss"));
     }
   }
   return room;
@@ -106,22 +107,26 @@ std::optional<std::uint64_t> meminfo_available(std::string_view meminfo) {
   return *kib * 1024;
 }
 
+std::optional<std::uint64_t> process_status_bytes(std::string_view key) {
+  const auto status = read_small_file("/proc/self/status");
+  if (!status) return std::nullopt;
+  const auto kib = keyed_number(*status, key);
+  if (!kib) return std::nullopt;
+  return *kib * 1024;
+}
+
 std::optional<std::uint64_t> available_host_memory() {
   std::optional<std::uint64_t> available;
-  auto lower = [&](std::optional<std::uint64_t> bytes) {
-    if (bytes) available = available ? std::min(*available, *bytes) : *bytes;
-  };
-  if (const auto meminfo = read_small_file("/proc/meminfo")) lower(meminfo_available(*meminfo));
-  lower(cgroup_available());
+  if (const auto meminfo = read_small_file("/proc/meminfo")) lower_to(available, meminfo_available(*meminfo));
+  lower_to(available, cgroup_available());
   if (const char* budget = std::getenv("SUBCULL_HOST_MEMORY"); budget && *budget) {  // empty: unset
     const std::string_view text(budget);
     const auto bytes = leading_number(text);
     if (!bytes || text.find_first_not_of("0123456789") != std::string_view::npos)
       throw InputError("SUBCULL_HOST_MEMORY: '" + std::string(text) + "' is not a number of bytes");
     // A budget for the whole process: what is resident already counts against it.
-    const auto status = read_small_file("/proc/self/status");
-    const std::uint64_t resident = status ? keyed_number(*status, "VmRSS").value_or(0) * 1024 : 0;
-    lower(*bytes > resident ? *bytes - resident : 0);
+    const std::uint64_t resident = process_status_bytes("VmRSS").value_or(0);
+    lower_to(available, *bytes > resident ? *bytes - resident : 0);
   }
   return available;
 }

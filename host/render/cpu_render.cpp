@@ -163,27 +163,25 @@ RenderResult render_cpu(const Scene& scene, const WideBvh& bvh, const RenderSett
     progress(p);
   };
   {
-    // With a progress callback every worker has its own thread and this one reports
-    // until all have returned (also when one failed); without, this one is worker 0.
+    // Every worker on its own thread, while this one reports progress until all have
+    // returned (also when one failed). Without a thread to give, this one is the worker.
     ThreadGroup pool(threads);
-    std::uint32_t t = progress ? 0 : 1;
-    for (; t < threads; ++t) {
+    for (std::uint32_t t = 0; t < threads; ++t) {
       ++running;
       if (!pool.start([&worker, t] { worker(t); })) {
         --running;
         break;
       }
     }
-    if (progress && pool.size() > 0) {
-      while (running > 0) {
-        report();
-        std::this_thread::sleep_for(std::chrono::milliseconds(100));
-      }
-    } else {
+    if (pool.size() == 0) {
       ++running;
       worker(0);
     }
-  }
+    while (progress && running > 0) {
+      report();
+      std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    }
+  }  // joins the workers
   error.rethrow();
   if (progress) report();
   for (const auto& pt : per_thread)

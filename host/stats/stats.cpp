@@ -19,11 +19,12 @@ namespace subcull {
 
 StatsRays make_stats_rays(const Scene& scene, const WideBvh& bvh, std::uint32_t width,
                           std::uint32_t height, std::uint32_t seed, std::uint32_t threads) {
-  // The primary and diffuse rays, the primary hits here, and run_stats()'s two hit arrays.
+  // Per pixel: a primary and a diffuse ray, the primary hit here, and both rays' hits in
+  // run_stats()'s two hit arrays (baseline and configuration).
   const std::uint64_t pixels = std::uint64_t(width) * height;
   check_host_memory(scene.source,
                     "tracing the stats rays of a " + std::to_string(width) + "x" + std::to_string(height) + " image",
-                    pixels * (2 * sizeof(gpu::Ray) + sizeof(gpu::Hit) + 4 * sizeof(gpu::Hit)));
+                    pixels * (2 * sizeof(gpu::Ray) + 5 * sizeof(gpu::Hit)));
   StatsRays rays;
   const CameraFrame frame(scene_camera(scene, float(width) / float(height)), width, height);
   rays.primary.resize(std::size_t(width) * height);
