@@ -1,5 +1,6 @@
 #include "render_options.h"
 
+#include <algorithm>
 #include <charconv>
 #include <cmath>
 #include <iostream>
@@ -7,6 +8,7 @@
 #include "common/error.h"
 #include "common/text.h"
 #include "cull/voxel_mask.h"
+#include "scene/scene.h"
 #include "subcull_layout.h"
 
 namespace subcull::app {
@@ -77,10 +79,11 @@ Camera parse_camera(const std::string& text) {
     v.push_back(value);
     pos = comma + 1;
   }
+  const auto within = [](float x) { return std::abs(x) <= kMaxCoordinate; };
   if (v.size() != 7 || !(v[6] > 0.0f && v[6] < 180.0f) ||
-      glm::vec3(v[0], v[1], v[2]) == glm::vec3(v[3], v[4], v[5]))
+      glm::vec3(v[0], v[1], v[2]) == glm::vec3(v[3], v[4], v[5]) || !std::all_of(v.begin(), v.begin() + 6, within))
     throw UsageError("--camera wants \"px,py,pz,tx,ty,tz,fov_degrees\" (7 numbers, position != target, "
-                     "0 < fov < 180), got '" + text + "'");
+                     "|coordinates| <= 2^32, 0 < fov < 180), got '" + text + "'");
   Camera c;
   c.position = {v[0], v[1], v[2]};
   c.target = {v[3], v[4], v[5]};

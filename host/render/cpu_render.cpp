@@ -1,7 +1,6 @@
 #include "render/cpu_render.h"
 
 #include <atomic>
-#include <bit>
 #include <chrono>
 #include <cmath>
 #include <limits>
@@ -15,18 +14,6 @@
 #include "render/lights.h"
 
 namespace subcull {
-
-glm::vec3 offset_ray_origin(const glm::vec3& p, const glm::vec3& n) {
-  constexpr float origin = 1.0f / 32.0f, float_scale = 1.0f / 65536.0f, int_scale = 256.0f;
-  glm::vec3 out;
-  for (int a = 0; a < 3; ++a) {
-    const int of = int(int_scale * n[a]);
-    const std::int32_t bits = std::bit_cast<std::int32_t>(p[a]);
-    const float p_i = std::bit_cast<float>(bits + (p[a] < 0.0f ? -of : of));
-    out[a] = std::fabs(p[a]) < origin ? p[a] + float_scale * n[a] : p_i;
-  }
-  return out;
-}
 
 namespace {
 

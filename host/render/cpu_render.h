@@ -19,8 +19,4 @@ namespace subcull {
 RenderResult render_cpu(const Scene& scene, const WideBvh& bvh, const RenderSettings& settings,
                         const Progress& progress = {}, const CullData* cull = nullptr);
 
-// A point just off the surface along the geometric normal n (facing the side the
-// ray continues on), robust to the hit's magnitude (Waechter and Binder 2019).
-glm::vec3 offset_ray_origin(const glm::vec3& p, const glm::vec3& n);
-
 }  // namespace subcull

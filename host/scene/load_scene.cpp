@@ -169,6 +169,7 @@ void sanitize(Scene& scene, const std::filesystem::path& file, const LoadOptions
     warn(options, file, "dropped " + std::to_string(degenerate) + " degenerate triangles");
   }
   if (kept == 0) fail(file, "no valid triangles");
+  check_coordinate_range(scene, display_name(file));
   warn_if_beyond_float_precision(scene, max_coordinate, file, options);
 
   for (Material& m : scene.materials) sanitize_material(m);
@@ -235,6 +236,37 @@ Scene load_scene_file(const std::filesystem::path& path, const LoadOptions& opti
 Scene load_scene(const std::filesystem::path& path, const LoadOptions& options) {
   return naming_out_of_memory(path.string(), "while loading the scene",
                               [&] { return load_scene_file(path, options); });
+}
+
+void check_coordinate_range(const Scene& scene, const std::string& name) {
+  float largest = 0.0f;
+  for (const glm::uvec3& t : scene.triangles)
+    for (std::uint32_t v : {t.x, t.y, t.z}) {
+      const glm::vec3 a = glm::abs(scene.positions[v]);
+      largest = std::max(largest, std::max(a.x, std::max(a.y, a.z)));
+    }
+  char text[256];
+  if (largest > kMaxCoordinate) {
+    std::snprintf(text, sizeof text,
+                  "coordinates reach %.3g, beyond the %.3g that float ray tracing handles here; scale the scene down",
+                  double(largest), double(kMaxCoordinate));
+    throw InputError(name + ": " + text);
+  }
+  if (largest < kMinSceneMagnitude) {
+    std::snprintf(text, sizeof text,
+                  "coordinates reach only %.3g, below the %.3g that float ray tracing needs; scale the scene up",
+                  double(largest), double(kMinSceneMagnitude));
+    throw InputError(name + ": " + text);
+  }
+  if (scene.camera) {
+    const glm::vec3 a = glm::abs(scene.camera->position);
+    const float camera = std::max(a.x, std::max(a.y, a.z));
+    if (!(camera <= kMaxCoordinate)) {
+      std::snprintf(text, sizeof text, "the camera's position reaches %.3g, beyond the %.3g that float ray tracing handles here",
+                    double(camera), double(kMaxCoordinate));
+      throw InputError(name + ": " + text);
+    }
+  }
 }
 
 Camera fit_camera(const Aabb& bounds, float aspect) {

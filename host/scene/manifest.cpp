@@ -407,6 +407,7 @@ Scene load_manifest_entry(const ManifestEntry& entry, const LoadOptions& options
     // geometry alone (for the default 16:9 image).
     scene.camera = fit_camera(geometry, 16.0f / 9.0f);
   }
+  check_coordinate_range(scene, entry.name);  // after the entry's scale
   scene.source = entry.name;
   return scene;
 }

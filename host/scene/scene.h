@@ -83,4 +83,19 @@ Scene make_default_scene(const ProceduralOptions& options = {});
 // has none.
 Camera fit_camera(const Aabb& bounds, float aspect);
 
+// The magnitudes float ray tracing handles here. The triangle test's products grow
+// with the cube of the coordinates (relative to the ray's origin): past about 1e12 they
+// overflow and every triangle is missed, below about 1e-13 they are subnormal (zero
+// where a GPU flushes them). Within [2^-32, 2^32] neither happens, for the scene's
+// largest |coordinate| and for a camera's position, and the renderers' results scale
+// with the scene (scaling by a power of two scales every ray exactly; tests check it).
+inline constexpr float kMinSceneMagnitude = 1.0f / 4294967296.0f;  // 2^-32
+inline constexpr float kMaxCoordinate = 4294967296.0f;              // 2^32
+
+// Throws InputError "NAME: problem" when the scene's largest |vertex coordinate| (over
+// its triangles) lies outside [kMinSceneMagnitude, kMaxCoordinate], or its camera's
+// position beyond kMaxCoordinate. Every loader's sanitize() and the manifest (after
+// its scale) call it.
+void check_coordinate_range(const Scene& scene, const std::string& name);
+
 }  // namespace subcull

@@ -12,7 +12,7 @@
 #include "common/text.h"
 #include "io/stats_json.h"
 #include "render/camera_rays.h"
-#include "render/cpu_render.h"
+#include "path_shading.h"
 #include "render/sampling.h"
 
 namespace subcull {
@@ -39,12 +39,13 @@ StatsRays make_stats_rays(const Scene& scene, const WideBvh& bvh, std::uint32_t 
     if (hits[i].prim == gpu::SC_NO_HIT) continue;
     const glm::uvec3 tri = scene.triangles[hits[i].prim];
     const glm::vec3 p0 = scene.positions[tri.x], p1 = scene.positions[tri.y], p2 = scene.positions[tri.z];
-    glm::vec3 n = glm::normalize(glm::cross(p1 - p0, p2 - p0));
+    glm::vec3 n = gpu::shading::triangle_normal(p0, p1, p2);
     if (glm::dot(n, rays.primary[i].dir) > 0.0f) n = -n;
     const glm::vec3 p = (1.0f - hits[i].u - hits[i].v) * p0 + hits[i].u * p1 + hits[i].v * p2;
     Rng rng(seed, std::uint32_t(i), 0);
     const float u1 = rng.next(), u2 = rng.next();
-    rays.diffuse.push_back({offset_ray_origin(p, n), 0.0f, sample_cosine_hemisphere(n, u1, u2),
+    const glm::vec3 origin = gpu::shading::offset_origin(p, n, gpu::shading::coordinate_scale(p0, p1, p2));
+    rays.diffuse.push_back({origin, 0.0f, sample_cosine_hemisphere(n, u1, u2),
                             std::numeric_limits<float>::infinity()});
   }
   return rays;

@@ -36,9 +36,8 @@ using glm::clamp;
 using glm::cos;
 using glm::cross;
 using glm::dot;
-using glm::floatBitsToInt;
-using glm::intBitsToFloat;
-using glm::ivec3;
+using glm::floatBitsToUint;
+using glm::uintBitsToFloat;
 using glm::max;
 using glm::min;
 using glm::normalize;
@@ -100,15 +99,37 @@ SC_FN vec3 camera_ray_direction(vec3 forward, vec3 right, vec3 up, float px, flo
 }
 
 // ---- Geometry ------------------------------------------------------------------------
+// The unit normal of triangle (v0, v1, v2) at any scale: the cross product divided by
+// its largest component before it is normalized, so that its squared length neither
+// overflows (edges beyond about 1e9) nor underflows to zero (edges below about 1e-10),
+// either of which left a zero or NaN normal.
+SC_FN vec3 triangle_normal(vec3 v0, vec3 v1, vec3 v2) {
+  vec3 c = cross(v1 - v0, v2 - v0);
+  return normalize(c / max3(abs(c)));
+}
+
+// The magnitude of a triangle's coordinates as a power of two: the largest |coordinate|
+// of its vertices with the mantissa cleared. It scales offset_origin()'s absolute
+// offset, so scaling a scene by a power of two scales every ray origin by it exactly.
+SC_FN float coordinate_scale(vec3 v0, vec3 v1, vec3 v2) {
+  float m = max3(max(abs(v0), max(abs(v1), abs(v2))));
+  return uintBitsToFloat(floatBitsToUint(m) & 0x7F800000u);
+}
+
 // A point just off the surface along n (facing the side the ray continues on), robust
-// to the point's magnitude (Waechter and Binder 2019), as offset_ray_origin().
-SC_FN vec3 offset_origin(vec3 p, vec3 n) {
-  const float origin = 1.0f / 32.0f;
-  const float float_scale = 1.0f / 65536.0f;
-  ivec3 of = ivec3(256.0f * n);
-  vec3 p_i = vec3(intBitsToFloat(floatBitsToInt(p.x) + (p.x < 0.0f ? -of.x : of.x)),
-                  intBitsToFloat(floatBitsToInt(p.y) + (p.y < 0.0f ? -of.y : of.y)),
-                  intBitsToFloat(floatBitsToInt(p.z) + (p.z < 0.0f ? -of.z : of.z)));
+// to the point's magnitude (Waechter and Binder 2019): 256 ulps of each coordinate,
+// or, for a coordinate within 1/32 of `scale` of zero (where ulps are too fine for the
+// hit's error, which follows the triangle's coordinates), 1/65536 of `scale` (the
+// paper's constants for scale 1). scale: coordinate_scale() of the hit's triangle. The
+// ulps are added as unsigned bits, which wrap alike in C++ and GLSL (a coordinate of
+// -0 would overflow a signed int; its result is not used).
+SC_FN vec3 offset_origin(vec3 p, vec3 n, float scale) {
+  const float origin = scale * (1.0f / 32.0f);
+  const float float_scale = scale * (1.0f / 65536.0f);
+  const float ulps = 256.0f;
+  vec3 p_i = vec3(uintBitsToFloat(floatBitsToUint(p.x) + uint(int(ulps * (p.x < 0.0f ? -n.x : n.x)))),
+                  uintBitsToFloat(floatBitsToUint(p.y) + uint(int(ulps * (p.y < 0.0f ? -n.y : n.y)))),
+                  uintBitsToFloat(floatBitsToUint(p.z) + uint(int(ulps * (p.z < 0.0f ? -n.z : n.z)))));
   return vec3(abs(p.x) < origin ? p.x + float_scale * n.x : p_i.x,
               abs(p.y) < origin ? p.y + float_scale * n.y : p_i.y,
               abs(p.z) < origin ? p.z + float_scale * n.z : p_i.z);
@@ -245,15 +266,15 @@ struct LightConnection {
   bool valid;
 };
 
-SC_FN LightConnection connect_light(GpuMaterial m, vec3 p, vec3 n, vec3 wo, EmissiveTriangle light, float u1,
-                                    float u2) {
+SC_FN LightConnection connect_light(GpuMaterial m, vec3 p, vec3 n, float p_scale, vec3 wo, EmissiveTriangle light,
+                                    float u1, float u2) {
   LightConnection c;
   c.origin = p;
   c.dir = vec3(0.0f);
   c.weight = vec3(0.0f);
   c.valid = false;
   vec3 q = sample_triangle(light.v0, light.v1, light.v2, u1, u2);
-  vec3 nl = normalize(cross(light.v1 - light.v0, light.v2 - light.v0));
+  vec3 nl = triangle_normal(light.v0, light.v1, light.v2);
   vec3 d = q - p;
   float dist2 = dot(d, d);
   if (!(dist2 > 0.0f)) return c;
@@ -266,8 +287,8 @@ SC_FN LightConnection connect_light(GpuMaterial m, vec3 p, vec3 n, vec3 wo, Emis
   if (!(pdf_light > 0.0f)) return c;
   c.weight = e.f_cos * light.emission * (power_heuristic(pdf_light, e.pdf) / pdf_light);
   if (!(max3(c.weight) > 0.0f)) return c;
-  c.origin = offset_origin(p, n);
-  vec3 target = offset_origin(q, dot(nl, wi) > 0.0f ? -nl : nl);
+  c.origin = offset_origin(p, n, p_scale);
+  vec3 target = offset_origin(q, dot(nl, wi) > 0.0f ? -nl : nl, coordinate_scale(light.v0, light.v1, light.v2));
   c.dir = target - c.origin;
   c.valid = true;
   return c;
@@ -317,7 +338,7 @@ SC_FN ShadeResult shade_hit(GpuMaterial m, vec3 v0, vec3 v1, vec3 v2, Hit hit, v
   r.next_throughput = vec3(0.0f);
   r.next_pdf = 0.0f;
 
-  vec3 ng = normalize(cross(v1 - v0, v2 - v0));
+  vec3 ng = triangle_normal(v0, v1, v2);
   if (dot(ng, ray_dir) > 0.0f) ng = -ng;
   vec3 beta = vec3(throughput);
   if (max3(m.emission) > 0.0f) {
@@ -329,9 +350,10 @@ SC_FN ShadeResult shade_hit(GpuMaterial m, vec3 v0, vec3 v1, vec3 v2, Hit hit, v
 
   // Barycentric position is more accurate than origin + t * dir.
   vec3 p = (1.0f - hit.u - hit.v) * v0 + hit.u * v1 + hit.v * v2;
+  float p_scale = coordinate_scale(v0, v1, v2);
   vec3 wo = -ray_dir;
   if (has_nee_light) {
-    LightConnection c = connect_light(m, p, ng, wo, nee_light, path_random(key, bounce, SC_DIM_LIGHT_U),
+    LightConnection c = connect_light(m, p, ng, p_scale, wo, nee_light, path_random(key, bounce, SC_DIM_LIGHT_U),
                                       path_random(key, bounce, SC_DIM_LIGHT_V));
     if (c.valid) {
       r.shadow = true;
@@ -352,7 +374,7 @@ SC_FN ShadeResult shade_hit(GpuMaterial m, vec3 v0, vec3 v1, vec3 v2, Hit hit, v
     next = next / q;
   }
   r.extend = true;
-  r.next_origin = offset_origin(p, ng);
+  r.next_origin = offset_origin(p, ng, p_scale);
   r.next_dir = s.wi;
   r.next_throughput = next;
   r.next_pdf = s.pdf;

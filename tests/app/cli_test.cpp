@@ -266,6 +266,7 @@ TEST(AppCli, BadOptionValuesAreExitTwo) {
       {"stats", "--aimed", "many"},       {"stats", "--aimed", "-1"},
       {"render", "--bvh-width", "3"},     {"info", "--help=yes"},
       {"info", "default", "default"},     {"trace", "default"},
+      {"render", "--camera", "1e10,0,0,0,0,0,40"},  // beyond kMaxCoordinate
   };
   for (const auto& args : cases) {
     const AppRun r = run_app(args, dir);

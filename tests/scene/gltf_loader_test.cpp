@@ -244,6 +244,22 @@ TEST(GltfLoader, FirstCameraFromItsNodeTransform) {
   expect_near(c.up, {0, 1, 0});
 }
 
+TEST(GltfLoader, ACameraBeyondTheRangeOfFloatRayTracingIsAnError) {
+  const fs::path dir = temp_dir("gltf_far_camera");
+  for (double z : {4e9, 5e9}) {
+    GltfBuilder b;
+    b.doc["cameras"] = json::array({json{{"type", "perspective"}, {"perspective", {{"yfov", 0.6}, {"znear", 0.1}}}}});
+    const int mesh = b.add_mesh({GltfBuilder::primitive(b.add_positions(kTriangle))});
+    b.set_scene({b.add_node({{"mesh", mesh}}), b.add_node({{"camera", 0}, {"translation", {0, 0, z}}})});
+    const fs::path file = b.write_gltf(dir / (std::to_string(int(z / 1e9)) + ".gltf"));
+    if (z < kMaxCoordinate) {
+      EXPECT_EQ(load_scene(file).camera->position.z, float(z));
+    } else {
+      expect_input_error(file, "the camera's position reaches 5e+09, beyond the 4.29e+09");
+    }
+  }
+}
+
 TEST(GltfLoader, DropsNonFiniteAndDegenerateTrianglesWithOneWarningEach) {
   const fs::path dir = temp_dir("gltf_nan");
   const float nan = std::numeric_limits<float>::quiet_NaN();

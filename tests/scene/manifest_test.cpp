@@ -170,6 +170,22 @@ TEST(Manifest, UpAxisScaleCameraAndEnvironmentApply) {
   EXPECT_EQ(s.source, "z");
 }
 
+// The range of coordinates is checked after the entry's scale.
+TEST(Manifest, AScaleBeyondTheRangeOfFloatRayTracingIsAnError) {
+  const fs::path dir = temp_dir("manifest_range");
+  write_triangle_obj(dir, "t.obj");  // (0,0,0) (1,0,0) (0,1,0)
+  write_file(dir / "m.json", R"({"scenes": [{"name": "huge", "files": ["t.obj"], "scale": 1e10},
+                                           {"name": "fine", "files": ["t.obj"], "scale": 1e9}]})");
+  const Manifest m = load_manifest(dir / "m.json");
+  try {
+    load_manifest_scene(m.scenes.at(0));
+    ADD_FAILURE() << "no error";
+  } catch (const InputError& e) {
+    EXPECT_EQ(std::string(e.what()).rfind("huge: coordinates reach 1e+10, beyond", 0), 0u) << e.what();
+  }
+  EXPECT_EQ(load_manifest_scene(m.scenes.at(1)).triangle_count(), 1u);
+}
+
 TEST(Manifest, FilesAreMergedInOrder) {
   const fs::path dir = temp_dir("manifest_merge");
   write_triangle_obj(dir, "a.obj");

@@ -84,10 +84,10 @@ TEST(ObjLoader, NonFiniteAndDegenerateFacesAreDropped) {
 TEST(ObjLoader, AFarOutVertexBeyondFloatPrecisionIsWarnedOf) {
   const fs::path dir = temp_dir("obj_far");
   const std::string square = "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nf 1 2 3\nf 1 3 4\nf 1 2 4\n";
-  write_file(dir / "far.obj", square + "v 1e21 1e21 0\nf 1 2 5\n");
+  write_file(dir / "far.obj", square + "v 1e9 1e9 0\nf 1 2 5\n");  // float spacing 64 there
   WarningLog log;
   EXPECT_EQ(load_scene(dir / "far.obj", log.options()).triangle_count(), 4u);
-  ASSERT_EQ(log.count("coordinates reach 1e+21, where float spacing"), 1u)
+  ASSERT_EQ(log.count("coordinates reach 1e+09, where float spacing"), 1u)
       << (log.lines.empty() ? "no warning" : log.lines[0]);
   EXPECT_EQ(log.lines.size(), 1u);
 
@@ -95,6 +95,30 @@ TEST(ObjLoader, AFarOutVertexBeyondFloatPrecisionIsWarnedOf) {
   WarningLog quiet;
   load_scene(dir / "near.obj", quiet.options());
   EXPECT_TRUE(quiet.lines.empty()) << quiet.lines[0];
+}
+
+// Beyond kMaxCoordinate (or a whole scene below kMinSceneMagnitude) the triangle test's
+// products overflow (underflow): one error naming the file, not an empty image.
+TEST(ObjLoader, CoordinatesOutsideTheRangeOfFloatRayTracingAreAnError) {
+  const fs::path dir = temp_dir("obj_range");
+  const auto square = [](double s) {
+    char text[256];
+    std::snprintf(text, sizeof text, "v 0 0 0\nv %.9g 0 0\nv %.9g %.9g 0\nv 0 %.9g 0\nf 1 2 3\nf 1 3 4\n", s, s, s, s);
+    return std::string(text);
+  };
+  const double max = kMaxCoordinate, min = kMinSceneMagnitude;
+  write_file(dir / "edge_big.obj", square(max));
+  write_file(dir / "edge_small.obj", square(min));
+  WarningLog quiet;
+  EXPECT_EQ(load_scene(dir / "edge_big.obj", quiet.options()).triangle_count(), 2u);
+  EXPECT_EQ(load_scene(dir / "edge_small.obj", quiet.options()).triangle_count(), 2u);
+  write_file(dir / "big.obj", square(2.0 * max));
+  expect_input_error(dir / "big.obj", "coordinates reach 8.59e+09, beyond the 4.29e+09 that float ray tracing handles");
+  write_file(dir / "small.obj", square(0.5 * min));
+  expect_input_error(dir / "small.obj", "coordinates reach only 1.16e-10, below the 2.33e-10");
+  // One far vertex is enough.
+  write_file(dir / "one.obj", square(1.0) + "v 0 0 -1e12\nf 1 2 5\n");
+  expect_input_error(dir / "one.obj", "coordinates reach 1e+12");
 }
 
 }  // namespace
