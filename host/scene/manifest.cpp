@@ -223,7 +223,7 @@ void add_light(Scene& scene, const ManifestLight& light, const Aabb& bounds) {
     return;
   }
   // Sun: a square facing the scene's centre, 3 bounding radii away towards the sun.
-  const float radius = std::max(0.5f * glm::length(bounds.extent()), 1e-3f);
+  const float radius = 0.5f * glm::length(bounds.extent());  // > 0: a scene has a triangle
   const glm::vec3 to_sun = glm::normalize(light.direction_or_corner);
   const glm::vec3 u = glm::normalize(glm::cross(to_sun, std::abs(to_sun.y) < 0.9f ? glm::vec3(0, 1, 0)
                                                                                     : glm::vec3(1, 0, 0)));
