@@ -123,7 +123,6 @@ void sanitize(Scene& scene, const std::filesystem::path& file, const LoadOptions
   std::size_t non_finite = 0;
   std::size_t degenerate = 0;
   std::size_t kept = 0;
-  float max_coordinate = 0.0f;  // of the kept triangles' vertices, in magnitude
   scene.source_index.clear();
   scene.source_index.reserve(count);
   for (std::size_t i = 0; i < count; ++i) {
@@ -144,14 +143,14 @@ void sanitize(Scene& scene, const std::filesystem::path& file, const LoadOptions
       ++non_finite;
       continue;
     }
-    // Zero area as the tracer sees it, in float: also catches edges that overflow.
-    const glm::vec3 n = glm::cross(b - a, c - a);
-    if (!finite(n) || (n.x == 0.0f && n.y == 0.0f && n.z == 0.0f)) {
+    // Zero area as the tracer sees it, in float: also catches edges that overflow, and
+    // a cross product below the smallest normal float, which a GPU flushes to zero
+    // (triangle_normal() would divide 0 by 0 there).
+    const glm::vec3 n = glm::abs(glm::cross(b - a, c - a));
+    if (!finite(n) || std::max({n.x, n.y, n.z}) < std::numeric_limits<float>::min()) {
       ++degenerate;
       continue;
     }
-    const glm::vec3 m = glm::max(glm::abs(a), glm::max(glm::abs(b), glm::abs(c)));
-    max_coordinate = std::max(max_coordinate, std::max(m.x, std::max(m.y, m.z)));
     scene.triangles[kept] = t;
     scene.material_ids[kept] = scene.material_ids[i];
     scene.source_index.push_back(static_cast<std::uint32_t>(i));
@@ -170,7 +169,7 @@ void sanitize(Scene& scene, const std::filesystem::path& file, const LoadOptions
   }
   if (kept == 0) fail(file, "no valid triangles");
   check_coordinate_range(scene, display_name(file));
-  warn_if_beyond_float_precision(scene, max_coordinate, file, options);
+  warn_if_beyond_float_precision(scene, largest_coordinate(scene), file, options);
 
   for (Material& m : scene.materials) sanitize_material(m);
   if (!finite(scene.environment)) scene.environment = glm::vec3(0.0f);
@@ -238,13 +237,18 @@ Scene load_scene(const std::filesystem::path& path, const LoadOptions& options) 
                               [&] { return load_scene_file(path, options); });
 }
 
-void check_coordinate_range(const Scene& scene, const std::string& name) {
+float largest_coordinate(const Scene& scene) {
   float largest = 0.0f;
   for (const glm::uvec3& t : scene.triangles)
     for (std::uint32_t v : {t.x, t.y, t.z}) {
       const glm::vec3 a = glm::abs(scene.positions[v]);
       largest = std::max(largest, std::max(a.x, std::max(a.y, a.z)));
     }
+  return largest;
+}
+
+void check_coordinate_range(const Scene& scene, const std::string& name) {
+  const float largest = largest_coordinate(scene);
   char text[256];
   if (largest > kMaxCoordinate) {
     std::snprintf(text, sizeof text,

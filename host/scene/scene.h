@@ -92,6 +92,9 @@ Camera fit_camera(const Aabb& bounds, float aspect);
 inline constexpr float kMinSceneMagnitude = 1.0f / 4294967296.0f;  // 2^-32
 inline constexpr float kMaxCoordinate = 4294967296.0f;              // 2^32
 
+// The largest |coordinate| of the vertices of the scene's triangles.
+float largest_coordinate(const Scene& scene);
+
 // Throws InputError "NAME: problem" when the scene's largest |vertex coordinate| (over
 // its triangles) lies outside [kMinSceneMagnitude, kMaxCoordinate], or its camera's
 // position beyond kMaxCoordinate. Every loader's sanitize() and the manifest (after

@@ -63,19 +63,21 @@ TEST(ObjLoader, MissingMtlWarnsAndLoads) {
 
 TEST(ObjLoader, NonFiniteAndDegenerateFacesAreDropped) {
   const fs::path file = temp_dir("obj_nan") / "n.obj";
-  write_file(file, kSquare + "v nan 0 0\nv 0 inf 0\nv 2 2 0\n" +
+  write_file(file, kSquare + "v nan 0 0\nv 0 inf 0\nv 2 2 0\nv 0 1e-39 0\nv 0 2e-38 0\n" +
                        "f 1 2 3\n"   // 0: fine
                        "f 1 5 3\n"   // 1: NaN
                        "f 6 2 3\n"   // 2: Inf
                        "f 1 1 3\n"   // 3: repeated vertex
                        "f 1 3 7\n"   // 4: collinear
-                       "f 1 3 4\n");  // 5: fine
+                       "f 1 3 4\n"   // 5: fine
+                       "f 1 2 8\n"   // 6: a cross product of 1e-39, subnormal (zero on a GPU)
+                       "f 1 2 9\n");  // 7: 2e-38, a normal float: kept
   WarningLog log;
   const Scene scene = load_scene(file, log.options());
-  EXPECT_EQ(scene.source_index, (std::vector<std::uint32_t>{0, 5}));
-  EXPECT_EQ(scene.dropped_triangles, 4u);
+  EXPECT_EQ(scene.source_index, (std::vector<std::uint32_t>{0, 5, 7}));
+  EXPECT_EQ(scene.dropped_triangles, 5u);
   EXPECT_EQ(log.count("dropped 2 triangles with non-finite vertices"), 1u);
-  EXPECT_EQ(log.count("dropped 2 degenerate triangles"), 1u);
+  EXPECT_EQ(log.count("dropped 3 degenerate triangles"), 1u);
   EXPECT_EQ(log.lines.size(), 2u);
 }
 
