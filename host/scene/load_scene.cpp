@@ -173,6 +173,16 @@ void sanitize(Scene& scene, const std::filesystem::path& file, const LoadOptions
 
   for (Material& m : scene.materials) sanitize_material(m);
   if (!finite(scene.environment)) scene.environment = glm::vec3(0.0f);
+  std::size_t clamped = 0;
+  for (Material& m : scene.materials) {
+    if (std::max({m.emission.x, m.emission.y, m.emission.z}) <= kMaxRadiance) continue;
+    m.emission = glm::min(m.emission, glm::vec3(kMaxRadiance));
+    ++clamped;
+  }
+  if (clamped > 0) {
+    warn(options, file, "clamped the emission of " + std::to_string(clamped) +
+                            " materials to 1e30 (more would overflow the image)");
+  }
 }
 
 }  // namespace scene_detail

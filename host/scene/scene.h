@@ -92,6 +92,11 @@ Camera fit_camera(const Aabb& bounds, float aspect);
 inline constexpr float kMinSceneMagnitude = 1.0f / 4294967296.0f;  // 2^-32
 inline constexpr float kMaxCoordinate = 4294967296.0f;              // 2^32
 
+// The largest radiance of an emitter or the environment: beyond it the image's float
+// sums could overflow (4 samples of 1e38 are inf). Loading clamps materials to it with
+// a warning (a manifest takes no number beyond 1e30).
+inline constexpr float kMaxRadiance = 1e30f;
+
 // The largest |coordinate| of the vertices of the scene's triangles.
 float largest_coordinate(const Scene& scene);
 

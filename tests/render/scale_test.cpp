@@ -137,6 +137,34 @@ TEST_F(RenderGpuTest, GpuRenderIsTheSameAtEveryPowerOfTwoScale) {
   }
 }
 
+// The brightest emission loading allows (kMaxRadiance) seen directly, through bounces
+// and by next-event estimation, summed over many samples: the image stays finite.
+TEST(SceneScale, TheLargestRadianceLeavesTheImageFinite) {
+  Scene scene;
+  scene.materials.push_back(Material{});
+  Material hot;
+  hot.emission = glm::vec3(kMaxRadiance);
+  scene.materials.push_back(hot);
+  test::add_box(scene, 1.0f, 0);
+  const std::uint32_t a = test::add_vertex(scene, {-0.5f, 0.9f, -0.5f}), b = test::add_vertex(scene, {0.5f, 0.9f, -0.5f}),
+                      c = test::add_vertex(scene, {0.0f, 0.9f, 0.5f});
+  test::add_triangle(scene, a, b, c, 1);
+  scene.camera = test::look_at({0.0f, -0.5f, 0.9f}, {0.0f, 0.9f, 0.0f}, 1.5f);
+  scene.environment = glm::vec3(kMaxRadiance);
+  const WideBvh bvh = build_wide_bvh(scene);
+  RenderSettings st = small_settings();
+  st.spp = 64;
+  const RenderResult r = render_cpu(scene, bvh, st);
+  std::size_t finite = 0;
+  float brightest = 0.0f;
+  for (const glm::vec4& p : r.image.pixels) {
+    finite += std::isfinite(p.x) && std::isfinite(p.y) && std::isfinite(p.z);
+    brightest = std::max(brightest, p.x);
+  }
+  EXPECT_EQ(finite, r.image.pixels.size());
+  EXPECT_GT(brightest, 0.5f * kMaxRadiance) << "the light is in view";
+}
+
 // A triangle's unit normal at magnitudes where the plain normalize(cross()) overflows
 // (edges of 1e10: |cross|^2 = 1e40) or underflows to zero (edges of 1e-12).
 TEST(SceneScale, TriangleNormalsAtAnyMagnitude) {

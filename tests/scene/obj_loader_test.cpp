@@ -81,6 +81,19 @@ TEST(ObjLoader, NonFiniteAndDegenerateFacesAreDropped) {
   EXPECT_EQ(log.lines.size(), 2u);
 }
 
+// Emission beyond kMaxRadiance (a corrupt file) is clamped to it, with one warning.
+TEST(ObjLoader, EmissionBeyondTheLargestRadianceIsClamped) {
+  const fs::path dir = temp_dir("obj_hot");
+  write_file(dir / "m.mtl", "newmtl hot\nKe 1e38 1 0\nnewmtl warm\nKe 1e30 0 0\n");
+  write_file(dir / "h.obj", "mtllib m.mtl\n" + kSquare + "usemtl hot\nf 1 2 3\nusemtl warm\nf 1 3 4\n");
+  WarningLog log;
+  const Scene scene = load_scene(dir / "h.obj", log.options());
+  EXPECT_EQ(log.count("clamped the emission of 1 materials to 1e30"), 1u);
+  EXPECT_EQ(log.lines.size(), 1u);
+  EXPECT_EQ(scene.materials[scene.material_ids[0]].emission, glm::vec3(kMaxRadiance, 1.0f, 0.0f));
+  EXPECT_EQ(scene.materials[scene.material_ids[1]].emission, glm::vec3(1e30f, 0.0f, 0.0f));
+}
+
 // One vertex moved far out (as a corrupt file does) leaves float spacing there coarser
 // than the triangles: a warning says so. Unit triangles 1e5 away are fine (spacing 1/128).
 TEST(ObjLoader, AFarOutVertexBeyondFloatPrecisionIsWarnedOf) {
