@@ -107,6 +107,18 @@ bool accept_image_without_decoding(tinygltf::Image*, const int, std::string*, st
   return true;
 }
 
+// Materials that name a texture of any kind (colour, metal-roughness, emission, normal,
+// occlusion).
+std::size_t textured_materials(const tinygltf::Model& model) {
+  std::size_t count = 0;
+  for (const tinygltf::Material& m : model.materials) {
+    count += m.pbrMetallicRoughness.baseColorTexture.index >= 0 ||
+             m.pbrMetallicRoughness.metallicRoughnessTexture.index >= 0 || m.emissiveTexture.index >= 0 ||
+             m.normalTexture.index >= 0 || m.occlusionTexture.index >= 0;
+  }
+  return count;
+}
+
 std::string percent_decode(const std::string& uri) {
   auto hex = [](char c) -> int {
     if (c >= '0' && c <= '9') return c - '0';
@@ -611,6 +623,11 @@ Scene load_gltf(const fs::path& path, bool binary, const LoadOptions& options) {
     warn(options, path,
          std::to_string(images.missing) + " of " + std::to_string(images.referenced) +
              " texture image files missing (ignored: textures are not used yet)");
+  } else if (const std::size_t textured = textured_materials(model); textured > 0) {
+    // Present textures are not applied either: say so, since the image will differ.
+    warn(options, path,
+         std::to_string(textured) + " of " + std::to_string(model.materials.size()) +
+             " materials use textures, which are not applied yet (their factors are)");
   }
   return GltfLoader(path, model, options).load();
 }

@@ -306,12 +306,20 @@ TEST(GltfLoader, MissingTextureImagesWarnOnceAndLoad) {
             std::string::npos)
       << log.lines[0];
 
-  // Once the files exist there is nothing to warn about.
+  // Once the files exist, one warning says that textures are not applied.
   write_file(dir / "missing two.png", std::string("x"));
   fs::create_directories(dir / "textures");
   write_file(dir / "textures" / "missing_one.png", std::string("x"));
+  WarningLog present;
+  load_scene(dir / "textured.gltf", present.options());
+  ASSERT_EQ(present.lines.size(), 1u);
+  EXPECT_NE(present.lines[0].find("textured.gltf: 1 of 1 materials use textures, which are not applied yet"),
+            std::string::npos)
+      << present.lines[0];
+  // Images that no material uses: nothing to say.
+  b.doc["materials"][0]["pbrMetallicRoughness"].erase("baseColorTexture");
   WarningLog quiet;
-  load_scene(dir / "textured.gltf", quiet.options());
+  load_scene(b.write_gltf(dir / "untextured.gltf"), quiet.options());
   EXPECT_TRUE(quiet.lines.empty());
 }
 
