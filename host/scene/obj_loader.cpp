@@ -206,7 +206,17 @@ Scene load_obj(const fs::path& path, const LoadOptions& options) {
     }
   }
 
-  for (const tinyobj::material_t& m : reader.GetMaterials()) scene.materials.push_back(convert(m));
+  std::size_t textured = 0;
+  for (const tinyobj::material_t& m : reader.GetMaterials()) {
+    scene.materials.push_back(convert(m));
+    textured += !m.diffuse_texname.empty() || !m.emissive_texname.empty() || !m.specular_texname.empty() ||
+                !m.bump_texname.empty() || !m.alpha_texname.empty();
+  }
+  if (textured > 0) {
+    warn(options, path,
+         std::to_string(textured) + " of " + std::to_string(reader.GetMaterials().size()) +
+             " materials use textures, which are not applied yet (their colours are)");
+  }
   DefaultMaterial default_material;
 
   for (const tinyobj::shape_t& shape : reader.GetShapes()) {

@@ -81,6 +81,17 @@ TEST(ObjLoader, NonFiniteAndDegenerateFacesAreDropped) {
   EXPECT_EQ(log.lines.size(), 2u);
 }
 
+TEST(ObjLoader, TexturedMaterialsAreNamedInOneWarning) {
+  const fs::path dir = temp_dir("obj_textured");
+  write_file(dir / "m.mtl", "newmtl a\nKd 1 0 0\nmap_Kd a.png\nnewmtl b\nKd 0 1 0\nnewmtl c\nmap_Ke glow.png\n");
+  write_file(dir / "t.obj", "mtllib m.mtl\n" + kSquare + "usemtl a\nf 1 2 3\nusemtl b\nf 1 3 4\n");
+  WarningLog log;
+  const Scene scene = load_scene(dir / "t.obj", log.options());
+  ASSERT_EQ(log.lines.size(), 1u);
+  EXPECT_EQ(log.count("t.obj: 2 of 3 materials use textures, which are not applied yet"), 1u) << log.lines[0];
+  EXPECT_EQ(scene.materials[scene.material_ids[0]].base_color, glm::vec3(1, 0, 0));
+}
+
 // Emission beyond kMaxRadiance (a corrupt file) is clamped to it, with one warning.
 TEST(ObjLoader, EmissionBeyondTheLargestRadianceIsClamped) {
   const fs::path dir = temp_dir("obj_hot");
