@@ -260,6 +260,32 @@ TEST(GltfLoader, ACameraBeyondTheRangeOfFloatRayTracingIsAnError) {
   }
 }
 
+// What a file uses that the scene will not show is named in one warning: extensions
+// other than the two applied, and morph targets with non-zero weights.
+TEST(GltfLoader, UnappliedExtensionsAndMorphTargetsAreNamedInOneWarning) {
+  const fs::path dir = temp_dir("gltf_unapplied");
+  GltfBuilder b;
+  json prim = GltfBuilder::primitive(b.add_positions(kTriangle));
+  prim["targets"] = json::array({json{{"POSITION", b.add_positions({{0, 0, 1}, {0, 0, 1}, {0, 0, 1}})}}});
+  b.single_mesh_scene({prim});
+  b.doc["meshes"][0]["weights"] = {0.5};
+  b.doc["extensionsUsed"] = {"KHR_mesh_quantization", "KHR_materials_transmission", "EXT_mesh_gpu_instancing"};
+  WarningLog log;
+  EXPECT_EQ(load_scene(b.write_gltf(dir / "used.gltf"), log.options()).triangle_count(), 1u);
+  ASSERT_EQ(log.lines.size(), 1u);
+  EXPECT_EQ(log.count("used.gltf: not applied: extensions KHR_materials_transmission, EXT_mesh_gpu_instancing; "
+                      "the morph targets of 1 meshes (their base shapes are rendered)"),
+            1u)
+      << log.lines[0];
+  // Zero weights leave the base shape, which is what is rendered; applied extensions
+  // are not named.
+  b.doc["meshes"][0]["weights"] = {0.0};
+  b.doc["extensionsUsed"] = {"KHR_mesh_quantization", "KHR_materials_emissive_strength"};
+  WarningLog quiet;
+  load_scene(b.write_gltf(dir / "applied.gltf"), quiet.options());
+  EXPECT_TRUE(quiet.lines.empty()) << quiet.lines[0];
+}
+
 TEST(GltfLoader, DropsNonFiniteAndDegenerateTrianglesWithOneWarningEach) {
   const fs::path dir = temp_dir("gltf_nan");
   const float nan = std::numeric_limits<float>::quiet_NaN();
