@@ -201,6 +201,23 @@ TEST(ObjectMask, TreeMasksEqualTheirTrianglesVoxelizedOneByOne) {
   }
 }
 
+// The builds split the tree among threads (the approximated one bottom-up, each mask
+// after the masks it maps): any thread count gives the masks of one thread.
+TEST(ObjectMask, MasksDoNotDependOnTheThreadCount) {
+  const Scene scene = make_hair_scene(HairStyle::curly);
+  const WideBvh bvh = build_wide_bvh(scene);
+  for (const auto& [build, depth] : {std::pair{MaskBuild::exact, 1}, std::pair{MaskBuild::approx, 1},
+                                     std::pair{MaskBuild::approx, 3}}) {
+    const ObjectMaskOptions one{.res = 4, .build = build, .approx_depth = depth, .threads = 1};
+    const std::vector<VoxelMask> reference = build_object_masks(bvh, one);
+    for (std::uint32_t threads : {2u, 3u, 8u}) {
+      ObjectMaskOptions options = one;
+      options.threads = threads;
+      EXPECT_EQ(build_object_masks(bvh, options), reference) << mask_build_name(build, depth) << ", " << threads;
+    }
+  }
+}
+
 // The plain mapping: every outer voxel whose closed box, grown by `grow`, touches the
 // closed box of a set inner voxel, one voxel pair at a time.
 VoxelMask reference_mapped_mask(const glm::vec3& lo, const glm::vec3& hi, int res, double grow,
