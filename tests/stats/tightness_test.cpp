@@ -48,5 +48,32 @@ TEST(Tightness, VoxelsSetFollowTheMasksAndOnlyGrowWhenLoosened) {
   }
 }
 
+// The stats rays and every counter (the table's figures) are the same for any thread
+// count: rays are split among threads, and the counts add up alike.
+TEST(StatsThreads, RaysAndCountersDoNotDependOnTheThreadCount) {
+  const Scene scene = make_hair_scene(HairStyle::curly);
+  const WideBvh bvh = build_wide_bvh(scene);
+  const std::vector<CullConfig> configs = selected_configs(4, 0, "lut,dda", "exact,approx1", "raw,cb-opt");
+  const StatsRays rays = make_stats_rays(scene, bvh, 24, 20, 3, 1);
+  const StatsReport one = run_stats(scene, bvh, rays, configs, 1);
+  ASSERT_GT(rays.diffuse.size(), 0u);
+  for (std::uint32_t threads : {2u, 5u}) {
+    SCOPED_TRACE(std::to_string(threads) + " threads");
+    const StatsRays r = make_stats_rays(scene, bvh, 24, 20, 3, threads);
+    ASSERT_EQ(r.diffuse.size(), rays.diffuse.size());
+    for (std::size_t i = 0; i < r.diffuse.size(); ++i) {
+      ASSERT_EQ(r.diffuse[i].origin, rays.diffuse[i].origin) << i;
+      ASSERT_EQ(r.diffuse[i].dir, rays.diffuse[i].dir) << i;
+    }
+    const StatsReport report = run_stats(scene, bvh, r, configs, threads);
+    EXPECT_EQ(report.baseline.total(), one.baseline.total());
+    ASSERT_EQ(report.configs.size(), one.configs.size());
+    for (std::size_t c = 0; c < one.configs.size(); ++c) {
+      EXPECT_EQ(report.configs[c].total(), one.configs[c].total()) << one.configs[c].config.name();
+      EXPECT_EQ(report.configs[c].mismatches, 0u);
+    }
+  }
+}
+
 }  // namespace
 }  // namespace subcull
