@@ -81,24 +81,26 @@ TEST(ObjLoader, NonFiniteAndDegenerateFacesAreDropped) {
   EXPECT_EQ(log.lines.size(), 2u);
 }
 
+// kSquare as s.obj in `dir`, its triangles of materials a and b of m.mtl (`mtl`).
+Scene load_square_of_materials(const fs::path& dir, const std::string& mtl, WarningLog& log) {
+  write_file(dir / "m.mtl", mtl);
+  write_file(dir / "s.obj", "mtllib m.mtl\n" + kSquare + "usemtl a\nf 1 2 3\nusemtl b\nf 1 3 4\n");
+  return load_scene(dir / "s.obj", log.options());
+}
+
 TEST(ObjLoader, TexturedMaterialsAreNamedInOneWarning) {
-  const fs::path dir = temp_dir("obj_textured");
-  write_file(dir / "m.mtl", "newmtl a\nKd 1 0 0\nmap_Kd a.png\nnewmtl b\nKd 0 1 0\nnewmtl c\nmap_Ke glow.png\n");
-  write_file(dir / "t.obj", "mtllib m.mtl\n" + kSquare + "usemtl a\nf 1 2 3\nusemtl b\nf 1 3 4\n");
   WarningLog log;
-  const Scene scene = load_scene(dir / "t.obj", log.options());
+  const Scene scene = load_square_of_materials(
+      temp_dir("obj_textured"), "newmtl a\nKd 1 0 0\nmap_Kd a.png\nnewmtl b\nKd 0 1 0\nnewmtl c\nmap_Ke glow.png\n", log);
   ASSERT_EQ(log.lines.size(), 1u);
-  EXPECT_EQ(log.count("t.obj: 2 of 3 materials use textures, which are not applied yet"), 1u) << log.lines[0];
+  EXPECT_EQ(log.count("s.obj: 2 of 3 materials use textures, which are not applied yet"), 1u) << log.lines[0];
   EXPECT_EQ(scene.materials[scene.material_ids[0]].base_color, glm::vec3(1, 0, 0));
 }
 
 // Emission beyond kMaxRadiance (a corrupt file) is clamped to it, with one warning.
 TEST(ObjLoader, EmissionBeyondTheLargestRadianceIsClamped) {
-  const fs::path dir = temp_dir("obj_hot");
-  write_file(dir / "m.mtl", "newmtl hot\nKe 1e38 1 0\nnewmtl warm\nKe 1e30 0 0\n");
-  write_file(dir / "h.obj", "mtllib m.mtl\n" + kSquare + "usemtl hot\nf 1 2 3\nusemtl warm\nf 1 3 4\n");
   WarningLog log;
-  const Scene scene = load_scene(dir / "h.obj", log.options());
+  const Scene scene = load_square_of_materials(temp_dir("obj_hot"), "newmtl a\nKe 1e38 1 0\nnewmtl b\nKe 1e30 0 0\n", log);
   EXPECT_EQ(log.count("clamped the emission of 1 materials to 1e30"), 1u);
   EXPECT_EQ(log.lines.size(), 1u);
   EXPECT_EQ(scene.materials[scene.material_ids[0]].emission, glm::vec3(kMaxRadiance, 1.0f, 0.0f));
