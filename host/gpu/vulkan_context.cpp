@@ -9,7 +9,10 @@
 #include <limits>
 #include <sstream>
 
+#include <sys/resource.h>
+
 #include "common/error.h"
+#include "common/text.h"
 
 namespace subcull::gpu {
 
@@ -43,11 +46,20 @@ bool has_instance_extension(const char* layer, const char* name) {
   return false;
 }
 
+// A driver that cannot map its code or memory reports itself as missing: under an
+// address-space limit, say so.
+std::string address_space_note() {
+  rlimit limit{};
+  if (getrlimit(RLIMIT_AS, &limit) != 0 || limit.rlim_cur == RLIM_INFINITY) return "";
+  return "; the address space is limited to " + mib_string(std::uint64_t(limit.rlim_cur)) + " MiB" +
+         " (ulimit -v), which may be too little for the driver to start";
+}
+
 [[noreturn]] void throw_no_device(const std::string& detail) {
   throw RuntimeError(
       "no Vulkan device/driver: " + detail +
       " (install a Vulkan driver, e.g. mesa-vulkan-drivers for the CPU driver lavapipe, and check "
-      "VK_ICD_FILENAMES / VK_DRIVER_FILES)");
+      "VK_ICD_FILENAMES / VK_DRIVER_FILES)" + address_space_note());
 }
 
 // Creates a bare instance (no layers) for enumeration; maps "no driver" to

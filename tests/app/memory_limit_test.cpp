@@ -86,6 +86,32 @@ TEST(MemoryLimit, StatsFailCleanlyAtEveryStage) {
 
 // The checks before the work, with a budget that stands in for a small machine: the
 // refusal names the scene, the stage and both sizes, and nothing is written.
+// A Vulkan driver that cannot map its code under an address-space limit looks like no
+// driver at all; the error then names the limit, so that it does not only send the
+// user to install one.
+TEST(MemoryLimit, ANoDriverErrorUnderALimitNamesTheLimit) {
+  if (kSanitized) GTEST_SKIP() << "address-space limits do not apply under the sanitizers";
+  const auto dir = test::temp_dir("memory_limit_devices");
+  int named = 0;
+  for (std::uint64_t mib : {64u, 100u, 150u}) {
+    const AppRun run = run_limited({"devices"}, dir, mib * 1024);
+    if (run.exit_code == 0) continue;  // the driver started within the limit
+    if (run.exit_code >= 128) GTEST_SKIP() << "the driver crashed under the limit (README, Fuzzing)";
+    const std::vector<std::string> lines = run.err_lines();
+    ASSERT_EQ(lines.size(), 1u) << run.err;
+    EXPECT_EQ(run.exit_code, 1) << lines[0];
+    if (lines[0].find("no Vulkan device/driver") == std::string::npos) continue;
+    EXPECT_NE(lines[0].find("the address space is limited to " + std::to_string(mib) + ".0 MiB (ulimit -v)"),
+              std::string::npos)
+        << lines[0];
+    ++named;
+  }
+  if (named == 0) GTEST_SKIP() << "the driver started under every limit tried";
+  // Without a limit the error (where there is no driver) says nothing of one.
+  const AppRun free = test::run_app({"devices"}, dir);
+  EXPECT_EQ(free.err.find("ulimit"), std::string::npos) << free.err;
+}
+
 TEST(MemoryLimit, AScenePastTheHostMemoryIsRefusedBeforeTheWork) {
   const auto dir = test::temp_dir("memory_budget");
   const auto out = dir / "x.exr";
