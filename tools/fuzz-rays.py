@@ -47,6 +47,7 @@ def make_rays(rng, lo, hi, count, kinds, fars):
             d = [rng.choice([0.0, -0.0]) if rng.random() < 0.5 else x for x in d]
         elif kind == 2:  # tiny or huge directions
             scale = rng.choice([1e-30, 1e-20, 1e20, 1e30])
+            scale = min(scale, 1e37 / max(max(abs(x) for x in d), 1e-30))  # a large scene's rays stay floats
             d = [x * scale for x in d]
         elif kind == 3:  # extreme components
             extremes = [0.0, -0.0, FLT_MIN / 2, -FLT_MIN / 2, 1e-45, 1e-38, 1e-7, 1e30, -1e30, 1.0]
