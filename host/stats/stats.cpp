@@ -56,8 +56,9 @@ std::vector<gpu::Ray> make_aimed_rays(const Scene& scene, std::size_t count, std
   double total = 0.0;
   for (std::size_t i = 0; i < scene.triangles.size(); ++i) {
     const glm::uvec3 tri = scene.triangles[i];
-    const glm::vec3 p0 = scene.positions[tri.x];
-    total += 0.5 * double(glm::length(glm::cross(scene.positions[tri.y] - p0, scene.positions[tri.z] - p0)));
+    // In double: a float |cross|^2 underflows for triangles of 1e-10 and overflows past 1e9.
+    const glm::dvec3 p0 = scene.positions[tri.x], p1 = scene.positions[tri.y], p2 = scene.positions[tri.z];
+    total += 0.5 * glm::length(glm::cross(p1 - p0, p2 - p0));
     area_sum[i] = total;
   }
   std::vector<gpu::Ray> rays;

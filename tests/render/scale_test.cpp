@@ -100,7 +100,7 @@ TEST(SceneScale, CpuRenderIsTheSameAtEveryPowerOfTwoScale) {
   }
 }
 
-// The stats ray set: the primary rays and the diffuse bounces' origins scale exactly,
+// The stats ray set: the diffuse bounces' and the aimed rays' origins scale exactly,
 // their directions stay.
 TEST(SceneScale, StatsRaysScaleExactly) {
   const Scene unit = scaled_default_scene(0);
@@ -116,6 +116,12 @@ TEST(SceneScale, StatsRaysScaleExactly) {
       same += rays.diffuse[i].origin == std::ldexp(1.0f, k) * base.diffuse[i].origin &&
               rays.diffuse[i].dir == base.diffuse[i].dir;
     EXPECT_EQ(same, rays.diffuse.size()) << "scale 2^" << k;
+    // The aimed rays (points on a sphere around the scene, aimed at its surface) too.
+    const std::vector<gpu::Ray> aimed = make_aimed_rays(scene, 500, 4), unit_aimed = make_aimed_rays(unit, 500, 4);
+    std::size_t same_aimed = 0;
+    for (std::size_t i = 0; i < aimed.size(); ++i)
+      same_aimed += aimed[i].origin == std::ldexp(1.0f, k) * unit_aimed[i].origin && aimed[i].dir == unit_aimed[i].dir;
+    EXPECT_EQ(same_aimed, aimed.size()) << "scale 2^" << k;
   }
 }
 
