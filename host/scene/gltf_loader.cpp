@@ -119,29 +119,39 @@ std::size_t textured_materials(const tinygltf::Model& model) {
   return count;
 }
 
+// Meshes with morph targets whose weights (the mesh's defaults or a node's) are not
+// all zero: the base shape is what is rendered, which differs from such a mesh.
+std::size_t morphed_meshes(const tinygltf::Model& model) {
+  auto nonzero = [](const std::vector<double>& w) {
+    return std::any_of(w.begin(), w.end(), [](double x) { return x != 0.0; });
+  };
+  std::vector<bool> weighted(model.meshes.size(), false);
+  for (std::size_t i = 0; i < model.meshes.size(); ++i) weighted[i] = nonzero(model.meshes[i].weights);
+  for (const tinygltf::Node& node : model.nodes) {
+    const auto mesh = static_cast<std::size_t>(node.mesh);
+    if (node.mesh >= 0 && mesh < weighted.size() && nonzero(node.weights)) weighted[mesh] = true;
+  }
+  std::size_t count = 0;
+  for (std::size_t i = 0; i < model.meshes.size(); ++i) {
+    const auto& prims = model.meshes[i].primitives;
+    const bool targets =
+        std::any_of(prims.begin(), prims.end(), [](const tinygltf::Primitive& p) { return !p.targets.empty(); });
+    count += weighted[i] && targets;
+  }
+  return count;
+}
+
 // What the file uses that the scene will not show, for one warning: extensions other
 // than the two applied (mesh quantization, emissive strength), such as transmission or
-// GPU instancing (whose instances would be missing), and morph targets with non-zero
-// weights (the base shape is rendered). Empty when there is nothing.
+// GPU instancing (whose instances would be missing), and weighted morph targets.
+// Empty when there is nothing.
 std::string unapplied_features(const tinygltf::Model& model) {
   std::string out;
   for (const std::string& name : model.extensionsUsed) {
     if (name == "KHR_mesh_quantization" || name == "KHR_materials_emissive_strength") continue;
     out += (out.empty() ? "extensions " : ", ") + name;
   }
-  auto nonzero = [](const std::vector<double>& w) {
-    return std::any_of(w.begin(), w.end(), [](double x) { return x != 0.0; });
-  };
-  std::vector<bool> morphed(model.meshes.size(), false);
-  for (std::size_t i = 0; i < model.meshes.size(); ++i) morphed[i] = nonzero(model.meshes[i].weights);
-  for (const tinygltf::Node& node : model.nodes)
-    if (node.mesh >= 0 && std::size_t(node.mesh) < morphed.size() && nonzero(node.weights)) morphed[std::size_t(node.mesh)] = true;
-  std::size_t morphs = 0;
-  for (std::size_t i = 0; i < model.meshes.size(); ++i) {
-    const auto& prims = model.meshes[i].primitives;
-    morphs += morphed[i] && std::any_of(prims.begin(), prims.end(), [](const tinygltf::Primitive& p) { return !p.targets.empty(); });
-  }
-  if (morphs > 0) {
+  if (const std::size_t morphs = morphed_meshes(model); morphs > 0) {
     out += (out.empty() ? "" : "; ") + std::string("the morph targets of ") + std::to_string(morphs) +
            " meshes (their base shapes are rendered)";
   }
