@@ -276,7 +276,8 @@ void check_coordinate_range(const Scene& scene, const std::string& name) {
     const glm::vec3 a = glm::abs(scene.camera->position);
     const float camera = std::max(a.x, std::max(a.y, a.z));
     if (!(camera <= kMaxCoordinate)) {
-      std::snprintf(text, sizeof text, "the camera's position reaches %.3g, beyond the %.3g that float ray tracing handles here",
+      std::snprintf(text, sizeof text,
+                    "the camera's position reaches %.3g, beyond the %.3g that float ray tracing handles here",
                     double(camera), double(kMaxCoordinate));
       throw InputError(name + ": " + text);
     }

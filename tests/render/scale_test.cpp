@@ -152,8 +152,9 @@ TEST(SceneScale, TheLargestRadianceLeavesTheImageFinite) {
   hot.emission = glm::vec3(kMaxRadiance);
   scene.materials.push_back(hot);
   test::add_box(scene, 1.0f, 0);
-  const std::uint32_t a = test::add_vertex(scene, {-0.5f, 0.9f, -0.5f}), b = test::add_vertex(scene, {0.5f, 0.9f, -0.5f}),
-                      c = test::add_vertex(scene, {0.0f, 0.9f, 0.5f});
+  const std::uint32_t a = test::add_vertex(scene, {-0.5f, 0.9f, -0.5f});
+  const std::uint32_t b = test::add_vertex(scene, {0.5f, 0.9f, -0.5f});
+  const std::uint32_t c = test::add_vertex(scene, {0.0f, 0.9f, 0.5f});
   test::add_triangle(scene, a, b, c, 1);
   scene.camera = test::look_at({0.0f, -0.5f, 0.9f}, {0.0f, 0.9f, 0.0f}, 1.5f);
   scene.environment = glm::vec3(kMaxRadiance);

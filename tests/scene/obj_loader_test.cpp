@@ -90,8 +90,8 @@ Scene load_square_of_materials(const fs::path& dir, const std::string& mtl, Warn
 
 TEST(ObjLoader, TexturedMaterialsAreNamedInOneWarning) {
   WarningLog log;
-  const Scene scene = load_square_of_materials(
-      temp_dir("obj_textured"), "newmtl a\nKd 1 0 0\nmap_Kd a.png\nnewmtl b\nKd 0 1 0\nnewmtl c\nmap_Ke glow.png\n", log);
+  const std::string mtl = "newmtl a\nKd 1 0 0\nmap_Kd a.png\nnewmtl b\nKd 0 1 0\nnewmtl c\nmap_Ke glow.png\n";
+  const Scene scene = load_square_of_materials(temp_dir("obj_textured"), mtl, log);
   ASSERT_EQ(log.lines.size(), 1u);
   EXPECT_EQ(log.count("s.obj: 2 of 3 materials use textures, which are not applied yet"), 1u) << log.lines[0];
   EXPECT_EQ(scene.materials[scene.material_ids[0]].base_color, glm::vec3(1, 0, 0));
@@ -100,7 +100,8 @@ TEST(ObjLoader, TexturedMaterialsAreNamedInOneWarning) {
 // Emission beyond kMaxRadiance (a corrupt file) is clamped to it, with one warning.
 TEST(ObjLoader, EmissionBeyondTheLargestRadianceIsClamped) {
   WarningLog log;
-  const Scene scene = load_square_of_materials(temp_dir("obj_hot"), "newmtl a\nKe 1e38 1 0\nnewmtl b\nKe 1e30 0 0\n", log);
+  const std::string mtl = "newmtl a\nKe 1e38 1 0\nnewmtl b\nKe 1e30 0 0\n";
+  const Scene scene = load_square_of_materials(temp_dir("obj_hot"), mtl, log);
   EXPECT_EQ(log.count("clamped the emission of 1 materials to 1e30"), 1u);
   EXPECT_EQ(log.lines.size(), 1u);
   EXPECT_EQ(scene.materials[scene.material_ids[0]].emission, glm::vec3(kMaxRadiance, 1.0f, 0.0f));
