@@ -38,6 +38,7 @@ def main():
         import matplotlib
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
+        import matplotlib.ticker
     except ImportError:
         print("matplotlib missing (Debian: python3-matplotlib)", file=sys.stderr)
         return 3
@@ -80,9 +81,18 @@ def main():
 
         fig, ax = plt.subplots(figsize=(max(8, 0.55 * len(rows) + 2), 4.5))
         colors = ["tab:blue" if r[0].startswith("CPU") else "tab:orange" for r in rows]
-        ax.bar(list(x), [r[4] for r in rows], 0.6, color=colors)
+        times = [r[4] for r in rows]
+        bars = ax.bar(list(x), times, 0.6, color=colors)
+        ax.bar_label(bars, labels=[f"{t:.2f}" for t in times], fontsize=7, padding=2)
         ax.axhline(1.0, color="black", linewidth=0.8)
         ax.set_yscale("log")  # the DDA rows are many times slower than the rest
+        # Plain numbers on the log axis (its default labels only the powers of ten).
+        lo, hi = min(times + [1.0]) / 1.2, max(times + [1.0]) * 1.3
+        ax.set_ylim(lo, hi)
+        ticks = [t for t in (0.25, 0.5, 0.75, 1, 1.25, 1.5, 2, 3, 5, 10, 20, 50, 100) if lo <= t <= hi]
+        ax.yaxis.set_major_locator(matplotlib.ticker.FixedLocator(ticks))
+        ax.yaxis.set_major_formatter(matplotlib.ticker.FixedFormatter([f"{t:g}" for t in ticks]))
+        ax.yaxis.set_minor_locator(matplotlib.ticker.NullLocator())
         ax.set_ylabel("time relative to the baseline (log)")
         device = gpu.get("device", "no GPU")
         ax.set_title(f"{scene['name']}: relative time (blue: CPU trace, orange: GPU render on {device})",
