@@ -2,7 +2,7 @@
 """Mutation fuzzing of subcull's inputs: scene files (glTF, GLB, OBJ + MTL, TressFX) and the
 scene manifest. Each case is a mutated copy of a seed (truncated, bytes set or flipped,
 numbers replaced by nan / inf / 1e39 / 4294967295 / ..., 32-bit words overwritten with NaN,
-inf or 0xFFFFFFFF, spans duplicated or deleted); the seeds are shared scenes and a small OBJ
+inf or 0xFFFFFFFF, spans duplicated or deleted, an OBJ's vertices scaled by 10^-45..10^45); the seeds are shared scenes and a small OBJ
 written here. A case passes when subcull either takes the file (exit 0, no error) or
 refuses it with exit 2 and exactly one error line that names the file: the rule of
 README's "Bad input". With --deep P, a fraction P of the files that load also go through
@@ -52,7 +52,21 @@ def mutate(rng, data, json_values=False):
     d = bytearray(data)
     if not d:
         return b"", "empty"
-    kind = rng.randrange(7)
+    kind = rng.randrange(8)
+    if kind == 7 and (data.startswith(b"v ") or b"\nv " in data):
+        # An OBJ in other units: every vertex times 10^k, within and beyond the range of
+        # magnitudes the tracer takes (README, Units).
+        k = rng.randint(-45, 45)
+
+        def scaled(line):
+            words = line.split()
+            if not line.startswith(b"v ") or len(words) < 4:
+                return line
+            return b" ".join([words[0]] + [repr(float(x) * 10.0 ** k).encode() for x in words[1:4]])
+        try:
+            return b"\n".join(scaled(l) for l in data.split(b"\n")), "scale"
+        except ValueError:
+            pass  # a vertex that is not a number: another mutation
     if kind == 0:
         return bytes(d[:rng.randrange(len(d))]), "truncate"
     if kind == 1:
