@@ -51,8 +51,8 @@ bool has_instance_extension(const char* layer, const char* name) {
 std::string address_space_note() {
   rlimit limit{};
   if (getrlimit(RLIMIT_AS, &limit) != 0 || limit.rlim_cur == RLIM_INFINITY) return "";
-  return "; the address space is limited to " + mib_string(std::uint64_t(limit.rlim_cur)) + " MiB" +
-         " (ulimit -v), which may be too little for the driver to start";
+  return "; the address space is limited to " + mib_string(std::uint64_t(limit.rlim_cur)) +
+         " MiB (ulimit -v), which may be too little for the driver to start";
 }
 
 [[noreturn]] void throw_no_device(const std::string& detail) {

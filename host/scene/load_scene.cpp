@@ -65,20 +65,23 @@ bool finite(const glm::vec3& v) {
   return std::isfinite(v.x) && std::isfinite(v.y) && std::isfinite(v.z);
 }
 
-// Non-finite material values (a hostile file) fall back to the defaults; colors and
-// emission are kept non-negative.
-void sanitize_material(Material& m) {
+// Non-finite material values (a hostile file) fall back to the defaults; colors are
+// kept in [0, 1], emission in [0, kMaxRadiance]. True when the emission was clamped to
+// kMaxRadiance (beyond it the image's float sums could overflow).
+bool sanitize_material(Material& m) {
   const Material defaults;
   for (int i = 0; i < 3; ++i) {
     if (!std::isfinite(m.base_color[i])) m.base_color[i] = defaults.base_color[i];
     if (!std::isfinite(m.emission[i])) m.emission[i] = defaults.emission[i];
   }
   m.base_color = glm::clamp(m.base_color, 0.0f, 1.0f);
-  m.emission = glm::max(m.emission, glm::vec3(0.0f));
+  const bool too_bright = std::max({m.emission.x, m.emission.y, m.emission.z}) > kMaxRadiance;
+  m.emission = glm::clamp(m.emission, 0.0f, kMaxRadiance);
   if (!std::isfinite(m.metallic)) m.metallic = defaults.metallic;
   if (!std::isfinite(m.roughness)) m.roughness = defaults.roughness;
   m.metallic = std::clamp(m.metallic, 0.0f, 1.0f);
   m.roughness = std::clamp(m.roughness, 0.0f, 1.0f);
+  return too_bright;
 }
 
 // A vertex far out (often a corrupt one) makes float spacing there coarser than the
@@ -168,17 +171,11 @@ void sanitize(Scene& scene, const std::filesystem::path& file, const LoadOptions
     warn(options, file, "dropped " + std::to_string(degenerate) + " degenerate triangles");
   }
   if (kept == 0) fail(file, "no valid triangles");
-  check_coordinate_range(scene, display_name(file));
-  warn_if_beyond_float_precision(scene, largest_coordinate(scene), file, options);
+  warn_if_beyond_float_precision(scene, check_coordinate_range(scene, display_name(file)), file, options);
 
-  for (Material& m : scene.materials) sanitize_material(m);
-  if (!finite(scene.environment)) scene.environment = glm::vec3(0.0f);
   std::size_t clamped = 0;
-  for (Material& m : scene.materials) {
-    if (std::max({m.emission.x, m.emission.y, m.emission.z}) <= kMaxRadiance) continue;
-    m.emission = glm::min(m.emission, glm::vec3(kMaxRadiance));
-    ++clamped;
-  }
+  for (Material& m : scene.materials) clamped += sanitize_material(m);
+  if (!finite(scene.environment)) scene.environment = glm::vec3(0.0f);
   if (clamped > 0) {
     warn(options, file, "clamped the emission of " + std::to_string(clamped) +
                             " materials to 1e30 (more would overflow the image)");
@@ -252,36 +249,36 @@ float largest_coordinate(const Scene& scene) {
   for (const glm::uvec3& t : scene.triangles)
     for (std::uint32_t v : {t.x, t.y, t.z}) {
       const glm::vec3 a = glm::abs(scene.positions[v]);
-      largest = std::max(largest, std::max(a.x, std::max(a.y, a.z)));
+      largest = std::max({largest, a.x, a.y, a.z});
     }
   return largest;
 }
 
-void check_coordinate_range(const Scene& scene, const std::string& name) {
+float check_coordinate_range(const Scene& scene, const std::string& name) {
   const float largest = largest_coordinate(scene);
-  char text[256];
+  auto number = [](float x) {
+    char text[32];
+    std::snprintf(text, sizeof text, "%.3g", double(x));
+    return std::string(text);
+  };
+  const std::string max = number(kMaxCoordinate);
   if (largest > kMaxCoordinate) {
-    std::snprintf(text, sizeof text,
-                  "coordinates reach %.3g, beyond the %.3g that float ray tracing handles here; scale the scene down",
-                  double(largest), double(kMaxCoordinate));
-    throw InputError(name + ": " + text);
+    throw InputError(name + ": coordinates reach " + number(largest) + ", beyond the " + max +
+                     " that float ray tracing handles here; scale the scene down");
   }
   if (largest < kMinSceneMagnitude) {
-    std::snprintf(text, sizeof text,
-                  "coordinates reach only %.3g, below the %.3g that float ray tracing needs; scale the scene up",
-                  double(largest), double(kMinSceneMagnitude));
-    throw InputError(name + ": " + text);
+    throw InputError(name + ": coordinates reach only " + number(largest) + ", below the " +
+                     number(kMinSceneMagnitude) + " that float ray tracing needs; scale the scene up");
   }
   if (scene.camera) {
     const glm::vec3 a = glm::abs(scene.camera->position);
-    const float camera = std::max(a.x, std::max(a.y, a.z));
+    const float camera = std::max({a.x, a.y, a.z});
     if (!(camera <= kMaxCoordinate)) {
-      std::snprintf(text, sizeof text,
-                    "the camera's position reaches %.3g, beyond the %.3g that float ray tracing handles here",
-                    double(camera), double(kMaxCoordinate));
-      throw InputError(name + ": " + text);
+      throw InputError(name + ": the camera's position reaches " + number(camera) + ", beyond the " + max +
+                       " that float ray tracing handles here");
     }
   }
+  return largest;
 }
 
 Camera fit_camera(const Aabb& bounds, float aspect) {

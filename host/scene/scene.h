@@ -102,8 +102,8 @@ float largest_coordinate(const Scene& scene);
 
 // Throws InputError "NAME: problem" when the scene's largest |vertex coordinate| (over
 // its triangles) lies outside [kMinSceneMagnitude, kMaxCoordinate], or its camera's
-// position beyond kMaxCoordinate. Every loader's sanitize() and the manifest (after
-// its scale) call it.
-void check_coordinate_range(const Scene& scene, const std::string& name);
+// position beyond kMaxCoordinate; else returns the largest coordinate. Every loader's
+// sanitize() and the manifest (after its scale) call it.
+float check_coordinate_range(const Scene& scene, const std::string& name);
 
 }  // namespace subcull

@@ -116,23 +116,22 @@ SC_FN float coordinate_scale(vec3 v0, vec3 v1, vec3 v2) {
   return uintBitsToFloat(floatBitsToUint(m) & 0x7F800000u);
 }
 
+// One coordinate of offset_origin(): 256 ulps of p along n, or, within 1/32 of `scale`
+// of zero, 1/65536 of `scale`. The ulps are added as unsigned bits, which wrap alike in
+// C++ and GLSL (a coordinate of -0 would overflow a signed int; its result is not used).
+SC_FN float offset_coordinate(float p, float n, float scale) {
+  float p_i = uintBitsToFloat(floatBitsToUint(p) + uint(int(256.0f * (p < 0.0f ? -n : n))));
+  return abs(p) < scale * (1.0f / 32.0f) ? p + scale * (1.0f / 65536.0f) * n : p_i;
+}
+
 // A point just off the surface along n (facing the side the ray continues on), robust
 // to the point's magnitude (Waechter and Binder 2019): 256 ulps of each coordinate,
 // or, for a coordinate within 1/32 of `scale` of zero (where ulps are too fine for the
 // hit's error, which follows the triangle's coordinates), 1/65536 of `scale` (the
-// paper's constants for scale 1). scale: coordinate_scale() of the hit's triangle. The
-// ulps are added as unsigned bits, which wrap alike in C++ and GLSL (a coordinate of
-// -0 would overflow a signed int; its result is not used).
+// paper's constants for scale 1). scale: coordinate_scale() of the hit's triangle.
 SC_FN vec3 offset_origin(vec3 p, vec3 n, float scale) {
-  const float origin = scale * (1.0f / 32.0f);
-  const float float_scale = scale * (1.0f / 65536.0f);
-  const float ulps = 256.0f;
-  vec3 p_i = vec3(uintBitsToFloat(floatBitsToUint(p.x) + uint(int(ulps * (p.x < 0.0f ? -n.x : n.x)))),
-                  uintBitsToFloat(floatBitsToUint(p.y) + uint(int(ulps * (p.y < 0.0f ? -n.y : n.y)))),
-                  uintBitsToFloat(floatBitsToUint(p.z) + uint(int(ulps * (p.z < 0.0f ? -n.z : n.z)))));
-  return vec3(abs(p.x) < origin ? p.x + float_scale * n.x : p_i.x,
-              abs(p.y) < origin ? p.y + float_scale * n.y : p_i.y,
-              abs(p.z) < origin ? p.z + float_scale * n.z : p_i.z);
+  return vec3(offset_coordinate(p.x, n.x, scale), offset_coordinate(p.y, n.y, scale),
+              offset_coordinate(p.z, n.z, scale));
 }
 
 // An orthonormal basis (t, b, n) around a unit normal (Duff et al. 2017).

@@ -54,15 +54,8 @@ RenderSettings small_settings() {
 constexpr int kScales[] = {-30, -9, 11, 26};
 
 void expect_same_counters(const RenderResult& a, const RenderResult& b, int k) {
-  for (std::uint32_t kind = 0; kind < gpu::SC_RAY_KIND_COUNT; ++kind) {
-    SCOPED_TRACE("2^" + std::to_string(k) + ", ray kind " + std::to_string(kind));
-    EXPECT_EQ(a.counters[kind].rays, b.counters[kind].rays);
-    EXPECT_EQ(a.counters[kind].nodes_visited, b.counters[kind].nodes_visited);
-    EXPECT_EQ(a.counters[kind].box_tests, b.counters[kind].box_tests);
-    EXPECT_EQ(a.counters[kind].children_culled, b.counters[kind].children_culled);
-    EXPECT_EQ(a.counters[kind].tri_tests, b.counters[kind].tri_tests);
-    EXPECT_EQ(a.counters[kind].tri_hits, b.counters[kind].tri_hits);
-  }
+  for (std::uint32_t kind = 0; kind < gpu::SC_RAY_KIND_COUNT; ++kind)
+    EXPECT_EQ(a.counters[kind], b.counters[kind]) << "2^" << k << ", ray kind " << kind;
 }
 
 TEST(SceneScale, ThePowersOfTwoTriedAreWithinTheSupportedRange) {
