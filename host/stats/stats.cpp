@@ -11,8 +11,8 @@
 #include "common/parallel.h"
 #include "common/text.h"
 #include "io/stats_json.h"
-#include "render/camera_rays.h"
 #include "path_shading.h"
+#include "render/camera_rays.h"
 #include "render/sampling.h"
 
 namespace subcull {
