@@ -22,6 +22,7 @@
 #include "gpu/vulkan_context.h"
 #include "io/stats_json.h"
 #include "io/write_file.h"
+#include "render/render_types.h"
 #include "scene/manifest.h"
 #include "subcull_layout.h"
 #include "wavefront_layout.h"
@@ -96,7 +97,7 @@ int run_bench(const std::vector<std::string>& argv) {
   const bool quick = args.has("quick");
   BenchSettings settings;
   std::tie(settings.width, settings.height) = args.get_size("size", quick ? 64 : 256, quick ? 64 : 256);
-  settings.spp = args.get_uint("spp", 1, 1, 1u << 16);
+  settings.spp = args.get_uint("spp", 1, 1, kMaxSamplesPerPixel);
   settings.max_depth = args.get_uint("max-depth", 4, 0, gpu::SC_WF_MAX_DEPTH);
   settings.seed = args.get_uint("seed", 1, 0, 0xFFFFFFFFu);
   settings.reps = args.get_uint("reps", 3, 1, 99);

@@ -22,8 +22,8 @@
 #include "io/stats_json.h"
 #include "io/write_file.h"
 #include "render_options.h"
-#include "render/cpu_render.h"
 #include "render/camera_rays.h"
+#include "render/cpu_render.h"
 #include "render/gpu_render.h"
 #include "wavefront_layout.h"
 #include "scene/scene.h"
@@ -230,7 +230,7 @@ int run_render(const std::vector<std::string>& argv) {
   if (print_help(args, "usage: subcull render [SCENE] [-o out.exr] [options]", specs)) return 0;
   RenderSettings st;
   std::tie(st.width, st.height) = args.get_size("size", 640, 360);
-  st.spp = args.get_uint("spp", kDefaultSpp, 1, 1u << 16);
+  st.spp = args.get_uint("spp", kDefaultSpp, 1, kMaxSamplesPerPixel);
   st.max_depth = args.get_uint("max-depth", 4, 0, gpu::SC_WF_MAX_DEPTH);
   st.seed = args.get_uint("seed", 1, 0, 0xFFFFFFFFu);
   st.max_paths = args.get_uint("paths", 1u << 20, 1, 1u << 22);

@@ -15,6 +15,12 @@
 
 namespace subcull {
 
+// The most samples one pixel accumulates (render --spp, the viewer's frames). Pixels sum
+// their samples in float: at 2^16 samples an added sample still keeps all but its last
+// 8 bits, while past about 2^24 a sample below the mean rounds away entirely and the
+// image darkens.
+inline constexpr std::uint32_t kMaxSamplesPerPixel = 1u << 16;
+
 struct RenderSettings {
   std::uint32_t width = 640;
   std::uint32_t height = 360;

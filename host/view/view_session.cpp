@@ -77,6 +77,12 @@ FrameStats ViewSession::render_frame() {
     view_culling_ = name;
     stats.restarted = true;
   }
+  ++frames_;
+  if (accumulator_.samples() >= settings_.max_samples) {
+    stats.converged = true;
+    stats.samples = accumulator_.samples();
+    return stats;
+  }
   RenderSettings st;
   st.width = width_;
   st.height = height_;
@@ -93,7 +99,6 @@ FrameStats ViewSession::render_frame() {
   accumulator_.add(result);
   for (const TraceCounters& c : result.counters) stats.counters += c;
   stats.samples = accumulator_.samples();
-  ++frames_;
   return stats;
 }
 

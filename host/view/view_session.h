@@ -32,10 +32,13 @@ struct SessionSettings {
   std::uint32_t threads = 0;       // mask builds
   std::optional<Camera> camera;    // else the scene's, or a fit
   CullConfig cull;                 // the culling at the start (ray_mask none: off)
+  // Samples per pixel at which an unchanged view stops tracing (render --spp's limit).
+  std::uint32_t max_samples = kMaxSamplesPerPixel;
 };
 
 struct FrameStats {
   bool restarted = false;          // this frame began a new accumulation
+  bool converged = false;          // the view holds max_samples already: nothing traced
   std::uint32_t samples = 0;       // accumulated, this frame's included
   double render_seconds = 0.0;     // the render call
   TraceCounters counters;          // all ray kinds of this frame
@@ -64,6 +67,7 @@ class ViewSession {
 
   // Traces one more sample per pixel (first restarting the accumulation if the view
   // changed since the last frame).
+  // Once the view holds max_samples, a frame traces nothing and says converged.
   FrameStats render_frame();
   std::uint32_t samples() const { return accumulator_.samples(); }
   std::uint64_t restarts() const { return restarts_; }  // accumulations begun after the first

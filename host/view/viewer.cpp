@@ -158,9 +158,11 @@ ViewerReport Viewer::run(const Scene& scene, const WideBvh& bvh) {
   int fb_width = -1, fb_height = -1;
   double last_input = now_seconds();
   const double pi = 3.14159265358979;
+  bool converged = false;  // the last frame traced nothing: wait for input instead of spinning
   try {
     while (!glfwWindowShouldClose(window_)) {
-      glfwPollEvents();
+      if (converged && options_.frames == 0 && options_.orbit_degrees == 0.0f) glfwWaitEventsTimeout(0.1);
+      else glfwPollEvents();
       const double t = now_seconds();
       session.controller().advance(t - last_input);
       last_input = t;
@@ -183,6 +185,7 @@ ViewerReport Viewer::run(const Scene& scene, const WideBvh& bvh) {
 
       const double start = now_seconds();
       const FrameStats frame = session.render_frame();
+      converged = frame.converged;
       const bool last = options_.frames > 0 && report.frames + 1 >= options_.frames;
       const bool save = input.screenshot || (last && !options_.screenshot.empty());
       const Image shown = session.display();
@@ -203,8 +206,8 @@ ViewerReport Viewer::run(const Scene& scene, const WideBvh& bvh) {
       measured_hits += frame.counters.box_hits;
 
       char title[512];
-      std::snprintf(title, sizeof title, "%s | %u spp | %.0f ms | %.2f M rays/s | %.1f%% culled | culling %s%s",
-                    options_.title.c_str(), frame.samples, seconds * 1e3,
+      std::snprintf(title, sizeof title, "%s | %u spp%s | %.0f ms | %.2f M rays/s | %.1f%% culled | culling %s%s",
+                    options_.title.c_str(), frame.samples, frame.converged ? " (converged)" : "", seconds * 1e3,
                     seconds > 0.0 ? double(frame.counters.rays) / seconds * 1e-6 : 0.0, 100.0 * frame.culled_share(),
                     session.culling_name().c_str(), session.heatmap() ? " | heatmap" : "");
       glfwSetWindowTitle(window_, title);

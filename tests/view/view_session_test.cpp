@@ -193,5 +193,42 @@ TEST_F(RenderGpuTest, SessionRestartsWhenTheViewChangesAndOnlyThen) {
   EXPECT_EQ(session.frames(), 9u);
 }
 
+// At max_samples an unchanged view traces no more (its float sums would stop
+// converging, kMaxSamplesPerPixel); a changed view starts again.
+TEST_F(RenderGpuTest, SessionStopsTracingAtMaxSamplesUntilTheViewChanges) {
+  SessionSettings ss;
+  ss.width = 16;
+  ss.height = 12;
+  ss.max_depth = 2;
+  ss.seed = 9;
+  ss.max_samples = 2;
+  ss.cull.ray_mask = RayMaskMode::none;
+  ViewSession session(ctx(), ball_scene(), ball_bvh(), ss);
+  EXPECT_FALSE(session.render_frame().converged);
+  FrameStats f = session.render_frame();
+  EXPECT_FALSE(f.converged);
+  EXPECT_EQ(f.samples, 2u);
+  const Image two = session.average();
+  for (int i = 0; i < 2; ++i) {
+    f = session.render_frame();
+    EXPECT_TRUE(f.converged);
+    EXPECT_FALSE(f.restarted);
+    EXPECT_EQ(f.samples, 2u);
+    EXPECT_EQ(f.counters.rays, 0u) << "a converged frame traced rays";
+    EXPECT_TRUE(test::bit_identical(session.average(), two));
+  }
+  session.controller().orbit(0.3f, 0.0f);
+  f = session.render_frame();
+  EXPECT_TRUE(f.restarted);
+  EXPECT_FALSE(f.converged);
+  EXPECT_EQ(f.samples, 1u);
+  EXPECT_GT(f.counters.rays, 0u);
+  EXPECT_EQ(session.frames(), 5u);
+}
+
+TEST(RenderLimits, TheViewerStopsWhereRenderSppStops) {
+  EXPECT_EQ(SessionSettings{}.max_samples, kMaxSamplesPerPixel);
+}
+
 }  // namespace
 }  // namespace subcull::view
