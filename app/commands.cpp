@@ -377,6 +377,7 @@ int run_stats(const std::vector<std::string>& argv) {
       {"object-masks", "LIST", "exact,approx1,approx2,... (default exact)", ""},
       {"storage", "LIST", "raw,cb-freq,cb-opt (default raw,cb-opt)", ""},
       {"face-res", "F", "ray-mask table cells per face edge (default R)", ""},
+      {"triangle-masks", "LIST", "off,on: each configuration also with a mask per triangle (an extension, CPU only; default off)", ""},
       {"json", "FILE", "write scene, configurations, counters, build times and memory", ""},
       {"markdown", "FILE", "write the table as Markdown", ""},
   });
@@ -398,14 +399,18 @@ int run_stats(const std::vector<std::string>& argv) {
   const WideBvh bvh = build_wide_bvh(scene, bo);
   StatsRays rays = make_stats_rays(scene, bvh, w, h, seed, bo.threads);
   rays.aimed = make_aimed_rays(scene, aimed, seed);
+  const std::vector<bool> triangle_masks = parse_triangle_masks(args.get("triangle-masks", "off"));
   std::vector<CullConfig> configs;
   for (int r : resolutions)
-    for (const CullConfig& c : args.has("ray-masks") || args.has("object-masks") || args.has("storage") || args.has("face-res")
-                                   ? selected_configs(r, int(args.get_uint("face-res", 0, 0, 4 * kMaxGridRes)),
-                                                      args.get("ray-masks", "lut"), args.get("object-masks", "exact"),
-                                                      args.get("storage", "raw,cb-opt"))
-                                   : default_configs(r))
-      configs.push_back(c);
+    for (CullConfig c : args.has("ray-masks") || args.has("object-masks") || args.has("storage") || args.has("face-res")
+                            ? selected_configs(r, int(args.get_uint("face-res", 0, 0, 4 * kMaxGridRes)),
+                                               args.get("ray-masks", "lut"), args.get("object-masks", "exact"),
+                                               args.get("storage", "raw,cb-opt"))
+                            : default_configs(r))
+      for (const bool with_triangles : triangle_masks) {
+        c.triangle_masks = with_triangles;
+        configs.push_back(c);
+      }
   const StatsReport report = run_stats(scene, bvh, rays, configs, bo.threads);
   const std::string table = format_table(report);
   std::fputs(table.c_str(), stdout);

@@ -70,6 +70,7 @@ std::string CullConfig::name() const {
     s += "/F";
     s += std::to_string(face_res);
   }
+  if (triangle_masks) s += " +tri";
   return s;
 }
 
@@ -78,6 +79,13 @@ std::size_t CullData::mask_bytes() const {
   const std::size_t masks_part = config.compressed ? codes.size() + kMaskContexts * kCodebookSize * row
                                                    : masks.size() * row;
   return masks_part;
+}
+
+std::size_t CullData::triangle_mask_bytes() const {
+  if (triangle_masks.empty()) return 0;
+  const std::size_t row = mask_row_bytes(config.res);
+  return config.compressed ? triangle_codes.size() + (kMaskContexts / 2) * kCodebookSize * row
+                           : triangle_masks.size() * row;
 }
 
 namespace {
@@ -105,6 +113,29 @@ CullData build(const WideBvh& bvh, const CullConfig& config, std::uint32_t threa
     cull.codebook = build_codebook(input, config.res, config.codebook, threads);
     cull.codes = encode_masks(cull.codebook, input, threads);
     cull.codebook_seconds = seconds_since(start);
+  }
+  if (config.triangle_masks) {
+    start = std::chrono::steady_clock::now();
+    cull.triangle_masks = build_triangle_masks(bvh, {config.res, config.build, config.approx_depth,
+                                                     config.tolerance, threads},
+                                               &cull.triangle_leaf);
+    const std::size_t n = cull.triangle_masks.size();
+    cull.triangle_context.assign(n, std::uint8_t(kMaskContexts / 2));  // a leaf context
+    std::vector<float> weights(n, 0.0f);  // what culling it saves: one test, times P(reaching its leaf)
+    for (std::size_t t = 0; t < n; ++t) {
+      if (cull.triangle_leaf[t] == kNoLeafRecord) continue;
+      const gpu::BvhChild& leaf = bvh.children[cull.triangle_leaf[t]];
+      cull.triangle_context[t] = std::uint8_t(mask_context(leaf));
+      weights[t] = Aabb{leaf.lo, leaf.hi}.half_area();
+    }
+    if (config.compressed) {
+      const WeightedRows rows = sample_row_weights(*cached_lut(config.res, config.face_res));
+      const CodebookInput input{cull.triangle_masks, weights, cull.triangle_context, rows.rows, rows.counts,
+                                rows.samples};
+      cull.triangle_codebook = build_codebook(input, config.res, config.codebook, threads);
+      cull.triangle_codes = encode_masks(cull.triangle_codebook, input, threads);
+    }
+    cull.triangle_seconds = seconds_since(start);
   }
   return cull;
 }
@@ -175,12 +206,24 @@ bool RayCuller::ray_mask(const gpu::BvhChild& child, VoxelMask& out) const {
   return true;
 }
 
+bool RayCuller::keep_triangle(std::uint32_t record, std::uint32_t triangle) const {
+  if (!cull_.config.triangle_masks || cull_.config.ray_mask == RayMaskMode::none || record == kNoLeafRecord)
+    return true;
+  if (record != row_record_) {
+    row_record_ = record;
+    row_usable_ = ray_mask(bvh_.children[record], row_);
+  }
+  return !row_usable_ || row_.intersects(cull_.triangle_mask(triangle));
+}
+
 bool RayCuller::operator()(std::uint32_t record, float /*t_entry*/, float /*t_exit*/) const {
   if (cull_.config.ray_mask == RayMaskMode::none) return true;
   const gpu::BvhChild& child = bvh_.children[record];
   if (cull_.child_all_set(record)) return true;  // nothing to cull: skip the lookup
   VoxelMask ray;
-  if (!ray_mask(child, ray)) return true;
+  const bool usable = ray_mask(child, ray);
+  if (cull_.config.triangle_masks && gpu::is_leaf(child.ref)) row_record_ = record, row_usable_ = usable, row_ = ray;
+  if (!usable) return true;
   return ray.intersects(cull_.child_mask(record, child));
 }
 

@@ -29,8 +29,12 @@ struct CullConfig {
   CodebookKind codebook = CodebookKind::optimized;
   int face_res = 0;                              // LUT face cells per edge, 0: R
   double tolerance = kMaskTolerance;             // object-mask growth, voxel units
+  // An extension of the paper, CPU only (`subcull stats --triangle-masks`): a mask per
+  // triangle in its leaf's grid, stored like the children's (raw, or a code into
+  // tables of their own), tested before each triangle of a leaf the ray visits.
+  bool triangle_masks = false;
 
-  // A short name, e.g. "R4 exact cb-opt lut".
+  // A short name, e.g. "R4 exact cb-opt lut" (" +tri" with triangle masks).
   std::string name() const;
 };
 
@@ -50,6 +54,24 @@ struct CullData {
     return config.compressed ? codes[record] == kAllSetIndex : masks[record] == all_set;
   }
   VoxelMask all_set;
+
+  // With config.triangle_masks, per triangle (bvh.triangles order): its mask in its
+  // leaf's grid (build_triangle_masks()), its leaf's record and context, and when
+  // compressed its code into triangle_codebook (a table per leaf context, built like
+  // the children's from the triangles' masks, each weighted by its leaf's area).
+  std::vector<VoxelMask> triangle_masks;
+  std::vector<std::uint32_t> triangle_leaf;
+  std::vector<std::uint8_t> triangle_context;
+  Codebook triangle_codebook;
+  std::vector<std::uint8_t> triangle_codes;
+  double triangle_seconds = 0.0;  // triangle masks and their codebook
+  const VoxelMask& triangle_mask(std::uint32_t triangle) const {
+    return config.compressed ? triangle_codebook.pattern(triangle_codes[triangle], triangle_context[triangle])
+                             : triangle_masks[triangle];
+  }
+  // Bytes the triangle masks add: 1 code per triangle plus the 6 leaf tables, or the
+  // raw masks (each mask_row_bytes()); 0 without them.
+  std::size_t triangle_mask_bytes() const;
   // Bytes of mask data: codes (1 per child; on the device they fill unused bits of the
   // child records) + codebook tables, or the raw masks; each pattern or mask
   // mask_row_bytes(). The LUT apart. The device's buffers hold exactly this
@@ -107,11 +129,20 @@ class RayCuller {
   // the mask tolerance).
   bool ray_mask(const gpu::BvhChild& child, VoxelMask& out) const;
 
+  // The traversal's triangle hook (trace/traversal.h), for triangle masks: false when
+  // the ray's row in the grid of leaf `record` misses the mask of its triangle
+  // `triangle`. Always true without triangle masks, and for a root that is a leaf.
+  bool keep_triangle(std::uint32_t record, std::uint32_t triangle) const;
+
  private:
   const WideBvh& bvh_;
   const CullData& cull_;
   const gpu::Ray& ray_;
   SlabRay slab_;
+  // The row of the last leaf keep_triangle() was asked about, computed once per leaf.
+  mutable std::uint32_t row_record_ = kNoLeafRecord;
+  mutable bool row_usable_ = false;
+  mutable VoxelMask row_;
 };
 
 }  // namespace subcull

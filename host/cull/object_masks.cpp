@@ -478,6 +478,33 @@ struct ApproxBuilder {
 
 }  // namespace
 
+std::vector<VoxelMask> build_triangle_masks(const WideBvh& bvh, const ObjectMaskOptions& options,
+                                            std::vector<std::uint32_t>* leaf_record) {
+  if (options.res < 2 || options.res > kMaxGridRes)
+    throw InputError("mask resolution must be 2.." + std::to_string(kMaxGridRes) + ", got " +
+                     std::to_string(options.res));
+  std::vector<VoxelMask> masks(bvh.triangles.size(), VoxelMask::all_set(options.res));
+  if (leaf_record) leaf_record->assign(bvh.triangles.size(), kNoLeafRecord);
+  // A leaf reference names one contiguous run of triangles, and every triangle is in one leaf.
+  parallel_for(bvh.children.size(), 256, options.threads, [&](std::size_t b, std::size_t e, std::uint32_t) {
+    for (std::size_t i = b; i < e; ++i) {
+      const gpu::BvhChild& child = bvh.children[i];
+      if (!gpu::is_leaf(child.ref)) continue;
+      const Aabb g = mask_grid_box(child);
+      const std::uint32_t first = gpu::leaf_first(child.ref), end = first + gpu::leaf_count(child.ref);
+      for (std::uint32_t t = first; t < end; ++t) {
+        if (leaf_record) (*leaf_record)[t] = std::uint32_t(i);
+        if (!maskable(g)) continue;
+        const gpu::Triangle& tri = bvh.triangles[t];
+        VoxelMask mask;
+        add_triangle(mask, g.lo, g.hi, options.res, options.tolerance, tri.v0, tri.v1, tri.v2);
+        masks[t] = mask;
+      }
+    }
+  });
+  return masks;
+}
+
 std::vector<VoxelMask> build_object_masks(const WideBvh& bvh, const ObjectMaskOptions& options) {
   if (options.res < 2 || options.res > kMaxGridRes)
     throw InputError("mask resolution must be 2.." + std::to_string(kMaxGridRes) + ", got " +

@@ -139,6 +139,16 @@ std::vector<CullConfig> selected_configs(int res, int face_res, const std::strin
   return configs;
 }
 
+std::vector<bool> parse_triangle_masks(const std::string& list) {
+  std::vector<bool> out;
+  for (const std::string& word : split_list(list)) {
+    if (word != "off" && word != "on") throw InputError("unknown triangle-mask choice '" + word + "' (off, on)");
+    out.push_back(word == "on");
+  }
+  if (out.empty()) throw InputError("--triangle-masks needs off, on or both");
+  return out;
+}
+
 namespace {
 
 double seconds_since(std::chrono::steady_clock::time_point start) {
@@ -166,6 +176,24 @@ ConfigStats trace_config(const WideBvh& bvh, const StatsRays& rays, const CullDa
   hits.resize(np + nd + rays.aimed.size());
   const std::uint32_t nthreads = resolve_threads(threads);
   // Each set on its own, timed: primary rays are coherent, diffuse ones are not.
+  // The culler's decisions, counted by the level of the child (a leaf or not), and the
+  // triangles its masks skip.
+  struct CountingFilter {
+    const WideBvh& bvh;
+    const RayCuller& culler;
+    CullingByLevel& level;
+    bool operator()(std::uint32_t record, float t_entry, float t_exit) const {
+      const bool keep = culler(record, t_entry, t_exit);
+      if (gpu::is_leaf(bvh.children[record].ref)) ++level.leaf_turns, level.leaf_culled += !keep;
+      else ++level.inner_turns, level.inner_culled += !keep;
+      return keep;
+    }
+    bool keep_triangle(std::uint32_t record, std::uint32_t triangle) const {
+      const bool keep = culler.keep_triangle(record, triangle);
+      level.triangles_culled += !keep;
+      return keep;
+    }
+  };
   auto trace_set = [&](const std::vector<gpu::Ray>& set, gpu::Hit* out, TraceCounters& total) {
     std::vector<TraceCounters> per_thread(nthreads);
     std::vector<CullingByLevel> levels(nthreads);
@@ -174,14 +202,7 @@ ConfigStats trace_config(const WideBvh& bvh, const StatsRays& rays, const CullDa
       CullingByLevel& level = levels[t];
       for (std::size_t i = b; i < e; ++i) {
         const RayCuller culler(bvh, cull, set[i]);
-        // The culler's decisions, counted by the level of the child (a leaf or not).
-        auto filter = [&](std::uint32_t record, float t_entry, float t_exit) {
-          const bool keep = culler(record, t_entry, t_exit);
-          if (gpu::is_leaf(bvh.children[record].ref)) ++level.leaf_turns, level.leaf_culled += !keep;
-          else ++level.inner_turns, level.inner_culled += !keep;
-          return keep;
-        };
-        out[i] = closest_hit_filtered(bvh, set[i], per_thread[t], filter);
+        out[i] = closest_hit_filtered(bvh, set[i], per_thread[t], CountingFilter{bvh, culler, level});
       }
     });
     const double seconds = seconds_since(start);
@@ -195,8 +216,10 @@ ConfigStats trace_config(const WideBvh& bvh, const StatsRays& rays, const CullDa
   st.mask_seconds = cull.mask_seconds;
   st.codebook_seconds = cull.codebook_seconds;
   st.lut_seconds = cull.lut_seconds;
-  st.build_seconds = cull.mask_seconds + cull.codebook_seconds + cull.lut_seconds;
+  st.triangle_seconds = cull.triangle_seconds;
+  st.build_seconds = cull.mask_seconds + cull.codebook_seconds + cull.lut_seconds + cull.triangle_seconds;
   st.mask_bytes = cull.mask_bytes();
+  st.triangle_mask_bytes = cull.triangle_mask_bytes();
   st.lut_bytes = cull.lut_bytes();
   st.children = bvh.children.size();
   st.voxels_set = voxels_set(bvh, cull);
@@ -251,7 +274,8 @@ nlohmann::json to_json(const StatsReport& r) {
                           {"culling_by_level", {{"inner_turns", c.levels.inner_turns},
                                                 {"inner_culled", c.levels.inner_culled},
                                                 {"leaf_turns", c.levels.leaf_turns},
-                                                {"leaf_culled", c.levels.leaf_culled}}},
+                                                {"leaf_culled", c.levels.leaf_culled},
+                                                {"triangles_culled", c.levels.triangles_culled}}},
                           {"primary_seconds", c.primary_seconds},
                           {"diffuse_seconds", c.diffuse_seconds},
                           {"aimed_seconds", c.aimed_seconds},
@@ -259,6 +283,9 @@ nlohmann::json to_json(const StatsReport& r) {
                           {"codebook_seconds", c.codebook_seconds},
                           {"lut_seconds", c.lut_seconds},
                           {"mask_bytes", c.mask_bytes},
+                          {"triangle_masks", c.config.triangle_masks},
+                          {"triangle_seconds", c.triangle_seconds},
+                          {"triangle_mask_bytes", c.triangle_mask_bytes},
                           {"lut_bytes", c.lut_bytes},
                           {"voxels_set", c.voxels_set},
                           {"hit_mismatches", c.mismatches}};
@@ -309,9 +336,20 @@ std::string format_table(const StatsReport& r) {
                   100.0 * double(t.box_tests) / double(base.box_tests),
                   100.0 * double(t.tri_tests) / double(base.tri_tests), share(t.children_culled, t.box_hits),
                   share(c.levels.inner_culled, c.levels.inner_turns), share(c.levels.leaf_culled, c.levels.leaf_turns),
-                  100.0 * c.voxels_set, 100.0 * (c.mask_seconds + c.codebook_seconds) / r.bvh.build_seconds,
+                  100.0 * c.voxels_set, 100.0 * (c.mask_seconds + c.codebook_seconds + c.triangle_seconds) / r.bvh.build_seconds,
                   double(c.mask_bytes) / double(std::max<std::size_t>(1, c.children)),
                   double(c.lut_bytes) / 1024.0, (unsigned long long)c.mismatches);
+    out << line;
+  }
+  // The extension's own figures: the table's bytes are the children's.
+  bool first = true;
+  for (const ConfigStats& c : r.configs) {
+    if (!c.config.triangle_masks) continue;
+    if (first) out << "\n+tri (triangle masks, CPU only): triangle tests skipped, and what the masks add\n";
+    first = false;
+    std::snprintf(line, sizeof line, "- %s: %llu triangle tests skipped, %.2f bytes per triangle\n",
+                  c.config.name().c_str(), (unsigned long long)c.levels.triangles_culled,
+                  double(c.triangle_mask_bytes) / double(std::max<std::size_t>(1, r.triangles)));
     out << line;
   }
   return out.str();

@@ -46,10 +46,12 @@ std::vector<gpu::Ray> make_aimed_rays(const Scene& scene, std::size_t count, std
 struct CullingByLevel {
   std::uint64_t inner_turns = 0, inner_culled = 0;
   std::uint64_t leaf_turns = 0, leaf_culled = 0;
+  std::uint64_t triangles_culled = 0;  // triangle masks: tests skipped in kept leaves
 
   CullingByLevel& operator+=(const CullingByLevel& o) {
     inner_turns += o.inner_turns, inner_culled += o.inner_culled;
     leaf_turns += o.leaf_turns, leaf_culled += o.leaf_culled;
+    triangles_culled += o.triangles_culled;
     return *this;
   }
 };
@@ -61,7 +63,9 @@ struct ConfigStats {
   double primary_seconds = 0.0, diffuse_seconds = 0.0, aimed_seconds = 0.0;  // CPU trace time, all threads
   double build_seconds = 0.0;   // masks + codebook + LUT
   double mask_seconds = 0.0, codebook_seconds = 0.0, lut_seconds = 0.0;
+  double triangle_seconds = 0.0;  // triangle masks (and their codebook)
   std::size_t mask_bytes = 0, lut_bytes = 0, children = 0;
+  std::size_t triangle_mask_bytes = 0;
   // Tightness: the share of set voxels in the masks the traversal sees (the codebook's
   // patterns when compressed), over all child records; 0 without culling.
   double voxels_set = 0.0;
@@ -93,6 +97,10 @@ std::vector<CullConfig> default_configs(int res);
 std::vector<CullConfig> selected_configs(int res, int face_res, const std::string& ray_masks,
                                          const std::string& object_masks,
                                          const std::string& storage);
+
+// "off", "on" or "off,on" (--triangle-masks): whether to run each configuration
+// without and with triangle masks, in that order. Throws InputError on other words.
+std::vector<bool> parse_triangle_masks(const std::string& list);
 
 StatsReport run_stats(const Scene& scene, const WideBvh& bvh, const StatsRays& rays,
                       const std::vector<CullConfig>& configs, std::uint32_t threads = 0);

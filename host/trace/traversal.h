@@ -30,7 +30,10 @@ namespace subcull {
 // ChildFilter: bool(std::uint32_t child_record, float t_entry, float t_exit), called for
 // every child whose box the ray hits when it is popped and not skipped by the tmax
 // check (with the box test's distances from the push); false culls the child (counted
-// in children_culled). child_record indexes bvh.children.
+// in children_culled). child_record indexes bvh.children. A filter may also have
+// bool keep_triangle(std::uint32_t leaf_record, std::uint32_t triangle), asked before
+// each triangle test of a leaf it kept (leaf_record kNoRecord for a root leaf); false
+// skips the test (uncounted).
 struct KeepAllChildren {
   bool operator()(std::uint32_t, float, float) const { return true; }
 };
@@ -117,6 +120,10 @@ bool traverse(const WideBvh& bvh, const gpu::Ray& ray, ChildFilter&& filter, Tra
       const std::uint32_t first = gpu::leaf_first(entry.ref);
       const std::uint32_t end = first + gpu::leaf_count(entry.ref);
       for (std::uint32_t i = first; i < end; ++i) {
+        // The triangle-mask extension's hook (RayCuller::keep_triangle()): a triangle
+        // the ray cannot meet is not tested. The GPU kernels have no such hook.
+        if constexpr (requires { filter.keep_triangle(entry.record, i); })
+          if (!filter.keep_triangle(entry.record, i)) continue;
         const gpu::Triangle& tri = bvh.triangles[i];
         ++counters.tri_tests;
         float t, u, v;

@@ -195,5 +195,42 @@ TEST(AppStats, CullingKeepsTheHitsAndSavesTriangleTests) {
   EXPECT_EQ(rows, configs.size());
 }
 
+// --triangle-masks off,on runs each configuration twice, the second with the
+// extension, and says what it skipped; a bad word is a usage error.
+TEST(AppStats, TriangleMasksRunEachConfigurationAlsoWithThem) {
+  const fs::path dir = test::temp_dir("app_stats_tri");
+  const fs::path json_file = dir / "stats.json";
+  const AppRun r = run_app({"stats", "--size", "32x32", "--res", "4", "--storage", "raw,cb-opt", "--triangle-masks",
+                            "off,on", "--json", json_file.string()},
+                           dir);
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const nlohmann::json configs = nlohmann::json::parse(read_text_file(json_file)).at("configurations");
+  ASSERT_EQ(configs.size(), 4u);
+  for (std::size_t i = 0; i < 4; ++i) {
+    const nlohmann::json& c = configs[i];
+    SCOPED_TRACE(c.at("name").get<std::string>());
+    const bool with = i % 2 == 1;
+    EXPECT_EQ(c.at("triangle_masks").get<bool>(), with);
+    EXPECT_EQ(c.at("hit_mismatches").get<std::uint64_t>(), 0u);
+    const std::uint64_t skipped = c.at("culling_by_level").at("triangles_culled").get<std::uint64_t>();
+    if (with) {
+      EXPECT_GT(skipped, 0u);
+      EXPECT_EQ(c.at("total").at("tri_tests").get<std::uint64_t>() + skipped,
+                configs[i - 1].at("total").at("tri_tests").get<std::uint64_t>());
+      EXPECT_GT(c.at("triangle_mask_bytes").get<std::uint64_t>(), 0u);
+      EXPECT_NE(r.out.find("- " + c.at("name").get<std::string>() + ": " + std::to_string(skipped) +
+                           " triangle tests skipped"),
+                std::string::npos)
+          << r.out;
+    } else {
+      EXPECT_EQ(skipped, 0u);
+      EXPECT_EQ(c.at("triangle_mask_bytes").get<std::uint64_t>(), 0u);
+    }
+  }
+  const AppRun bad = run_app({"stats", "--size", "8x8", "--triangle-masks", "maybe"}, dir);
+  EXPECT_EQ(bad.exit_code, 2);
+  EXPECT_NE(bad.err.find("maybe"), std::string::npos) << bad.err;
+}
+
 }  // namespace
 }  // namespace subcull

@@ -201,6 +201,42 @@ TEST(ObjectMask, TreeMasksEqualTheirTrianglesVoxelizedOneByOne) {
   }
 }
 
+// Triangle masks (the extension): each is its triangle alone in its leaf's mask grid,
+// and a leaf's triangle masks make up its exact mask, for any thread count.
+TEST(TriangleMasks, EachIsItsTriangleInItsLeafsGridAndTogetherTheLeafsMask) {
+  for (const Scene& scene : {make_hair_scene(HairStyle::curly), test::flat_grid(40, 5)}) {
+    const WideBvh bvh = build_wide_bvh(scene);
+    for (int res : {4, 6}) {
+      const std::vector<VoxelMask> leaf_masks = build_object_masks(bvh, {.res = res});
+      std::vector<std::uint32_t> leaf_of;
+      const std::vector<VoxelMask> masks = build_triangle_masks(bvh, {.res = res, .threads = 3}, &leaf_of);
+      ASSERT_EQ(masks.size(), bvh.triangles.size());
+      EXPECT_EQ(build_triangle_masks(bvh, {.res = res, .threads = 1}), masks) << "thread count";
+      std::size_t leaves = 0, partial = 0;
+      for (std::uint32_t i = 0; i < bvh.children.size(); ++i) {
+        const gpu::BvhChild& child = bvh.children[i];
+        if (!gpu::is_leaf(child.ref)) continue;
+        ++leaves;
+        const Aabb g = mask_grid_box(child);
+        VoxelMask together;
+        for (std::uint32_t t = gpu::leaf_first(child.ref); t < gpu::leaf_first(child.ref) + gpu::leaf_count(child.ref); ++t) {
+          ASSERT_EQ(leaf_of[t], i) << "triangle " << t;
+          const gpu::Triangle& tri = bvh.triangles[t];
+          VoxelMask alone;
+          add_triangle(alone, g.lo, g.hi, res, kMaskTolerance, tri.v0, tri.v1, tri.v2);
+          ASSERT_EQ(masks[t], alone) << scene.source << " R=" << res << " triangle " << t;
+          together |= masks[t];
+          partial += !(masks[t] == leaf_masks[i]);
+        }
+        ASSERT_EQ(together, leaf_masks[i]) << scene.source << " R=" << res << " leaf record " << i;
+      }
+      EXPECT_GT(leaves, 100u);
+      // Leaves of several triangles: a triangle's own mask is usually less than its leaf's.
+      EXPECT_GT(partial, bvh.triangles.size() / 4) << scene.source << " R=" << res;
+    }
+  }
+}
+
 // The builds split the tree among threads (the approximated one bottom-up, each mask
 // after the masks it maps): any thread count gives the masks of one thread.
 TEST(ObjectMask, MasksDoNotDependOnTheThreadCount) {

@@ -32,9 +32,15 @@ Prepared prepare(const std::filesystem::path& path, std::uint32_t size) {
   return p;
 }
 
+// Every default configuration at R = 4 and 6, each also with triangle masks.
 std::vector<CullConfig> all_configs() {
-  std::vector<CullConfig> configs = default_configs(4);
-  for (const CullConfig& c : default_configs(6)) configs.push_back(c);
+  std::vector<CullConfig> configs;
+  for (int res : {4, 6})
+    for (CullConfig c : default_configs(res)) {
+      configs.push_back(c);
+      c.triangle_masks = true;
+      configs.push_back(c);
+    }
   return configs;
 }
 
@@ -122,6 +128,42 @@ TEST(CullingScenes, ScanKeepsEveryHit) {
 TEST(CullingScenes, InteriorKeepsEveryHitAndCullsItsFlatBoxes) {
   SUBCULL_REQUIRE_SHARED_SCENE(path, "arch_openarena_oacmpdm1_crypt/oacmpdm1.glb");
   expect_same_hits_everywhere(path, true, 0.85);
+}
+
+// Triangle masks skip triangle tests and nothing else: each configuration with them
+// visits, tests and culls the same boxes as without, finds the same triangle hits, and
+// every triangle test it skips is one the other made (and missed).
+TEST(CullingScenes, TriangleMasksSkipOnlyTriangleTestsThatMiss) {
+  const Scene scene = make_default_scene();
+  const WideBvh bvh = build_wide_bvh(scene);
+  const StatsRays rays = make_stats_rays(scene, bvh, 96, 96, 3);
+  std::vector<CullConfig> configs;
+  for (const CullConfig& c : default_configs(4)) {
+    configs.push_back(c);
+    configs.push_back(c);
+    configs.back().triangle_masks = true;
+  }
+  const StatsReport report = run_stats(scene, bvh, rays, configs);
+  ASSERT_EQ(report.configs.size(), configs.size());
+  for (std::size_t i = 0; i + 1 < report.configs.size(); i += 2) {
+    const ConfigStats& without = report.configs[i];
+    const ConfigStats& with = report.configs[i + 1];
+    const std::string name = with.config.name();
+    ASSERT_EQ(name, without.config.name() + " +tri");
+    EXPECT_EQ(with.mismatches, 0u) << name;
+    EXPECT_EQ(without.levels.triangles_culled, 0u) << name;
+    for (const auto& [a, b] : {std::pair{with.primary, without.primary}, std::pair{with.diffuse, without.diffuse}}) {
+      EXPECT_EQ(a.nodes_visited, b.nodes_visited) << name;
+      EXPECT_EQ(a.box_tests, b.box_tests) << name;
+      EXPECT_EQ(a.box_hits, b.box_hits) << name;
+      EXPECT_EQ(a.children_culled, b.children_culled) << name;
+      EXPECT_EQ(a.tri_hits, b.tri_hits) << name;
+      EXPECT_LT(a.tri_tests, b.tri_tests) << name;
+    }
+    EXPECT_EQ(with.total().tri_tests + with.levels.triangles_culled, without.total().tri_tests) << name;
+    EXPECT_GT(with.triangle_mask_bytes, 0u) << name;
+    EXPECT_EQ(without.triangle_mask_bytes, 0u) << name;
+  }
 }
 
 TEST(CullingScenes, DefaultSceneKeepsEveryHitAndCullsWork) {

@@ -29,5 +29,16 @@ TEST(SelectedConfigs, UnknownWordsAreInputErrors) {
   EXPECT_THROW(selected_configs(4, 0, "", "exact", "raw"), InputError);
 }
 
+TEST(SelectedConfigs, TriangleMaskChoices) {
+  EXPECT_EQ(parse_triangle_masks("off"), std::vector<bool>{false});
+  EXPECT_EQ(parse_triangle_masks("off,on"), (std::vector<bool>{false, true}));
+  EXPECT_EQ(parse_triangle_masks("on"), std::vector<bool>{true});
+  EXPECT_THROW(parse_triangle_masks("yes"), InputError);
+  EXPECT_THROW(parse_triangle_masks(""), InputError);
+  CullConfig c;
+  c.triangle_masks = true;
+  EXPECT_EQ(c.name(), "R4 exact cb-opt lut +tri");
+}
+
 }  // namespace
 }  // namespace subcull
