@@ -206,9 +206,8 @@ bool RayCuller::ray_mask(const gpu::BvhChild& child, VoxelMask& out) const {
   return true;
 }
 
-bool RayCuller::keep_triangle(std::uint32_t record, std::uint32_t triangle) const {
-  if (!cull_.config.triangle_masks || cull_.config.ray_mask == RayMaskMode::none || record == kNoLeafRecord)
-    return true;
+bool RayCuller::keep_masked_triangle(std::uint32_t record, std::uint32_t triangle) const {
+  if (cull_.config.ray_mask == RayMaskMode::none || record == kNoLeafRecord) return true;
   if (record != row_record_) {
     row_record_ = record;
     row_usable_ = ray_mask(bvh_.children[record], row_);

@@ -132,9 +132,13 @@ class RayCuller {
   // The traversal's triangle hook (trace/traversal.h), for triangle masks: false when
   // the ray's row in the grid of leaf `record` misses the mask of its triangle
   // `triangle`. Always true without triangle masks, and for a root that is a leaf.
-  bool keep_triangle(std::uint32_t record, std::uint32_t triangle) const;
+  bool keep_triangle(std::uint32_t record, std::uint32_t triangle) const {
+    return !cull_.config.triangle_masks || keep_masked_triangle(record, triangle);  // inline: every test asks
+  }
 
  private:
+  bool keep_masked_triangle(std::uint32_t record, std::uint32_t triangle) const;
+
   const WideBvh& bvh_;
   const CullData& cull_;
   const gpu::Ray& ray_;
