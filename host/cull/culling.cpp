@@ -90,6 +90,28 @@ std::size_t CullData::triangle_mask_bytes() const {
 
 namespace {
 
+// The triangle-mask extension's data (CullData::triangle_masks and what goes with it).
+void build_triangle_cull(CullData& cull, const WideBvh& bvh, std::uint32_t threads) {
+  const CullConfig& config = cull.config;
+  cull.triangle_masks = build_triangle_masks(bvh, {config.res, config.build, config.approx_depth, config.tolerance,
+                                                   threads},
+                                             &cull.triangle_leaf);
+  const std::size_t n = cull.triangle_masks.size();
+  cull.triangle_context.assign(n, std::uint8_t(kMaskContexts / 2));  // a leaf context
+  std::vector<float> weights(n, 0.0f);  // what culling one saves: a test, times P(reaching its leaf)
+  for (std::size_t t = 0; t < n; ++t) {
+    if (cull.triangle_leaf[t] == kNoLeafRecord) continue;
+    const gpu::BvhChild& leaf = bvh.children[cull.triangle_leaf[t]];
+    cull.triangle_context[t] = std::uint8_t(mask_context(leaf));
+    weights[t] = Aabb{leaf.lo, leaf.hi}.half_area();
+  }
+  if (!config.compressed) return;
+  const WeightedRows rows = sample_row_weights(*cached_lut(config.res, config.face_res));
+  const CodebookInput input{cull.triangle_masks, weights, cull.triangle_context, rows.rows, rows.counts, rows.samples};
+  cull.triangle_codebook = build_codebook(input, config.res, config.codebook, threads);
+  cull.triangle_codes = encode_masks(cull.triangle_codebook, input, threads);
+}
+
 CullData build(const WideBvh& bvh, const CullConfig& config, std::uint32_t threads) {
   CullData cull;
   cull.config = config;
@@ -116,25 +138,7 @@ CullData build(const WideBvh& bvh, const CullConfig& config, std::uint32_t threa
   }
   if (config.triangle_masks) {
     start = std::chrono::steady_clock::now();
-    cull.triangle_masks = build_triangle_masks(bvh, {config.res, config.build, config.approx_depth,
-                                                     config.tolerance, threads},
-                                               &cull.triangle_leaf);
-    const std::size_t n = cull.triangle_masks.size();
-    cull.triangle_context.assign(n, std::uint8_t(kMaskContexts / 2));  // a leaf context
-    std::vector<float> weights(n, 0.0f);  // what culling it saves: one test, times P(reaching its leaf)
-    for (std::size_t t = 0; t < n; ++t) {
-      if (cull.triangle_leaf[t] == kNoLeafRecord) continue;
-      const gpu::BvhChild& leaf = bvh.children[cull.triangle_leaf[t]];
-      cull.triangle_context[t] = std::uint8_t(mask_context(leaf));
-      weights[t] = Aabb{leaf.lo, leaf.hi}.half_area();
-    }
-    if (config.compressed) {
-      const WeightedRows rows = sample_row_weights(*cached_lut(config.res, config.face_res));
-      const CodebookInput input{cull.triangle_masks, weights, cull.triangle_context, rows.rows, rows.counts,
-                                rows.samples};
-      cull.triangle_codebook = build_codebook(input, config.res, config.codebook, threads);
-      cull.triangle_codes = encode_masks(cull.triangle_codebook, input, threads);
-    }
+    build_triangle_cull(cull, bvh, threads);
     cull.triangle_seconds = seconds_since(start);
   }
   return cull;
@@ -146,10 +150,12 @@ CullData build_cull_data(const WideBvh& bvh, const CullConfig& config, std::uint
   if (config.ray_mask == RayMaskMode::none) return build(bvh, config, threads);
   // Every child's raw mask, kept beside its code, and as much again while they are
   // built and encoded (measured: 75 bytes per child at R = 4 on ponytail-7m, 115 at
-  // R = 6 on the mansion).
+  // R = 6 on the mansion). Triangle masks likewise, per triangle.
   const std::string name = bvh.source.empty() ? "culling" : bvh.source;
-  check_host_memory(name, "building the object masks of " + std::to_string(bvh.children.size()) + " child boxes",
-                    bvh.children.size() * 2 * sizeof(VoxelMask));
+  const std::size_t masks = bvh.children.size() + (config.triangle_masks ? bvh.triangles.size() : 0);
+  check_host_memory(name, "building the object masks of " + std::to_string(bvh.children.size()) + " child boxes" +
+                              (config.triangle_masks ? " and " + std::to_string(bvh.triangles.size()) + " triangles" : ""),
+                    masks * 2 * sizeof(VoxelMask));
   return naming_out_of_memory(name, "while building the object masks", [&] { return build(bvh, config, threads); });
 }
 
