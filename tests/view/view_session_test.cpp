@@ -101,13 +101,19 @@ TEST(ViewAccumulation, CpuFramesAddUpToOneCpuRender) {
   EXPECT_TRUE(same_costs(acc.cost(), whole.cost));
 }
 
-TEST_F(RenderGpuTest, SessionRestartsWhenTheViewChangesAndOnlyThen) {
+// A session of the ball scene with culling off at the start.
+SessionSettings session_settings(std::uint32_t w, std::uint32_t h, std::uint32_t max_depth) {
   SessionSettings ss;
-  ss.width = 32;
-  ss.height = 24;
-  ss.max_depth = 3;
+  ss.width = w;
+  ss.height = h;
+  ss.max_depth = max_depth;
   ss.seed = 9;
   ss.cull.ray_mask = RayMaskMode::none;
+  return ss;
+}
+
+TEST_F(RenderGpuTest, SessionRestartsWhenTheViewChangesAndOnlyThen) {
+  const SessionSettings ss = session_settings(32, 24, 3);
   ViewSession session(ctx(), ball_scene(), ball_bvh(), ss);
   const Camera start = session.camera();
   EXPECT_TRUE(same_camera(start, *ball_scene().camera));
@@ -196,13 +202,8 @@ TEST_F(RenderGpuTest, SessionRestartsWhenTheViewChangesAndOnlyThen) {
 // At max_samples an unchanged view traces no more (its float sums would stop
 // converging, kMaxSamplesPerPixel); a changed view starts again.
 TEST_F(RenderGpuTest, SessionStopsTracingAtMaxSamplesUntilTheViewChanges) {
-  SessionSettings ss;
-  ss.width = 16;
-  ss.height = 12;
-  ss.max_depth = 2;
-  ss.seed = 9;
+  SessionSettings ss = session_settings(16, 12, 2);
   ss.max_samples = 2;
-  ss.cull.ray_mask = RayMaskMode::none;
   ViewSession session(ctx(), ball_scene(), ball_bvh(), ss);
   EXPECT_FALSE(session.render_frame().converged);
   FrameStats f = session.render_frame();
