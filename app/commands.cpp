@@ -107,6 +107,7 @@ int run_trace(const std::vector<std::string>& argv) {
       {"validation", "", "enable the Vulkan validation layers", ""},
       {"cull", "MODE", "none|lut: subspace culling (never changes a hit; default none)", ""},
       {"res", "R", "mask resolution for --cull lut: 4 or 6 (default 4)", ""},
+      kTriangleMasksOptionSpec,
   });
   Args args(argv, specs);
   if (print_help(args, "usage: subcull trace SCENE --rays IN --hits OUT [options]", specs))
@@ -123,6 +124,7 @@ int run_trace(const std::vector<std::string>& argv) {
   CullConfig config;
   config.ray_mask = cull_mode == "lut" ? RayMaskMode::lut : RayMaskMode::none;
   config.res = int(res);
+  config = with_triangle_masks(args, config);
   const CullData cull = build_cull_data(bvh, config, bo.threads);
   const bool any = args.has("any");
 
@@ -220,6 +222,7 @@ int run_render(const std::vector<std::string>& argv) {
       kCullOptionSpecs[1],
       kCullOptionSpecs[2],
       kCullOptionSpecs[3],
+      kTriangleMasksOptionSpec,
       {"camera", "P,T,FOV", "camera \"px,py,pz,tx,ty,tz,fov_degrees\" (default: the scene's)", ""},
       {"cpu", "", "render on the CPU (the reference renderer) instead of the Vulkan device", ""},
       kDeviceOptionSpec,
@@ -254,7 +257,7 @@ int run_render(const std::vector<std::string>& argv) {
 
   const Scene scene = load(scene_argument(args, false));
   const WideBvh bvh = build_wide_bvh(scene, bo);
-  const CullConfig& config = cull_options.config;
+  const CullConfig config = with_triangle_masks(args, cull_options.config);
   const auto cull_start = std::chrono::steady_clock::now();
   const CullData cull = build_cull_data(bvh, config, bo.threads);
   const double cull_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - cull_start).count();

@@ -108,6 +108,13 @@ CullOptions parse_cull_options(const Args& args) {
   return o;
 }
 
+CullConfig with_triangle_masks(const Args& args, CullConfig config) {
+  if (!args.has("triangle-masks")) return config;
+  if (config.ray_mask == RayMaskMode::none) throw UsageError("--triangle-masks needs --cull lut");
+  config.triangle_masks = true;
+  return config;
+}
+
 std::vector<int> parse_resolutions(const std::string& list) {
   std::vector<int> out;
   for (const std::string& item : split_list(list)) {

@@ -37,6 +37,11 @@ extern const std::vector<OptionSpec> kCullOptionSpecs;  // the four options' hel
 // Inline (not extern): other translation units' global option tables use them.
 inline const OptionSpec kDeviceOptionSpec = {
     "device", "N", "Vulkan device index (see subcull devices; default: a discrete GPU if any)", ""};
+inline const OptionSpec kTriangleMasksOptionSpec = {
+    "triangle-masks", "", "an extension of the paper: a mask per triangle as well, tested before each triangle test "
+                          "(with --cull lut; on the GPU with a codebook)", ""};
+// --triangle-masks on top of the culling options: UsageError without culling.
+CullConfig with_triangle_masks(const Args& args, CullConfig config);
 inline const OptionSpec kPathsOptionSpec = {
     "paths", "N", "GPU paths in flight, at most 2^22 (default 2^20 or the pixel count)", ""};
 CullOptions parse_cull_options(const Args& args);

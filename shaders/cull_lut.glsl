@@ -72,19 +72,18 @@ void mask_grid_box(vec3 box_lo, vec3 box_hi, out vec3 lo, out vec3 hi) {
             e.z < two_pad ? grown_hi.z : box_hi.z);
 }
 
-// False when the child's mask (codebook pattern, or with SC_CULL_LUT_RAW its own mask,
-// child record `record`) and the ray's LUT row share no voxel. The row is that of the
-// ray's segment on the child's mask grid, as RayCuller::ray_mask() finds it.
-bool keep_child(SlabRay slab, vec3 dir, float tmin, BvhChild child, uint record) {
-  const uint code = child.meta & SC_META_CODE_MASK;
-  if (code == SC_CODE_ALL_SET) return true;  // nothing to cull: skip the lookup
+// The ray's LUT row on the child's mask grid, as RayCuller::ray_mask() finds it; false
+// when this ray/box pair is not culled (a box with no grid, float error above the mask
+// tolerance).
+bool lut_row(SlabRay slab, vec3 dir, float tmin, BvhChild child, out uint row) {
+  row = 0u;
   vec3 lo, hi;
   mask_grid_box(child.lo, child.hi, lo, hi);
   // maskable(): a positive, finite extent on every axis (positive forms: NaN keeps).
   precise vec3 extent = hi - lo;
   if (!(extent.x > 0.0 && extent.y > 0.0 && extent.z > 0.0 && extent.x < SC_INF && extent.y < SC_INF &&
         extent.z < SC_INF))
-    return true;
+    return false;
   vec3 t_near, t_far;
   slab_distances(slab, lo, hi, t_near, t_far);
 
@@ -112,31 +111,48 @@ bool keep_child(SlabRay slab, vec3 dir, float tmin, BvhChild child, uint record)
   precise float error = segment_error(dir, lo, hi, box_exit) * float(RES);
   // C++: if (!(double(error) < tolerance)) keep. CULL_TOLERANCE is the tolerance
   // rounded up to float, which makes the float comparison the same test.
-  if (error < CULL_TOLERANCE) {
-    precise vec3 inv_extent = 1.0 / (hi - lo);
-    const int face_cells = 6 * int(FACE_RES * FACE_RES);
-    const int exit_cell =
-        face_cell(exit_face, box_normalized(slab.origin, dir, lo, inv_extent, box_exit));
-    const vec3 start = box_normalized(slab.origin, dir, lo, inv_extent, t_start);
-    uint row;
-    if (start_inner) {
-      row = uint(face_cells * face_cells) + uint(inner_cell(start) * face_cells + exit_cell);
-    } else {
-      row = uint(face_cell(entry_face, start) * face_cells + exit_cell);
-    }
-    const uint context = (child.meta >> SC_META_CONTEXT_SHIFT) & SC_META_CONTEXT_MASK;
-    // Masks are MASK_WORDS / 2 texels of 64 bits, read one by one until a shared voxel
-    // is found (R = 6: four texels, most rows meet the pattern in the first).
-    const uint texels = MASK_WORDS / 2u;
-    const uint pattern = (CULL_MODE == SC_CULL_LUT_RAW ? record : context * SC_CODEBOOK_SIZE + code) * texels;
-    uint shared_bits = 0u;
-    for (uint w = 0u; w < texels && shared_bits == 0u; ++w) {
-      const uvec2 m = texelFetch(sc_lut, int(row * texels + w)).xy & texelFetch(sc_codebook, int(pattern + w)).xy;
-      shared_bits = m.x | m.y;
-    }
-    return shared_bits != 0u;
+  if (!(error < CULL_TOLERANCE)) return false;
+  precise vec3 inv_extent = 1.0 / (hi - lo);
+  const int face_cells = 6 * int(FACE_RES * FACE_RES);
+  const int exit_cell = face_cell(exit_face, box_normalized(slab.origin, dir, lo, inv_extent, box_exit));
+  const vec3 start = box_normalized(slab.origin, dir, lo, inv_extent, t_start);
+  if (start_inner) {
+    row = uint(face_cells * face_cells) + uint(inner_cell(start) * face_cells + exit_cell);
+  } else {
+    row = uint(face_cell(entry_face, start) * face_cells + exit_cell);
   }
   return true;
+}
+
+// Whether LUT row `row` and codebook pattern `pattern` (or with SC_CULL_LUT_RAW a child
+// record's own mask) share a voxel. Masks are MASK_WORDS / 2 texels of 64 bits, read
+// one by one until a shared voxel is found (R = 6: four texels, most rows meet the
+// pattern in the first).
+bool row_meets_pattern(uint row, uint pattern) {
+  const uint texels = MASK_WORDS / 2u;
+  uint shared_bits = 0u;
+  for (uint w = 0u; w < texels && shared_bits == 0u; ++w) {
+    const uvec2 m = texelFetch(sc_lut, int(row * texels + w)).xy & texelFetch(sc_codebook, int(pattern * texels + w)).xy;
+    shared_bits = m.x | m.y;
+  }
+  return shared_bits != 0u;
+}
+
+// False when the child's mask (codebook pattern, or with SC_CULL_LUT_RAW its own mask,
+// child record `record`) and the ray's LUT row share no voxel: RayCuller::operator().
+bool keep_child(SlabRay slab, vec3 dir, float tmin, BvhChild child, uint record) {
+  const uint code = child.meta & SC_META_CODE_MASK;
+  if (code == SC_CODE_ALL_SET) return true;  // nothing to cull: skip the lookup
+  uint row;
+  if (!lut_row(slab, dir, tmin, child, row)) return true;
+  const uint context = (child.meta >> SC_META_CONTEXT_SHIFT) & SC_META_CONTEXT_MASK;
+  return row_meets_pattern(row, CULL_MODE == SC_CULL_LUT_RAW ? record : context * SC_CODEBOOK_SIZE + code);
+}
+
+// The triangle-mask extension: the pattern of a triangle (its Triangle.meta) in a leaf
+// of mask context `leaf_context` (subcull_layout.h, SC_MASK_CONTEXTS).
+uint triangle_pattern(uint leaf_context, uint triangle_meta) {
+  return (SC_MASK_CONTEXTS + leaf_context - SC_LEAF_CONTEXT_FIRST) * SC_CODEBOOK_SIZE + (triangle_meta & SC_META_CODE_MASK);
 }
 
 #endif  // SUBCULL_CULL_LUT_GLSL

@@ -28,6 +28,7 @@ layout(constant_id = 4) const bool ANY_HIT = false;    // SC_SPEC_ANY_HIT
 layout(constant_id = 5) const float CULL_TOLERANCE = 0.03125;  // SC_SPEC_TOLERANCE
 layout(constant_id = 6) const bool SUBGROUP_REDUCE = true;     // SC_SPEC_SUBGROUP
 layout(constant_id = 7) const uint NODE_WIDTH = 4u;            // SC_SPEC_WIDTH
+layout(constant_id = 8) const bool TRIANGLE_MASKS = false;     // SC_SPEC_TRIANGLE_MASKS
 // 32-bit words per mask in the codebook and LUT rows: R^3 bits rounded up to 64-bit
 // words (device_bvh.cpp packs them so), so the fast variant reads them 64 bits at a time.
 const uint MASK_WORDS = (RES * RES * RES + 63u) / 64u * 2u;
@@ -159,7 +160,7 @@ void load_child(uint index, out vec3 lo, out vec3 hi, out uint ref, out uint met
   meta = b.w;
 }
 
-void load_triangle(uint index, out vec3 v0, out vec3 v1, out vec3 v2, out uint prim) {
+void load_triangle(uint index, out vec3 v0, out vec3 v1, out vec3 v2, out uint prim, out uint meta) {
   const uvec4 a = texelFetch(sc_triangles, int(3u * index));
   const uvec4 b = texelFetch(sc_triangles, int(3u * index + 1u));
   const uvec4 c = texelFetch(sc_triangles, int(3u * index + 2u));
@@ -167,6 +168,7 @@ void load_triangle(uint index, out vec3 v0, out vec3 v1, out vec3 v2, out uint p
   prim = a.w;
   v1 = uintBitsToFloat(b.xyz);
   v2 = uintBitsToFloat(c.xyz);
+  meta = c.w;
 }
 
 #if SC_FAST
@@ -256,13 +258,20 @@ Hit traverse_bvh(Ray ray, uint root, inout TraversalCounts c) {
       if (t_visit > tmax) continue;  // a closer hit was found since the push
     }
     // Culling point: the child's mask against the ray's LUT row (keep_child() finds the
-    // row from the child's record, read again).
+    // row from the child's record, read again). With triangle masks a kept leaf keeps
+    // its row for its triangles (RayCuller::keep_triangle()).
+    bool leaf_row_usable = false;
+    uint leaf_row = 0u, leaf_context = 0u;
     if (CULL_MODE != SC_CULL_NONE && is_record) {
       BvhChild child;
       load_child(ref, child.lo, child.hi, child.ref, child.meta);
       if (!keep_child(slab, ray.dir, ray.tmin, child, ref)) {
         ++culled;
         continue;
+      }
+      if (TRIANGLE_MASKS && is_leaf(child.ref)) {
+        leaf_row_usable = lut_row(slab, ray.dir, ray.tmin, child, leaf_row);
+        leaf_context = (child.meta >> SC_META_CONTEXT_SHIFT) & SC_META_CONTEXT_MASK;
       }
       ref = child.ref;
     }
@@ -273,8 +282,14 @@ Hit traverse_bvh(Ray ray, uint root, inout TraversalCounts c) {
       tri_tests += end - first;
       for (uint i = first; i < end; ++i) {
         vec3 v0, v1, v2;
-        uint prim;
-        load_triangle(i, v0, v1, v2, prim);
+        uint prim, meta;
+        load_triangle(i, v0, v1, v2, prim, meta);
+        // The triangle-mask extension: a triangle whose mask the leaf's row misses is
+        // not tested (nor counted).
+        if (TRIANGLE_MASKS && leaf_row_usable && !row_meets_pattern(leaf_row, triangle_pattern(leaf_context, meta))) {
+          --tri_tests;
+          continue;
+        }
         float t, u, v;
         if (!intersect_triangle(wray, v0, v1, v2, ray.tmin, tmax, t, u, v)) continue;
         ++tri_hits;

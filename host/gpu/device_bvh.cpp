@@ -17,6 +17,8 @@ namespace {
 constexpr std::uint32_t kMinStack = 16;
 static_assert(kCodebookSize == SC_CODEBOOK_SIZE && kAllSetIndex == SC_CODE_ALL_SET);
 static_assert(kMaskContexts - 1 <= SC_META_CONTEXT_MASK, "mask contexts must fit meta bits 8..15");
+static_assert(kMaskContexts == SC_MASK_CONTEXTS && 2 * SC_LEAF_CONTEXT_FIRST == SC_MASK_CONTEXTS,
+              "the kernel's triangle tables follow the children's, one per leaf context");
 
 // 32-bit words per packed mask: R^3 bits in whole 64-bit words (mask_row_bytes();
 // MASK_WORDS of traverse.glsl), so the kernels can read rows 64 bits at a time.
@@ -68,6 +70,7 @@ DeviceBvh::DeviceBvh(VulkanContext& ctx, const WideBvh& bvh, const CullData* cul
 
   // Culling data.
   std::vector<BvhChild> children = bvh.children;
+  std::vector<Triangle> coded_triangles;  // with triangle masks: each triangle's code in meta
   std::vector<std::uint32_t> codebook_words, lut_words;
   if (cull && cull->config.ray_mask != RayMaskMode::none) {
     const CullConfig& c = cull->config;
@@ -106,6 +109,20 @@ DeviceBvh::DeviceBvh(VulkanContext& ctx, const WideBvh& bvh, const CullData* cul
       codebook_words.reserve(cull->masks.size() * words);
       for (const VoxelMask& m : cull->masks) pack_mask(m, words, codebook_words);
     }
+    if (c.triangle_masks) {
+      // The extension on the device: codes in the triangle records, the leaf contexts'
+      // tables after the children's (triangle_pattern() in cull_lut.glsl).
+      if (!c.compressed) throw InputError("GPU triangle masks need a codebook (not raw masks)");
+      if (cull->triangle_codes.size() != bvh.triangles.size() ||
+          !std::all_of(cull->triangle_codebook.tables.begin() + kMaskContexts / 2, cull->triangle_codebook.tables.end(),
+                       [](const std::vector<VoxelMask>& t) { return t.size() == kCodebookSize; }))
+        throw InputError("GPU culling: the triangle masks do not belong to this BVH or are incomplete");
+      coded_triangles = bvh.triangles;
+      for (std::size_t t = 0; t < coded_triangles.size(); ++t) coded_triangles[t].meta = cull->triangle_codes[t];
+      for (int context = kMaskContexts / 2; context < kMaskContexts; ++context)
+        for (const VoxelMask& m : cull->triangle_codebook.tables[std::size_t(context)]) pack_mask(m, words, codebook_words);
+      triangle_masks_ = true;
+    }
     lut_words.reserve((lut.face_face.size() + lut.inner_face.size()) * words);
     for (const VoxelMask& m : lut.face_face) pack_mask(m, words, lut_words);
     for (const VoxelMask& m : lut.inner_face) pack_mask(m, words, lut_words);
@@ -124,7 +141,8 @@ DeviceBvh::DeviceBvh(VulkanContext& ctx, const WideBvh& bvh, const CullData* cul
   TexelBufferSet::check_texels(ctx, codebook_name, codebook_words.size() * 4, kMaskTexel);
   TexelBufferSet::check_texels(ctx, "ray-mask LUT", lut_words.size() * 4, kMaskTexel);
   children_ = make_buffer(ctx, "BVH children", std::span<const BvhChild>(children), true, kTexel);
-  triangles_ = make_buffer(ctx, "triangles", std::span<const Triangle>(bvh.triangles), true, kTexel);
+  triangles_ = make_buffer(ctx, "triangles",
+                           std::span<const Triangle>(triangle_masks_ ? coded_triangles : bvh.triangles), true, kTexel);
   codebook_ = make_buffer(ctx, codebook_name, std::span<const std::uint32_t>(codebook_words), true, kTexel);
   lut_ = make_buffer(ctx, "ray-mask LUT", std::span<const std::uint32_t>(lut_words), true, kTexel);
   const TexelView views[] = {
@@ -149,7 +167,8 @@ SpecConstants DeviceBvh::constants(bool any_hit, bool subgroup_reduce) const {
       .set(SC_SPEC_ANY_HIT, any_hit)
       .set(SC_SPEC_TOLERANCE, tolerance_)
       .set(SC_SPEC_SUBGROUP, subgroup_reduce)
-      .set(SC_SPEC_WIDTH, width_);
+      .set(SC_SPEC_WIDTH, width_)
+      .set(SC_SPEC_TRIANGLE_MASKS, triangle_masks_);
   return sc;
 }
 

@@ -33,8 +33,8 @@ bool use_fast_kernels(const VulkanContext& ctx, KernelVariant variant);
 class DeviceBvh {
  public:
   // `cull`: nullptr or RayMaskMode::none for no culling; else RayMaskMode::lut with
-  // codebook or raw masks (InputError otherwise). Nothing needs to outlive the
-  // constructor.
+  // codebook or raw masks, and with a codebook optionally triangle masks (InputError
+  // otherwise). Nothing needs to outlive the constructor.
   DeviceBvh(VulkanContext& ctx, const WideBvh& bvh, const CullData* cull);
 
   // The traversal's specialization constants (SC_SPEC_*).
@@ -47,7 +47,9 @@ class DeviceBvh {
   glm::vec3 center() const { return center_; }
   std::uint64_t bytes() const;  // scene and mask data
   // The codebook tables (or raw masks) and the ray-mask LUT as uploaded; 0 without
-  // culling. CullData::mask_bytes() and lut_bytes() count the same.
+  // culling. CullData::mask_bytes() and lut_bytes() count the same (the children's
+  // codes apart); with triangle masks the codebook holds their tables too
+  // (CullData::triangle_mask_bytes(), the triangles' codes apart).
   std::uint64_t mask_bytes() const { return codebook_.size(); }
   std::uint64_t lut_bytes() const { return lut_.size(); }
   // The leaf-ordered triangles (Triangle[], WideBvh::triangles), for shading by address.
@@ -69,6 +71,7 @@ class DeviceBvh {
   Buffer children_, triangles_, codebook_, lut_;
   TexelBufferSet set_;  // views of the four buffers above (destroyed before them)
   std::uint32_t width_ = 4;  // children per node at most (SC_SPEC_WIDTH)
+  bool triangle_masks_ = false;  // SC_SPEC_TRIANGLE_MASKS
 };
 
 // The tolerance as a float f with (double(e) < tolerance) == (e < f) for every float e.

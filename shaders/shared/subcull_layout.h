@@ -49,13 +49,15 @@ struct BvhChild {
 SC_CONST float SC_MASK_GRID_PAD = 0.00390625;  // 2^-8
 
 // A triangle in leaf order. prim is the index of the triangle in the loaded scene.
+// meta: 0, or on the device with the triangle-mask extension (SC_SPEC_TRIANGLE_MASKS)
+// bits 0..7 = the codebook index of the triangle's mask.
 struct Triangle {
   vec3 v0;
   uint prim;
   vec3 v1;
   uint material;
   vec3 v2;
-  uint pad;
+  uint meta;
 };
 
 // The binary ray and hit records of `subcull trace` (and of the GPU ray buffers).
@@ -106,6 +108,12 @@ SC_CONST uint SC_META_CONTEXT_SHIFT = 8u;
 SC_CONST uint SC_META_CONTEXT_MASK = 0xFFu;
 SC_CONST uint SC_CODE_ALL_SET = 255u;
 SC_CONST uint SC_CODEBOOK_SIZE = 256u;
+// The triangle-mask extension (CullConfig::triangle_masks, codebooks only): the
+// codebook buffer holds, after the children's SC_MASK_CONTEXTS tables, one table per
+// leaf context (SC_LEAF_CONTEXT_FIRST ..): a triangle's pattern is
+// (SC_MASK_CONTEXTS + its leaf's context - SC_LEAF_CONTEXT_FIRST) * 256 + its code.
+SC_CONST uint SC_MASK_CONTEXTS = 12u;
+SC_CONST uint SC_LEAF_CONTEXT_FIRST = 6u;
 // Invocations per workgroup of the trace kernel.
 SC_CONST uint SC_TRACE_GROUP_SIZE = 256u;
 // Bindings of set 0 of every kernel that traverses: uniform texel buffers
@@ -129,6 +137,7 @@ SC_CONST uint SC_SPEC_ANY_HIT = 4u;     // bool
 SC_CONST uint SC_SPEC_TOLERANCE = 5u;   // float: mask tolerance (voxels), rounded up
 SC_CONST uint SC_SPEC_SUBGROUP = 6u;    // bool: subgroup reduction of the counters
 SC_CONST uint SC_SPEC_WIDTH = 7u;       // uint: children per node at most (the BVH's width)
+SC_CONST uint SC_SPEC_TRIANGLE_MASKS = 8u;  // bool: the triangle-mask extension (with SC_CULL_LUT)
 // TraceParams.flags
 SC_CONST uint SC_TRACE_WRITE_COST = 1u;
 // The counter buffer: SC_RAY_KIND_COUNT * SC_COUNTER_COUNT 64-bit counters, then two

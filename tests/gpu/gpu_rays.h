@@ -33,9 +33,10 @@ struct TestScene {
   WideBvh bvh;
   std::map<std::string, std::unique_ptr<CullData>> culls;
 
-  // LUT ray masks with exact object masks, through the optimized codebook or raw.
-  const CullData& cull(int res, bool compressed = true) {
-    const std::string key = std::to_string(res) + (compressed ? "cb" : "raw");
+  // LUT ray masks with exact object masks, through the optimized codebook or raw, and
+  // optionally triangle masks (the extension).
+  const CullData& cull(int res, bool compressed = true, bool triangle_masks = false) {
+    const std::string key = std::to_string(res) + (compressed ? "cb" : "raw") + (triangle_masks ? "tri" : "");
     auto it = culls.find(key);
     if (it == culls.end()) {
       CullConfig c;
@@ -43,6 +44,7 @@ struct TestScene {
       c.res = res;
       c.compressed = compressed;
       c.codebook = CodebookKind::optimized;
+      c.triangle_masks = triangle_masks;
       it = culls.emplace(key, std::make_unique<CullData>(build_cull_data(bvh, c))).first;
     }
     return *it->second;

@@ -135,6 +135,52 @@ INSTANTIATE_TEST_SUITE_P(Res, GpuTraceCulling, ::testing::Combine(::testing::Val
                            return "R" + std::to_string(std::get<0>(p.param)) + (std::get<1>(p.param) ? "Codebook" : "Raw");
                          });
 
+// The triangle-mask extension on the device: the CPU's hits and counters (closest and
+// any hit), the same box work as without triangle masks and fewer triangle tests, and
+// the triangle tables after the children's.
+class GpuTraceTriangleMasks : public GpuTest, public ::testing::WithParamInterface<int> {};
+
+TEST_P(GpuTraceTriangleMasks, DefaultSceneMatchesCpu) {
+  TestScene& ts = test::default_scene();
+  const int res = GetParam();
+  const CullData& cull = ts.cull(res, true, true);
+  const CullData& plain_cull = ts.cull(res, true, false);
+  gpu::GpuTracer tracer(ctx(), ts.bvh, &cull);
+  gpu::GpuTracer without(ctx(), ts.bvh, &plain_cull);
+  for (const bool any : {false, true}) {
+    for (const RaySet& set : ray_sets(ts, 51)) {
+      const std::string what = "default/" + cull.config.name() + "/" + set.name + (any ? "/any" : "");
+      const CpuResult plain = cpu_trace(ts.bvh, nullptr, set.rays, any);
+      const CpuResult cpu = cpu_trace(ts.bvh, &cull, set.rays, any);
+      TraceCounters counters, counters_without;
+      const std::vector<gpu::Hit> hits = gpu_trace(tracer, set.rays, counters, any);
+      (void)gpu_trace(without, set.rays, counters_without, any);
+      if (any) {
+        expect_occlusion_match(what, cpu.hits, hits);
+        expect_occlusion_match(what + " vs off", plain.hits, hits);
+      } else {
+        expect_hits_match(what, cpu.hits, hits, set.rays, on_lavapipe());
+        expect_hits_match(what + " vs off", plain.hits, hits, set.rays, on_lavapipe());
+      }
+      EXPECT_EQ(counters, cpu.counters) << what;
+      EXPECT_EQ(counters.box_tests, counters_without.box_tests) << what;
+      EXPECT_EQ(counters.children_culled, counters_without.children_culled) << what;
+      if (!any) {
+        EXPECT_EQ(counters.tri_hits, counters_without.tri_hits) << what;
+      }
+      EXPECT_LT(counters.tri_tests, counters_without.tri_tests) << what;
+    }
+  }
+  const std::size_t row = res == 4 ? 8 : 32;
+  const gpu::DeviceBvh device(ctx(), ts.bvh, &cull);
+  EXPECT_EQ(device.mask_bytes(), std::size_t(kMaskContexts + kMaskContexts / 2) * kCodebookSize * row);
+  EXPECT_EQ(cull.mask_bytes() + cull.triangle_mask_bytes(),
+            device.mask_bytes() + ts.bvh.children.size() + ts.bvh.triangles.size());
+}
+
+INSTANTIATE_TEST_SUITE_P(Res, GpuTraceTriangleMasks, ::testing::Values(4, 6),
+                         [](const ::testing::TestParamInfo<int>& p) { return "R" + std::to_string(p.param); });
+
 // The kernel sorts a node's children with a sorting network sized by the BVH's width
 // (a specialization constant): widths 2 and 8 visit nodes in the CPU's order too, with
 // culling off and on.
@@ -240,6 +286,12 @@ TEST_F(GpuTrace, RejectsCullDataItCannotUse) {
   EXPECT_THROW(gpu::GpuTracer(ctx(), ts.bvh, &raw), InputError);
   CullData empty;  // lut, compressed, but no tables
   EXPECT_THROW(gpu::GpuTracer(ctx(), ts.bvh, &empty), InputError);
+  CullData raw_triangles = ts.cull(4, false);  // triangle masks on the device need a codebook
+  raw_triangles.config.triangle_masks = true;
+  EXPECT_THROW(gpu::GpuTracer(ctx(), ts.bvh, &raw_triangles), InputError);
+  CullData no_triangle_codes = ts.cull(4);  // triangle masks asked for, none built
+  no_triangle_codes.config.triangle_masks = true;
+  EXPECT_THROW(gpu::GpuTracer(ctx(), ts.bvh, &no_triangle_codes), InputError);
   CullData none;
   none.config.ray_mask = RayMaskMode::none;
   gpu::GpuTracer off(ctx(), ts.bvh, &none);
@@ -338,6 +390,9 @@ TEST_F(GpuSharedScene, HairCullingMatchesCpuAndSavesIntersections) {
   TestScene& ts = test::file_scene(path);
   const auto [off, on] = check("hair", ts, ts.cull(4), 81);
   EXPECT_LT(on, off);
+  const auto [off_again, with_triangles] = check("hair", ts, ts.cull(4, true, true), 81);
+  EXPECT_EQ(off_again, off);
+  EXPECT_LT(with_triangles, on);
 }
 
 // Half the crypt's leaves are flat boxes (walls, floors): culled in grown grids.

@@ -26,12 +26,14 @@ const Scene& default_scene() { return test::default_scene().scene; }
 const WideBvh& default_bvh() { return test::default_scene().bvh; }
 
 CullData cull_data(const WideBvh& bvh, RayMaskMode mode, int res = 4,
-                   CodebookKind codebook = CodebookKind::optimized, bool compressed = true) {
+                   CodebookKind codebook = CodebookKind::optimized, bool compressed = true,
+                   bool triangle_masks = false) {
   CullConfig c;
   c.ray_mask = mode;
   c.res = res;
   c.codebook = codebook;
   c.compressed = compressed;
+  c.triangle_masks = triangle_masks;
   return build_cull_data(bvh, c);
 }
 
@@ -110,6 +112,18 @@ TEST_F(RenderGpuTest, DefaultSceneCullingOnAndOffAreBitIdentical) {
   expect_culling_keeps_the_image("default_r4_raw", off, on4_raw, st.spp);
   // Raw masks are at least as tight as their codebook patterns.
   EXPECT_LE(on4_raw.counters[kPrimary].intersections(), on4.counters[kPrimary].intersections());
+  // The triangle-mask extension: the same image and box work, fewer triangle tests
+  // (its counters against the CPU traversal's: GpuTraceTriangleMasks).
+  const CullData r4_tri = cull_data(default_bvh(), RayMaskMode::lut, 4, CodebookKind::optimized, true, true);
+  const RenderResult on4_tri = render_gpu(ctx(), default_scene(), default_bvh(), st, {}, &r4_tri);
+  print_counters("default, R4 opt +tri", on4_tri);
+  expect_culling_keeps_the_image("default_r4_tri", off, on4_tri, st.spp);
+  for (std::uint32_t k = 0; k < gpu::SC_RAY_KIND_COUNT; ++k) {
+    SCOPED_TRACE("ray kind " + std::to_string(k));
+    EXPECT_EQ(on4_tri.counters[k].box_tests, on4.counters[k].box_tests);
+    EXPECT_EQ(on4_tri.counters[k].children_culled, on4.counters[k].children_culled);
+    EXPECT_LT(on4_tri.counters[k].tri_tests, on4.counters[k].tri_tests);
+  }
   const test::ChannelStats s = test::channel_stats(off.image);
   EXPECT_GT(s.mean[0], 0.05) << "a dark image";
 }

@@ -152,6 +152,41 @@ TEST(RenderCommand, HierarchicalMasksKeepTheImage) {
             jn.at("counters").at("total").at("intersections").get<std::uint64_t>());
 }
 
+// The triangle-mask extension (--triangle-masks): the image of culling off, fewer
+// triangle tests than the same culling without it, on the GPU and the CPU; on the GPU
+// it needs a codebook.
+TEST(RenderCommand, TriangleMasksKeepTheImage) {
+  const fs::path dir = temp_dir("render_cmd_tri");
+  const AppRun tri = run_app(render_args(dir, "tri", {"--triangle-masks"}), dir);
+  if (tri.exit_code == 1 && tri.err.find("no Vulkan device") != std::string::npos) GTEST_SKIP() << tri.err;
+  ASSERT_EQ(tri.exit_code, 0) << tri.err;
+  const AppRun lut = run_app(render_args(dir, "lut", {}), dir);
+  ASSERT_EQ(lut.exit_code, 0) << lut.err;
+  const AppRun none = run_app(render_args(dir, "none", {"--cull", "none"}), dir);
+  ASSERT_EQ(none.exit_code, 0) << none.err;
+  const AppRun cpu = run_app(render_args(dir, "cpu", {"--cpu", "--triangle-masks", "--codebook", "none"}), dir);
+  ASSERT_EQ(cpu.exit_code, 0) << cpu.err;
+  EXPECT_TRUE(read_text_file(dir / "tri.exr") == read_text_file(dir / "none.exr")) << "triangle masks changed the EXR";
+  const nlohmann::json jt = nlohmann::json::parse(read_text_file(dir / "tri.json"));
+  const nlohmann::json jl = nlohmann::json::parse(read_text_file(dir / "lut.json"));
+  const nlohmann::json jc = nlohmann::json::parse(read_text_file(dir / "cpu.json"));
+  EXPECT_EQ(jt.at("configuration").at("cull_config"), "R4 exact cb-opt lut +tri");
+  EXPECT_EQ(jc.at("configuration").at("cull_config"), "R4 exact raw lut +tri");
+  for (const char* kind : {"primary", "secondary", "shadow"}) {
+    const nlohmann::json& t = jt.at("counters").at(kind);
+    const nlohmann::json& l = jl.at("counters").at(kind);
+    EXPECT_EQ(t.at("box_tests"), l.at("box_tests")) << kind;
+    EXPECT_LT(t.at("tri_tests").get<std::uint64_t>(), l.at("tri_tests").get<std::uint64_t>()) << kind;
+  }
+  const AppRun off = run_app(render_args(dir, "off", {"--triangle-masks", "--cull", "none"}), dir);
+  EXPECT_EQ(off.exit_code, 2) << off.err;
+  EXPECT_NE(off.err.find("--triangle-masks needs --cull lut"), std::string::npos) << off.err;
+  const AppRun raw = run_app(render_args(dir, "raw", {"--triangle-masks", "--codebook", "none"}), dir);
+  EXPECT_EQ(raw.exit_code, 2) << raw.err;
+  EXPECT_NE(raw.err.find("GPU triangle masks need a codebook"), std::string::npos) << raw.err;
+  EXPECT_EQ(raw.err_lines().size(), 1u) << raw.err;
+}
+
 TEST(RenderCommand, CameraOverrideMovesTheView) {
   const fs::path dir = temp_dir("render_cmd_camera");
   const AppRun a = run_app({"render", "--size", "24x16", "--spp", "1", "-o", (dir / "a.exr").string(),
