@@ -380,7 +380,7 @@ int run_stats(const std::vector<std::string>& argv) {
       {"object-masks", "LIST", "exact,approx1,approx2,... (default exact)", ""},
       {"storage", "LIST", "raw,cb-freq,cb-opt (default raw,cb-opt)", ""},
       {"face-res", "F", "ray-mask table cells per face edge (default R)", ""},
-      {"triangle-masks", "LIST", "off,on: each configuration also with a mask per triangle (an extension, CPU only; default off)", ""},
+      {"triangle-masks", "LIST", "off,on: each configuration also with a mask per triangle (an extension of the paper; default off)", ""},
       {"json", "FILE", "write scene, configurations, counters, build times and memory", ""},
       {"markdown", "FILE", "write the table as Markdown", ""},
   });

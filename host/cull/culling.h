@@ -29,9 +29,9 @@ struct CullConfig {
   CodebookKind codebook = CodebookKind::optimized;
   int face_res = 0;                              // LUT face cells per edge, 0: R
   double tolerance = kMaskTolerance;             // object-mask growth, voxel units
-  // An extension of the paper, CPU only (`subcull stats --triangle-masks`): a mask per
-  // triangle in its leaf's grid, stored like the children's (raw, or a code into
-  // tables of their own), tested before each triangle of a leaf the ray visits.
+  // An extension of the paper (`--triangle-masks`): a mask per triangle in its leaf's
+  // grid, stored like the children's (raw, or a code into tables of their own; the
+  // GPU takes codes only), tested before each triangle of a leaf the ray visits.
   bool triangle_masks = false;
 
   // A short name, e.g. "R4 exact cb-opt lut" (" +tri" with triangle masks).

@@ -79,7 +79,7 @@ bool maskable(const Aabb& grid);
 // One mask per child record: result[i] belongs to bvh.children[i].
 std::vector<VoxelMask> build_object_masks(const WideBvh& bvh, const ObjectMaskOptions& options);
 
-// An extension of the paper, for `subcull stats` (CPU only): one mask per triangle, in
+// An extension of the paper (CullConfig::triangle_masks): one mask per triangle, in
 // the mask grid of its leaf (bvh.triangles order), the voxels that triangle alone
 // overlaps, so a ray whose row misses it can skip that triangle's test. The union of a
 // leaf's triangle masks is its exact mask. `leaf_record` (when given) gets the child

@@ -345,7 +345,7 @@ std::string format_table(const StatsReport& r) {
   bool first = true;
   for (const ConfigStats& c : r.configs) {
     if (!c.config.triangle_masks) continue;
-    if (first) out << "\n+tri (triangle masks, CPU only): triangle tests skipped, and what the masks add\n";
+    if (first) out << "\n+tri (triangle masks, an extension of the paper): triangle tests skipped, and what the masks add\n";
     first = false;
     std::snprintf(line, sizeof line, "- %s: %llu triangle tests skipped, %.2f bytes per triangle\n",
                   c.config.name().c_str(), (unsigned long long)c.levels.triangles_culled,

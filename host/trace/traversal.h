@@ -121,7 +121,7 @@ bool traverse(const WideBvh& bvh, const gpu::Ray& ray, ChildFilter&& filter, Tra
       const std::uint32_t end = first + gpu::leaf_count(entry.ref);
       for (std::uint32_t i = first; i < end; ++i) {
         // The triangle-mask extension's hook (RayCuller::keep_triangle()): a triangle
-        // the ray cannot meet is not tested. The GPU kernels have no such hook.
+        // the ray cannot meet is not tested (traverse.glsl: TRIANGLE_MASKS).
         if constexpr (requires { filter.keep_triangle(entry.record, i); })
           if (!filter.keep_triangle(entry.record, i)) continue;
         const gpu::Triangle& tri = bvh.triangles[i];
