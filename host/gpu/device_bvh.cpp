@@ -17,8 +17,8 @@ namespace {
 constexpr std::uint32_t kMinStack = 16;
 static_assert(kCodebookSize == SC_CODEBOOK_SIZE && kAllSetIndex == SC_CODE_ALL_SET);
 static_assert(kMaskContexts - 1 <= SC_META_CONTEXT_MASK, "mask contexts must fit meta bits 8..15");
-static_assert(kMaskContexts == SC_MASK_CONTEXTS && 2 * SC_LEAF_CONTEXT_FIRST == SC_MASK_CONTEXTS,
-              "the kernel's triangle tables follow the children's, one per leaf context");
+static_assert(2 * SC_LEAF_CONTEXT_FIRST == SC_MASK_CONTEXTS,
+              "the kernel's triangle tables follow the children's, one per leaf context (mask_context())");
 
 // 32-bit words per packed mask: R^3 bits in whole 64-bit words (mask_row_bytes();
 // MASK_WORDS of traverse.glsl), so the kernels can read rows 64 bits at a time.
