@@ -52,6 +52,7 @@ int run_view(const std::vector<std::string>& argv) {
       kCullOptionSpecs[1],
       kCullOptionSpecs[2],
       kCullOptionSpecs[3],
+      kTriangleMasksOptionSpec,
       kDeviceOptionSpec,
       {"validation", "", "enable the Vulkan validation layers (errors fail the run)", ""},
       kPathsOptionSpec,
@@ -69,7 +70,7 @@ int run_view(const std::vector<std::string>& argv) {
   const BvhBuildOptions bo = bvh_options(args);
   o.session.threads = bo.threads;
   if (args.has("camera")) o.session.camera = parse_camera(args.get("camera"));
-  o.session.cull = parse_cull_options(args).config;
+  o.session.cull = with_triangle_masks(args, parse_cull_options(args).config);
   o.device_index = args.has("device") ? int(args.get_uint("device", 0, 0, 64)) : -1;
   o.validation = args.has("validation");
   o.frames = args.get_uint("frames", 0, 1, 0xFFFFFFFFu);

@@ -24,6 +24,7 @@ ViewSession::ViewSession(gpu::VulkanContext& ctx, const Scene& scene, const Wide
   if (settings.cull.ray_mask != RayMaskMode::none)
     mode_ = !settings.cull.compressed ? 3 : settings.cull.codebook == CodebookKind::frequency ? 2 : 1;
   res_ = settings.cull.res;
+  triangle_masks_ = settings.cull.triangle_masks;
 }
 
 void ViewSession::resize(std::uint32_t width, std::uint32_t height) {
@@ -35,6 +36,7 @@ void ViewSession::resize(std::uint32_t width, std::uint32_t height) {
 void ViewSession::cycle_culling() { mode_ = (mode_ + 1) % 4; }
 void ViewSession::toggle_res() { res_ = res_ == 4 ? 6 : 4; }
 void ViewSession::toggle_heatmap() { heatmap_ = !heatmap_; }
+void ViewSession::toggle_triangle_masks() { triangle_masks_ = !triangle_masks_; }
 
 CullConfig ViewSession::culling() const {
   CullConfig c = settings_.cull;
@@ -42,6 +44,8 @@ CullConfig ViewSession::culling() const {
   c.codebook = mode_ == 2 ? CodebookKind::frequency : CodebookKind::optimized;
   c.compressed = mode_ != 3;
   c.res = res_;
+  // The GPU takes triangle masks with a codebook only: none with raw masks.
+  c.triangle_masks = triangle_masks_ && c.compressed;
   return c;
 }
 

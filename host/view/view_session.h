@@ -61,6 +61,7 @@ class ViewSession {
   void cycle_culling();   // C: off -> LUT with the optimized codebook -> the frequency one -> raw masks -> off
   void toggle_res();      // R: 4 <-> 6 (applies while culling is on)
   void toggle_heatmap();  // H
+  void toggle_triangle_masks();  // T: the triangle-mask extension (applies with a codebook)
   bool heatmap() const { return heatmap_; }
   CullConfig culling() const;  // the configuration in effect
   std::string culling_name() const;  // "off" or CullConfig::name()
@@ -88,6 +89,7 @@ class ViewSession {
   int mode_ = 0;  // 0 off, 1 LUT + optimized codebook, 2 LUT + frequency codebook, 3 LUT + raw masks
   int res_ = 4;
   bool heatmap_ = false;
+  bool triangle_masks_ = false;
 
   std::map<std::string, CullData> cull_data_;  // by configuration name
   // The renderers of the latest configurations, most recent first (each holds its

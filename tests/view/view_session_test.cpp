@@ -227,6 +227,28 @@ TEST_F(RenderGpuTest, SessionStopsTracingAtMaxSamplesUntilTheViewChanges) {
   EXPECT_EQ(session.frames(), 5u);
 }
 
+// T: the triangle-mask extension, with a codebook: a restart, the same picture, the
+// same box work and fewer triangle tests; with raw masks (C three times) it is off.
+TEST_F(RenderGpuTest, SessionTogglesTriangleMasks) {
+  ViewSession session(ctx(), ball_scene(), ball_bvh(), session_settings(24, 16, 2));
+  session.cycle_culling();
+  const FrameStats plain = session.render_frame();
+  const Image image = session.average();
+  session.toggle_triangle_masks();
+  EXPECT_EQ(session.culling_name(), "R4 exact cb-opt lut +tri");
+  const FrameStats with = session.render_frame();
+  EXPECT_TRUE(with.restarted);
+  EXPECT_TRUE(test::bit_identical(session.average(), image)) << "triangle masks changed the image";
+  EXPECT_EQ(with.counters.box_tests, plain.counters.box_tests);
+  EXPECT_EQ(with.counters.children_culled, plain.counters.children_culled);
+  EXPECT_LT(with.counters.tri_tests, plain.counters.tri_tests);
+  session.cycle_culling();
+  session.cycle_culling();
+  EXPECT_EQ(session.culling_name(), "R4 exact raw lut");
+  EXPECT_FALSE(session.culling().triangle_masks);
+  EXPECT_NO_THROW(session.render_frame());
+}
+
 TEST(RenderLimits, TheViewerStopsWhereRenderSppStops) {
   EXPECT_EQ(SessionSettings{}.max_samples, kMaxSamplesPerPixel);
 }
