@@ -2,7 +2,8 @@
 """Hostile ray files for `subcull trace`: rays of six kinds against a scene (around its
 bounds; zero and signed-zero components; directions scaled by 1e-30..1e30; components
 set to 0, subnormals, 1e-7 or 1e30; origins far out; tmin and tmax windows), traced on
-the CPU and the GPU, with culling off and by table (R = 4 and 6). Every run must exit 0
+the CPU and the GPU, with culling off and by table (R = 4 and 6, and with the triangle
+masks of the extension). Every run must exit 0
 and write the CPU's hits: the same triangle and t within 1e-6 relative on the GPU, and
 bit for bit with culling on the CPU. A file the reader refuses fails the run (the
 generator writes only valid rays). Far origins (--far, scene sizes times 10^k) are off by
@@ -21,8 +22,10 @@ import sys
 
 FLT_MIN = 1.1754944e-38
 RUNS = [("cpu", []), ("cpu-lut4", ["--cull", "lut", "--res", "4"]), ("cpu-lut6", ["--cull", "lut", "--res", "6"]),
+        ("cpu-tri4", ["--cull", "lut", "--res", "4", "--triangle-masks"]),
         ("gpu", ["--gpu"]), ("gpu-lut4", ["--gpu", "--cull", "lut", "--res", "4"]),
-        ("gpu-lut6", ["--gpu", "--cull", "lut", "--res", "6"])]
+        ("gpu-lut6", ["--gpu", "--cull", "lut", "--res", "6"]),
+        ("gpu-tri6", ["--gpu", "--cull", "lut", "--res", "6", "--triangle-masks"])]
 
 
 def scene_bounds(binary, scene):
@@ -111,7 +114,7 @@ def main():
                 same = a[1] == b[1] and (a[0] == b[0] or abs(a[0] - b[0]) <= 1e-6 * abs(a[0]))
             if not same:
                 bad.append(i)
-        print("%-9s %d mismatches" % (name, len(bad)))
+        print("%-10s %d mismatches" % (name, len(bad)))
         for i in bad[:3]:
             print("  ray %d %s: cpu %s, %s %s" % (i, struct.unpack("<8f", rays[i]), reference[i], name, got[i]))
         failures += bool(bad)
