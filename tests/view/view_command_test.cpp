@@ -133,6 +133,8 @@ TEST(ViewCommand, BadOptionsAreUsageErrorsBeforeAnyWindow) {
       {"view", "--camera", "1,2,3"},
       {"view", "--frames", "1", "--screenshot", "dir/"},
       {"view", "a.obj", "b.obj"},
+      {"view", "--triangle-masks", "--cull", "none"},
+      {"view", "--triangle-masks", "--codebook", "none"},
   };
   for (const auto& args : bad) {
     const AppRun r = run_app(args, dir);
@@ -147,8 +149,8 @@ TEST(ViewCommand, HelpListsTheControls) {
   const AppRun r = run_app({"help", "view"}, dir);
   ASSERT_EQ(r.exit_code, 0) << r.err;
   for (const char* word : {"orbit", "pan", "zoom", "W A S D", "frame the scene", "culling", "mask resolution 4 <-> 6",
-                           "heatmap", "screenshot", "Esc", "--frames", "--screenshot", "--camera", "--masks",
-                           "xvfb-run"})
+                           "heatmap", "triangle masks", "screenshot", "Esc", "--frames", "--screenshot", "--camera",
+                           "--masks", "--triangle-masks", "xvfb-run"})
     EXPECT_NE(r.out.find(word), std::string::npos) << word;
   const AppRun top = run_app({"--help"}, dir);
   EXPECT_NE(top.out.find("view [SCENE]"), std::string::npos) << top.out;
