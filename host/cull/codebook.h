@@ -36,6 +36,7 @@ enum class CodebookKind { frequency, optimized };
 inline constexpr int kCodebookSize = 256;
 inline constexpr std::uint8_t kAllSetIndex = 255;
 inline constexpr int kMaskContexts = int(gpu::SC_MASK_CONTEXTS);  // the kernels index the tables too
+inline constexpr int kFirstLeafContext = int(gpu::SC_LEAF_CONTEXT_FIRST);  // leaf contexts: the rest
 
 // The table a child's code indexes: 6 * leaf + the order of the box's extents (one
 // of the 6 permutations of the axes, ties broken toward x, then y).
@@ -44,7 +45,7 @@ inline int mask_context(const gpu::BvhChild& child) {
   const int order = (e.x >= e.y ? 1 : 0) + (e.y >= e.z ? 2 : 0) + (e.x >= e.z ? 4 : 0);
   // Of the 8 bit combinations, 3 and 4 are impossible; compact the rest to 0..5.
   static constexpr int compact[8] = {0, 1, 2, 0, 0, 3, 4, 5};
-  return (gpu::is_leaf(child.ref) ? int(gpu::SC_LEAF_CONTEXT_FIRST) : 0) + compact[order];
+  return (gpu::is_leaf(child.ref) ? kFirstLeafContext : 0) + compact[order];
 }
 
 struct Codebook {

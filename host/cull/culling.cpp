@@ -84,7 +84,7 @@ std::size_t CullData::mask_bytes() const {
 std::size_t CullData::triangle_mask_bytes() const {
   if (triangle_masks.empty()) return 0;
   const std::size_t row = mask_row_bytes(config.res);
-  return config.compressed ? triangle_codes.size() + (kMaskContexts / 2) * kCodebookSize * row
+  return config.compressed ? triangle_codes.size() + std::size_t(kMaskContexts - kFirstLeafContext) * kCodebookSize * row
                            : triangle_masks.size() * row;
 }
 
@@ -93,19 +93,20 @@ namespace {
 // The triangle-mask extension's data (CullData::triangle_masks and what goes with it).
 void build_triangle_cull(CullData& cull, const WideBvh& bvh, std::uint32_t threads) {
   const CullConfig& config = cull.config;
+  std::vector<std::uint32_t> leaf_of;
   cull.triangle_masks = build_triangle_masks(bvh, {config.res, config.build, config.approx_depth, config.tolerance,
                                                    threads},
-                                             &cull.triangle_leaf);
+                                             &leaf_of);
+  if (!config.compressed) return;
   const std::size_t n = cull.triangle_masks.size();
-  cull.triangle_context.assign(n, std::uint8_t(kMaskContexts / 2));  // a leaf context
+  cull.triangle_context.assign(n, std::uint8_t(kFirstLeafContext));  // under a root leaf: any leaf context
   std::vector<float> weights(n, 0.0f);  // what culling one saves: a test, times P(reaching its leaf)
   for (std::size_t t = 0; t < n; ++t) {
-    if (cull.triangle_leaf[t] == kNoLeafRecord) continue;
-    const gpu::BvhChild& leaf = bvh.children[cull.triangle_leaf[t]];
+    if (leaf_of[t] == kNoLeafRecord) continue;
+    const gpu::BvhChild& leaf = bvh.children[leaf_of[t]];
     cull.triangle_context[t] = std::uint8_t(mask_context(leaf));
     weights[t] = Aabb{leaf.lo, leaf.hi}.half_area();
   }
-  if (!config.compressed) return;
   const WeightedRows rows = sample_row_weights(*cached_lut(config.res, config.face_res));
   const CodebookInput input{cull.triangle_masks, weights, cull.triangle_context, rows.rows, rows.counts, rows.samples};
   cull.triangle_codebook = build_codebook(input, config.res, config.codebook, threads);

@@ -56,11 +56,10 @@ struct CullData {
   VoxelMask all_set;
 
   // With config.triangle_masks, per triangle (bvh.triangles order): its mask in its
-  // leaf's grid (build_triangle_masks()), its leaf's record and context, and when
-  // compressed its code into triangle_codebook (a table per leaf context, built like
-  // the children's from the triangles' masks, each weighted by its leaf's area).
+  // leaf's grid (build_triangle_masks()), and when compressed its leaf's context and
+  // its code into triangle_codebook (a table per leaf context, built like the
+  // children's from the triangles' masks, each weighted by its leaf's area).
   std::vector<VoxelMask> triangle_masks;
-  std::vector<std::uint32_t> triangle_leaf;
   std::vector<std::uint8_t> triangle_context;
   Codebook triangle_codebook;
   std::vector<std::uint8_t> triangle_codes;
@@ -69,7 +68,7 @@ struct CullData {
     return config.compressed ? triangle_codebook.pattern(triangle_codes[triangle], triangle_context[triangle])
                              : triangle_masks[triangle];
   }
-  // Bytes the triangle masks add: 1 code per triangle plus the 6 leaf tables, or the
+  // Bytes the triangle masks add: 1 code per triangle plus the leaf contexts' tables, or the
   // raw masks (each mask_row_bytes()); 0 without them.
   std::size_t triangle_mask_bytes() const;
   // Bytes of mask data: codes (1 per child; on the device they fill unused bits of the

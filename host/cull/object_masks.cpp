@@ -476,13 +476,16 @@ struct ApproxBuilder {
   }
 };
 
+void check_resolution(int res) {
+  if (res < 2 || res > kMaxGridRes)
+    throw InputError("mask resolution must be 2.." + std::to_string(kMaxGridRes) + ", got " + std::to_string(res));
+}
+
 }  // namespace
 
 std::vector<VoxelMask> build_triangle_masks(const WideBvh& bvh, const ObjectMaskOptions& options,
                                             std::vector<std::uint32_t>* leaf_record) {
-  if (options.res < 2 || options.res > kMaxGridRes)
-    throw InputError("mask resolution must be 2.." + std::to_string(kMaxGridRes) + ", got " +
-                     std::to_string(options.res));
+  check_resolution(options.res);
   std::vector<VoxelMask> masks(bvh.triangles.size(), VoxelMask::all_set(options.res));
   if (leaf_record) leaf_record->assign(bvh.triangles.size(), kNoLeafRecord);
   // A leaf reference names one contiguous run of triangles, and every triangle is in one leaf.
@@ -506,9 +509,7 @@ std::vector<VoxelMask> build_triangle_masks(const WideBvh& bvh, const ObjectMask
 }
 
 std::vector<VoxelMask> build_object_masks(const WideBvh& bvh, const ObjectMaskOptions& options) {
-  if (options.res < 2 || options.res > kMaxGridRes)
-    throw InputError("mask resolution must be 2.." + std::to_string(kMaxGridRes) + ", got " +
-                     std::to_string(options.res));
+  check_resolution(options.res);
   if (options.build == MaskBuild::approx && options.approx_depth < 1)
     throw InputError("approximation depth must be at least 1");
   std::vector<VoxelMask> masks(bvh.children.size());

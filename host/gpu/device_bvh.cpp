@@ -114,12 +114,12 @@ DeviceBvh::DeviceBvh(VulkanContext& ctx, const WideBvh& bvh, const CullData* cul
       // tables after the children's (triangle_pattern() in cull_lut.glsl).
       if (!c.compressed) throw InputError("GPU triangle masks need a codebook (not raw masks)");
       if (cull->triangle_codes.size() != bvh.triangles.size() ||
-          !std::all_of(cull->triangle_codebook.tables.begin() + kMaskContexts / 2, cull->triangle_codebook.tables.end(),
+          !std::all_of(cull->triangle_codebook.tables.begin() + kFirstLeafContext, cull->triangle_codebook.tables.end(),
                        [](const std::vector<VoxelMask>& t) { return t.size() == kCodebookSize; }))
         throw InputError("GPU culling: the triangle masks do not belong to this BVH or are incomplete");
       coded_triangles = bvh.triangles;
       for (std::size_t t = 0; t < coded_triangles.size(); ++t) coded_triangles[t].meta = cull->triangle_codes[t];
-      for (int context = kMaskContexts / 2; context < kMaskContexts; ++context)
+      for (int context = kFirstLeafContext; context < kMaskContexts; ++context)
         for (const VoxelMask& m : cull->triangle_codebook.tables[std::size_t(context)]) pack_mask(m, words, codebook_words);
       triangle_masks_ = true;
     }

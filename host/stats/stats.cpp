@@ -175,7 +175,6 @@ ConfigStats trace_config(const WideBvh& bvh, const StatsRays& rays, const CullDa
   const std::size_t nd = rays.diffuse.size();
   hits.resize(np + nd + rays.aimed.size());
   const std::uint32_t nthreads = resolve_threads(threads);
-  // Each set on its own, timed: primary rays are coherent, diffuse ones are not.
   // The culler's decisions, counted by the level of the child (a leaf or not), and the
   // triangles its masks skip.
   struct CountingFilter {
@@ -194,6 +193,7 @@ ConfigStats trace_config(const WideBvh& bvh, const StatsRays& rays, const CullDa
       return keep;
     }
   };
+  // Each set on its own, timed: primary rays are coherent, diffuse ones are not.
   auto trace_set = [&](const std::vector<gpu::Ray>& set, gpu::Hit* out, TraceCounters& total) {
     std::vector<TraceCounters> per_thread(nthreads);
     std::vector<CullingByLevel> levels(nthreads);

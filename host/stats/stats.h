@@ -61,7 +61,7 @@ struct ConfigStats {
   TraceCounters primary, diffuse, aimed;
   CullingByLevel levels;  // all three sets
   double primary_seconds = 0.0, diffuse_seconds = 0.0, aimed_seconds = 0.0;  // CPU trace time, all threads
-  double build_seconds = 0.0;   // masks + codebook + LUT
+  double build_seconds = 0.0;   // masks + codebook + LUT (+ triangle masks)
   double mask_seconds = 0.0, codebook_seconds = 0.0, lut_seconds = 0.0;
   double triangle_seconds = 0.0;  // triangle masks (and their codebook)
   std::size_t mask_bytes = 0, lut_bytes = 0, children = 0;

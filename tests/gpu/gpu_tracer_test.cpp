@@ -173,7 +173,7 @@ TEST_P(GpuTraceTriangleMasks, DefaultSceneMatchesCpu) {
   }
   const std::size_t row = res == 4 ? 8 : 32;
   const gpu::DeviceBvh device(ctx(), ts.bvh, &cull);
-  EXPECT_EQ(device.mask_bytes(), std::size_t(kMaskContexts + kMaskContexts / 2) * kCodebookSize * row);
+  EXPECT_EQ(device.mask_bytes(), std::size_t(2 * kMaskContexts - kFirstLeafContext) * kCodebookSize * row);
   EXPECT_EQ(cull.mask_bytes() + cull.triangle_mask_bytes(),
             device.mask_bytes() + ts.bvh.children.size() + ts.bvh.triangles.size());
 }
