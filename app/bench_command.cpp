@@ -43,6 +43,7 @@ const std::vector<OptionSpec> kBenchOptions = {
     {"seed", "S", "random seed of the diffuse bounces and the renders (default 1)", ""},
     {"reps", "N", "timed pairs (baseline, configuration) per configuration, 1..99 (default 3)", ""},
     {"res", "LIST", "mask resolutions R, comma separated (default 4,6)", ""},
+    {"triangle-masks", "", "also run cb-opt with a mask per triangle (an extension of the paper), per R", ""},
     {"no-gpu", "", "skip the GPU renders", ""},
     kDeviceOptionSpec,
     {"validation", "", "enable the Vulkan validation layers (an error fails the bench)", ""},
@@ -104,6 +105,7 @@ int run_bench(const std::vector<std::string>& argv) {
   settings.threads = args.get_uint("threads", 2, 0, 1024);
   settings.resolutions = parse_resolutions(args.get("res", "4,6"));
   settings.embree = !args.has("no-embree");
+  settings.triangle_masks = args.has("triangle-masks");
   settings.bvh.width = args.get_uint("bvh-width", 4, 2, 8);
   if (settings.bvh.width != 2 && settings.bvh.width != 4 && settings.bvh.width != 8)
     throw UsageError("--bvh-width wants 2, 4 or 8");

@@ -21,9 +21,10 @@ double median(std::vector<double> values) {
   return n % 2 ? values[n / 2] : 0.5 * (values[n / 2 - 1] + values[n / 2]);
 }
 
-std::vector<CullConfig> bench_cpu_configs(int res) {
+std::vector<CullConfig> bench_cpu_configs(int res, bool triangle_masks) {
   std::vector<CullConfig> configs;
-  for (int storage = 0; storage < 3; ++storage)
+  // Storages: raw, cb-freq, cb-opt, and cb-opt with triangle masks.
+  for (int storage = 0; storage < (triangle_masks ? 4 : 3); ++storage)
     for (RayMaskMode ray : {RayMaskMode::lut, RayMaskMode::dda}) {
       CullConfig c;
       c.res = res;
@@ -31,6 +32,7 @@ std::vector<CullConfig> bench_cpu_configs(int res) {
       c.build = MaskBuild::exact;
       c.compressed = storage > 0;
       c.codebook = storage == 1 ? CodebookKind::frequency : CodebookKind::optimized;
+      c.triangle_masks = storage == 3;
       configs.push_back(c);
     }
   return configs;
@@ -41,6 +43,7 @@ std::string short_label(const CullConfig& c) {
   std::string s = "R" + std::to_string(c.res);
   s += !c.compressed ? " raw" : c.codebook == CodebookKind::frequency ? " cb-freq" : " cb-opt";
   s += c.ray_mask == RayMaskMode::dda ? " dda" : " lut";
+  if (c.triangle_masks) s += " +tri";
   return s;
 }
 
@@ -144,8 +147,10 @@ CpuResult cpu_row(const CullData& cull, const TraceOutput& out, const TraceOutpu
   r.mask_seconds = cull.mask_seconds;
   r.codebook_seconds = cull.codebook_seconds;
   r.lut_seconds = cull.lut_seconds;
+  r.triangle_seconds = cull.triangle_seconds;
   r.mask_bytes = cull.mask_bytes();
   r.lut_bytes = cull.lut_bytes();
+  r.triangle_mask_bytes = cull.triangle_mask_bytes();
   return r;
 }
 
@@ -212,12 +217,13 @@ SceneBench bench_scene(const Scene& scene, const std::string& name, const BenchS
   auto run_baseline = [&] { return time_stats_rays(bvh, no_cull, rays, scratch_base, threads); };
   std::vector<CullData> gpu_culls;  // every storage (raw, both codebooks) with the LUT, for the GPU part
   for (int res : settings.resolutions) {
-    const std::vector<CullConfig> configs = bench_cpu_configs(res);
+    const std::vector<CullConfig> configs = bench_cpu_configs(res, settings.triangle_masks);
     for (std::size_t i = 0; i + 1 < configs.size(); i += 2) {
       CullData cull = build_cull_data(bvh, configs[i], threads);  // the LUT row's masks
-      const std::string storage = short_label(configs[i]);  // "R4 raw lut"
-      log(storage.substr(0, storage.rfind(' ')) + ": masks " +
-          std::to_string(cull.mask_seconds + cull.codebook_seconds) + " s");
+      std::string storage = short_label(configs[i]);  // "R4 raw lut", "R4 cb-opt lut +tri"
+      storage.erase(storage.find(" lut"), 4);
+      log(storage + ": masks " + std::to_string(cull.mask_seconds + cull.codebook_seconds) + " s" +
+          (cull.config.triangle_masks ? ", triangle masks " + std::to_string(cull.triangle_seconds) + " s" : ""));
       for (RayMaskMode ray : {RayMaskMode::lut, RayMaskMode::dda}) {
         // The DDA row shares the LUT row's masks and codebook (the build does not
         // depend on the ray mask); only the traversal's ray mask changes.
@@ -239,8 +245,11 @@ SceneBench bench_scene(const Scene& scene, const std::string& name, const BenchS
       }
       cull.config.ray_mask = RayMaskMode::lut;
       // The GPU reads codes and tables only: drop the codebook configurations' masks
-      // (32 bytes per child, 170 MiB each on the 7 M-triangle hair).
-      if (cull.config.compressed) std::vector<VoxelMask>().swap(cull.masks);
+      // (32 bytes per child or triangle, 170 MiB each on the 7 M-triangle hair).
+      if (cull.config.compressed) {
+        std::vector<VoxelMask>().swap(cull.masks);
+        std::vector<VoxelMask>().swap(cull.triangle_masks);
+      }
       gpu_culls.push_back(std::move(cull));
     }
   }

@@ -6,11 +6,13 @@
 // - CPU, the stats ray set (make_stats_rays: primary rays at pixel centres plus one
 //   diffuse bounce per primary hit): the baseline and, for each R, exact object masks
 //   stored raw, through the paper's frequency codebook and through the optimized one,
-//   each with the LUT and with the DDA ray masks. Counters, hit mismatches against
-//   the baseline (must be 0), mask build times and bytes, and times.
+//   each with the LUT and with the DDA ray masks; with `triangle_masks`, also the
+//   optimized codebook with a mask per triangle (the extension of `--triangle-masks`).
+//   Counters, hit mismatches against the baseline (must be 0), mask build times and
+//   bytes, and times.
 // - GPU (when a context is given): wavefront renders of the scene camera, the
-//   baseline and each R with raw masks and both codebooks (the GPU kernels take the
-//   LUT ray masks only), same seed; counters per ray kind, device time, GPU bytes, and
+//   baseline and each R with raw masks and both codebooks (and the triangle masks'
+//   row; the GPU kernels take the LUT ray masks only), same seed; counters per ray kind, device time, GPU bytes, and
 //   whether each image is bit-identical to the baseline's.
 // - Embree (when built with it and asked): the same stats rays, closest hit, on the
 //   same threads; rays/s beside ours and hit agreement (compare_hits()).
@@ -48,6 +50,7 @@ struct BenchSettings {
   std::uint32_t threads = 2;                // CPU and Embree threads (0: all)
   std::vector<int> resolutions = {4, 6};
   bool embree = true;                       // run the peer when built with Embree
+  bool triangle_masks = false;              // also cb-opt with a mask per triangle, per R
   BvhBuildOptions bvh;
   // Status lines ("scene: step"); empty: silent.
   std::function<void(const std::string&)> log;
@@ -67,7 +70,8 @@ struct CpuResult {
   std::uint64_t mismatches = 0;  // hits (t or triangle) that differ from the baseline's
   // Shared by a storage's LUT and DDA rows (the same masks and codebook).
   double mask_seconds = 0.0, codebook_seconds = 0.0, lut_seconds = 0.0;
-  std::size_t mask_bytes = 0, lut_bytes = 0;
+  double triangle_seconds = 0.0;  // triangle masks and their codebook (config.triangle_masks)
+  std::size_t mask_bytes = 0, lut_bytes = 0, triangle_mask_bytes = 0;
   PairTiming time;  // the baseline row: empty
 
   TraceCounters total() const {
@@ -155,9 +159,12 @@ SceneBench bench_scene(const Scene& scene, const std::string& name, const BenchS
 // Median of a non-empty list (the mean of the middle two for an even count); 0 when empty.
 double median(std::vector<double> values);
 
-// The culling configurations of the CPU part for one R, in table order.
-std::vector<CullConfig> bench_cpu_configs(int res);
-// A short column label: "R4 cb-opt lut" (object masks are always exact here).
+// The culling configurations of the CPU part for one R, in table order: raw, cb-freq
+// and cb-opt, each with the LUT and the DDA, then (with `triangle_masks`) cb-opt with
+// triangle masks, LUT and DDA.
+std::vector<CullConfig> bench_cpu_configs(int res, bool triangle_masks = false);
+// A short column label: "R4 cb-opt lut", "R4 cb-opt lut +tri" (object masks are always
+// exact here).
 std::string short_label(const CullConfig& config);
 
 }  // namespace subcull

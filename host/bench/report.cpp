@@ -119,10 +119,14 @@ std::string intersections_markdown(const BenchRun& run) {
          "(box + triangle) / box / triangle tests in % of the baseline in the same run; exact "
          "object masks; raw = R^3 bits per child, cb-freq / cb-opt = 1 byte per child through "
          "the paper's frequency codebook / the optimized codebook; lut / dda = the ray mask by "
-         "table / by the exact voxel walk.\n";
+         "table / by the exact voxel walk"
+      << (run.settings.triangle_masks ? "; +tri = also a mask per triangle (1 byte per triangle through "
+                                        "its own optimized codebook), an extension of the paper"
+                                      : "")
+      << ".\n";
   for (int res : run.settings.resolutions) {
     std::vector<std::string> cols;
-    for (const CullConfig& c : bench_cpu_configs(res)) cols.push_back(short_label(c));
+    for (const CullConfig& c : bench_cpu_configs(res, run.settings.triangle_masks)) cols.push_back(short_label(c));
     out << "\n| scene | triangles | baseline tests/ray (box + triangle) |";
     for (const std::string& c : cols) out << " " << c << " |";
     out << "\n" << md_rule(cols.size() + 3);
@@ -163,7 +167,7 @@ std::string intersections_csv(const BenchRun& run) {
                              "tri_tests", "intersections", "baseline_rays", "baseline_box_tests",
                              "baseline_tri_tests", "baseline_intersections", "relative_intersections",
                              "relative_box_tests", "relative_tri_tests", "children_culled", "hit_mismatches",
-                             "image_identical"});
+                             "image_identical", "triangle_masks"});
   auto row = [&](const SceneBench& s, const char* device, const CullConfig& config, const std::string& name,
                  const TraceCounters& c, const TraceCounters& base, const std::string& mismatches,
                  const std::string& identical) {
@@ -173,7 +177,8 @@ std::string intersections_csv(const BenchRun& run) {
                     std::to_string(base.rays), std::to_string(base.box_tests), std::to_string(base.tri_tests),
                     std::to_string(base.intersections()), exact(ratio(c.intersections(), base.intersections())),
                     exact(ratio(c.box_tests, base.box_tests)), exact(ratio(c.tri_tests, base.tri_tests)),
-                    std::to_string(c.children_culled), mismatches, identical});
+                    std::to_string(c.children_culled), mismatches, identical,
+                    config.triangle_masks ? "true" : "false"});
   };
   for (const SceneBench& s : run.scenes) {
     const TraceCounters base = s.cpu_baseline.total();
@@ -216,7 +221,7 @@ std::string times_markdown(const BenchRun& run) {
   }
   std::vector<std::string> cols;
   for (int res : run.settings.resolutions)
-    for (const CullConfig& c : bench_cpu_configs(res)) cols.push_back(short_label(c));
+    for (const CullConfig& c : bench_cpu_configs(res, run.settings.triangle_masks)) cols.push_back(short_label(c));
   out << "Relative trace time, CPU: the stats rays on " << run.settings.threads
       << " threads, culling over the baseline, the median of " << run.settings.reps
       << " back-to-back pairs in the same run.\n\n";
@@ -257,53 +262,63 @@ std::string times_csv(const BenchRun& run) {
 std::string scenes_markdown(const BenchRun& run) {
   std::ostringstream out;
   out << "Per scene: BVH build; mask build (object masks + codebook) of R4 cb-opt, exact and with the paper's "
-         "hierarchical build of depth 1 (approx1), also as shares of the BVH build; host peak RSS during the "
+         "hierarchical build of depth 1 (approx1), also as shares of the BVH build"
+      << (run.settings.triangle_masks ? ", and what the triangle masks add (their masks and codebook)" : "")
+      << "; host peak RSS during the "
          "scene's bench; GPU memory of the baseline render and the largest culling one; rays per second of the "
          "baselines (CPU and Embree: the stats rays on "
       << run.settings.threads
       << " threads, medians; GPU: the render's tracing stages); Embree's closest hits against ours "
          "(t within 1e-4 relative; ties as in README, subcull bench).\n\n";
-  out << md_row({"scene", "triangles", "BVH build s", "R4 cb-opt masks s (of BVH)",
-                 "R4 approx1 cb-opt masks s (of BVH)", "peak RSS MiB", "GPU MiB (baseline / culling)", "CPU M rays/s",
-                 "GPU M rays/s", "Embree M rays/s", "Embree hits agree"});
-  out << md_rule(11);
+  const bool tri = run.settings.triangle_masks;
+  std::vector<std::string> header = {"scene", "triangles", "BVH build s", "R4 cb-opt masks s (of BVH)",
+                                     "R4 approx1 cb-opt masks s (of BVH)"};
+  if (tri) header.push_back("R4 triangle masks s (of BVH)");
+  for (const char* h : {"peak RSS MiB", "GPU MiB (baseline / culling)", "CPU M rays/s", "GPU M rays/s",
+                        "Embree M rays/s", "Embree hits agree"})
+    header.push_back(h);
+  out << md_row(header) << md_rule(header.size());
   for (const SceneBench& s : run.scenes) {
     auto of_bvh = [&](double m) {
       return fixed(m, 3) + " (" + fixed(100.0 * m / std::max(1e-9, s.bvh.build_seconds), 0) + "%)";
     };
-    std::string masks = "-";
-    for (const CpuResult& r : s.cpu)
-      if (short_label(r.config) == "R4 cb-opt lut") masks = of_bvh(r.mask_seconds + r.codebook_seconds);
+    const CpuResult* opt = find_row(s.cpu, "R4 cb-opt lut");
+    const CpuResult* opt_tri = find_row(s.cpu, "R4 cb-opt lut +tri");
     std::uint64_t gpu_max = 0;
     for (const GpuResult& g : s.gpu) gpu_max = std::max(gpu_max, g.device_bytes);
-    out << md_row({s.name, std::to_string(s.triangles), fixed(s.bvh.build_seconds, 3), masks,
-                   s.approx_mask_seconds > 0.0 ? of_bvh(s.approx_mask_seconds) : "-",
-                   mib(s.peak_rss_bytes) + (s.peak_rss_per_scene ? "" : " (process)"),
-                   s.gpu_ran ? mib(s.gpu_baseline.device_bytes) + " / " + mib(gpu_max) : "-",
-                   mrays(double(stats_rays(s)), s.cpu_baseline.time.baseline_median),
-                   s.gpu_ran ? mrays(double(s.gpu_baseline.total().rays), s.gpu_baseline.trace_seconds) : "-",
-                   s.embree.ran ? mrays(double(stats_rays(s)), s.embree.median_seconds) : "-",
-                   s.embree.ran ? agreement_text(s.embree) : s.embree.note});
+    std::vector<std::string> cells = {s.name, std::to_string(s.triangles), fixed(s.bvh.build_seconds, 3),
+                                      opt ? of_bvh(opt->mask_seconds + opt->codebook_seconds) : "-",
+                                      s.approx_mask_seconds > 0.0 ? of_bvh(s.approx_mask_seconds) : "-"};
+    if (tri) cells.push_back(opt_tri ? of_bvh(opt_tri->triangle_seconds) : "-");
+    for (std::string cell : {mib(s.peak_rss_bytes) + (s.peak_rss_per_scene ? "" : " (process)"),
+                             s.gpu_ran ? mib(s.gpu_baseline.device_bytes) + " / " + mib(gpu_max) : "-",
+                             mrays(double(stats_rays(s)), s.cpu_baseline.time.baseline_median),
+                             s.gpu_ran ? mrays(double(s.gpu_baseline.total().rays), s.gpu_baseline.trace_seconds) : "-",
+                             s.embree.ran ? mrays(double(stats_rays(s)), s.embree.median_seconds) : "-",
+                             s.embree.ran ? agreement_text(s.embree) : s.embree.note})
+      cells.push_back(cell);
+    out << md_row(cells);
   }
   return out.str();
 }
 
 std::string scenes_csv(const BenchRun& run) {
   std::string out = csv_row({"scene", "triangles", "bvh_build_s", "r4_cb_opt_mask_build_s",
-                             "r4_approx1_cb_opt_mask_build_s", "peak_rss_bytes",
+                             "r4_approx1_cb_opt_mask_build_s", "r4_triangle_mask_build_s", "peak_rss_bytes",
                              "peak_rss_per_scene", "gpu_bytes_baseline", "gpu_bytes_max", "cpu_rays_per_s",
                              "gpu_rays_per_s", "embree_rays_per_s", "embree_rays", "embree_agree",
                              "embree_distance_ties", "embree_edge_ties", "embree_other", "seconds"});
   for (const SceneBench& s : run.scenes) {
-    std::string masks;
-    for (const CpuResult& r : s.cpu)
-      if (short_label(r.config) == "R4 cb-opt lut") masks = exact(r.mask_seconds + r.codebook_seconds);
+    const CpuResult* opt = find_row(s.cpu, "R4 cb-opt lut");
+    const CpuResult* opt_tri = find_row(s.cpu, "R4 cb-opt lut +tri");
     std::uint64_t gpu_max = 0;
     for (const GpuResult& g : s.gpu) gpu_max = std::max(gpu_max, g.device_bytes);
     const double cpu_base = s.cpu_baseline.time.baseline_median;
     out += csv_row(
-        {s.name, std::to_string(s.triangles), exact(s.bvh.build_seconds), masks,
-         s.approx_mask_seconds > 0.0 ? exact(s.approx_mask_seconds) : "", std::to_string(s.peak_rss_bytes),
+        {s.name, std::to_string(s.triangles), exact(s.bvh.build_seconds),
+         opt ? exact(opt->mask_seconds + opt->codebook_seconds) : "",
+         s.approx_mask_seconds > 0.0 ? exact(s.approx_mask_seconds) : "",
+         opt_tri ? exact(opt_tri->triangle_seconds) : "", std::to_string(s.peak_rss_bytes),
          s.peak_rss_per_scene ? "true" : "false", s.gpu_ran ? std::to_string(s.gpu_baseline.device_bytes) : "",
          s.gpu_ran ? std::to_string(gpu_max) : "", cpu_base > 0 ? exact(double(stats_rays(s)) / cpu_base) : "",
          s.gpu_ran ? exact(s.gpu_baseline.rays_per_second()) : "",
@@ -324,7 +339,8 @@ nlohmann::json config_json(const CullConfig& c, const std::string& name) {
           {"label", short_label(c)},
           {"res", c.ray_mask == RayMaskMode::none ? nlohmann::json(nullptr) : nlohmann::json(c.res)},
           {"ray_mask", ray_mask_name(c.ray_mask)},
-          {"storage", storage_name(c)}};
+          {"storage", storage_name(c)},
+          {"triangle_masks", c.triangle_masks}};
 }
 
 nlohmann::json timing_json(const PairTiming& t) {
@@ -344,6 +360,8 @@ nlohmann::json cpu_json(const CpuResult& r) {
   j["lut_seconds"] = r.lut_seconds;
   j["mask_bytes"] = r.mask_bytes;
   j["lut_bytes"] = r.lut_bytes;
+  j["triangle_seconds"] = r.triangle_seconds;
+  j["triangle_mask_bytes"] = r.triangle_mask_bytes;
   j["time"] = timing_json(r.time);
   return j;
 }
@@ -376,7 +394,7 @@ nlohmann::json to_json(const BenchRun& run) {
                    {"seed", run.settings.seed},       {"reps", run.settings.reps},
                    {"threads", run.settings.threads}, {"resolutions", run.settings.resolutions},
                    {"embree", run.settings.embree},   {"bvh_width", run.settings.bvh.width},
-                   {"leaf_size", run.settings.bvh.max_leaf_size}};
+                   {"leaf_size", run.settings.bvh.max_leaf_size}, {"triangle_masks", run.settings.triangle_masks}};
   j["embree_version"] = embree_version();
   j["plots"] = run.plots_note;
   j["skipped"] = nlohmann::json::array();

@@ -82,7 +82,7 @@ std::size_t CullData::mask_bytes() const {
 }
 
 std::size_t CullData::triangle_mask_bytes() const {
-  if (triangle_masks.empty()) return 0;
+  if (!config.triangle_masks) return 0;
   const std::size_t row = mask_row_bytes(config.res);
   return config.compressed ? triangle_codes.size() + std::size_t(kMaskContexts - kFirstLeafContext) * kCodebookSize * row
                            : triangle_masks.size() * row;

@@ -283,6 +283,70 @@ TEST(BenchQuick, TablesParseEveryRowHasItsBaselineAndPeersAgree) {
   EXPECT_EQ(report.find("stale"), std::string::npos);
 }
 
+// --triangle-masks: each R gains cb-opt with triangle masks (LUT and DDA on the CPU,
+// the LUT on the GPU), beside the same masks without them. Triangle masks skip only
+// triangle tests that miss, so box tests equal the twin's, triangle tests do not
+// exceed them, hits and images stay the baseline's, and on hair they skip some.
+TEST(BenchTriangleMasks, EachRGainsItsTriangleMaskRowsBesideTheirTwins) {
+  const std::filesystem::path dir = temp_dir("bench_triangle_masks");
+  const std::filesystem::path out = dir / "out";
+  const bool gpu = has_vulkan_device();
+  std::vector<std::string> args = {"bench", default_manifest_path().string(), "--scenes", "hair-curly",
+                                   "--size", "48x48", "--reps", "1", "--triangle-masks", "--no-embree",
+                                   "--no-plots", "--out", out.string()};
+  if (gpu) args.push_back("--validation");
+  else args.push_back("--no-gpu");
+  const AppRun run = run_app(args, dir);
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+
+  std::map<std::string, std::map<std::string, std::string>> rows;  // device/configuration -> row
+  for (const auto& r : csv_records(slurp(out / "intersections.csv")))
+    rows[r.at("device") + "/" + r.at("configuration")] = r;
+  std::vector<std::string> checked;
+  for (const std::string device : {"cpu", "gpu"}) {
+    if (device == "gpu" && !gpu) continue;
+    for (const char* res : {"R4", "R6"})
+      for (const char* ray : {"lut", "dda"}) {
+        if (device == "gpu" && std::string(ray) == "dda") continue;
+        const std::string twin = device + "/" + res + " exact cb-opt " + ray;
+        ASSERT_EQ(rows.count(twin), 1u) << twin;
+        ASSERT_EQ(rows.count(twin + " +tri"), 1u) << twin << " +tri";
+        const auto& with = rows.at(twin + " +tri");
+        const auto& without = rows.at(twin);
+        EXPECT_EQ(with.at("triangle_masks"), "true");
+        EXPECT_EQ(without.at("triangle_masks"), "false");
+        EXPECT_EQ(with.at("box_tests"), without.at("box_tests")) << twin;
+        EXPECT_LT(number(with.at("tri_tests")), number(without.at("tri_tests"))) << twin;
+        EXPECT_EQ(with.at(device == "cpu" ? "hit_mismatches" : "image_identical"), device == "cpu" ? "0" : "true")
+            << twin;
+        checked.push_back(twin);
+      }
+  }
+  EXPECT_EQ(checked.size(), gpu ? 6u : 4u);
+
+  // The tables' columns and the build time of the triangle masks.
+  const std::vector<MdTable> md = parse_markdown_tables(slurp(out / "intersections.md"));
+  ASSERT_GE(md.size(), 2u);
+  for (std::size_t t = 0; t < 2; ++t) {
+    const std::string r = t == 0 ? "R4" : "R6";
+    EXPECT_EQ(md[t].header.end()[-2], r + " cb-opt lut +tri");
+    EXPECT_EQ(md[t].header.back(), r + " cb-opt dda +tri");
+  }
+  const auto scenes = csv_records(slurp(out / "scenes.csv"));
+  ASSERT_EQ(scenes.size(), 1u);
+  EXPECT_GT(number(scenes[0].at("r4_triangle_mask_build_s")), 0.0);
+  const nlohmann::json j = nlohmann::json::parse(slurp(out / "bench.json"));
+  EXPECT_TRUE(j["settings"]["triangle_masks"].get<bool>());
+  for (const auto& c : j["scenes"][0]["cpu"]["configurations"]) {
+    // One code per triangle (and the leaf contexts' tables) when on, nothing when off.
+    if (c["triangle_masks"].get<bool>()) {
+      EXPECT_GT(c["triangle_mask_bytes"].get<std::uint64_t>(), j["scenes"][0]["triangles"].get<std::uint64_t>());
+    } else {
+      EXPECT_EQ(c["triangle_mask_bytes"].get<std::uint64_t>(), 0u);
+    }
+  }
+}
+
 class BenchErrors : public ::testing::Test {
  protected:
   void SetUp() override { dir_ = temp_dir("bench_errors"); }
