@@ -34,7 +34,7 @@ controls:
   C                          culling: off -> LUT (optimized codebook) -> LUT (frequency codebook) -> LUT (raw masks)
   R                          mask resolution 4 <-> 6
   H                          traversal-cost heatmap (box + triangle tests per pixel)
-  T                          triangle masks (the extension) on <-> off, with a codebook
+  T                          triangle masks (the extension) on <-> off, used while culling is on
   P                          screenshot: subcull-view-N.exr and .png in the current folder
   Esc                        quit
 
@@ -72,8 +72,6 @@ int run_view(const std::vector<std::string>& argv) {
   o.session.threads = bo.threads;
   if (args.has("camera")) o.session.camera = parse_camera(args.get("camera"));
   o.session.cull = with_triangle_masks(args, parse_cull_options(args).config);
-  if (o.session.cull.triangle_masks && !o.session.cull.compressed)
-    throw UsageError("--triangle-masks needs a codebook on the GPU (not --codebook none)");
   o.device_index = args.has("device") ? int(args.get_uint("device", 0, 0, 64)) : -1;
   o.validation = args.has("validation");
   o.frames = args.get_uint("frames", 0, 1, 0xFFFFFFFFu);

@@ -150,8 +150,10 @@ bool keep_child(SlabRay slab, vec3 dir, float tmin, BvhChild child, uint record)
 }
 
 // The triangle-mask extension: the pattern of a triangle (its Triangle.meta) in a leaf
-// of mask context `leaf_context` (subcull_layout.h, SC_MASK_CONTEXTS).
+// of mask context `leaf_context` (subcull_layout.h, SC_MASK_CONTEXTS); with raw masks
+// meta is the index of the triangle's own mask.
 uint triangle_pattern(uint leaf_context, uint triangle_meta) {
+  if (CULL_MODE == SC_CULL_LUT_RAW) return triangle_meta;
   return (SC_MASK_CONTEXTS + leaf_context - SC_LEAF_CONTEXT_FIRST) * SC_CODEBOOK_SIZE + (triangle_meta & SC_META_CODE_MASK);
 }
 

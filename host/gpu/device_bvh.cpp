@@ -110,17 +110,27 @@ DeviceBvh::DeviceBvh(VulkanContext& ctx, const WideBvh& bvh, const CullData* cul
       for (const VoxelMask& m : cull->masks) pack_mask(m, words, codebook_words);
     }
     if (c.triangle_masks) {
-      // The extension on the device: codes in the triangle records, the leaf contexts'
-      // tables after the children's (triangle_pattern() in cull_lut.glsl).
-      if (!c.compressed) throw InputError("GPU triangle masks need a codebook (not raw masks)");
-      if (cull->triangle_codes.size() != bvh.triangles.size() ||
-          !std::all_of(cull->triangle_codebook.tables.begin() + kFirstLeafContext, cull->triangle_codebook.tables.end(),
-                       [](const std::vector<VoxelMask>& t) { return t.size() == kCodebookSize; }))
+      // The extension on the device (triangle_pattern() in cull_lut.glsl): codes in the
+      // triangle records and the leaf contexts' tables after the children's, or with
+      // raw masks each triangle's own mask after the children's and its index in the
+      // record.
+      const bool triangles_complete =
+          c.compressed ? cull->triangle_codes.size() == bvh.triangles.size() &&
+                             std::all_of(cull->triangle_codebook.tables.begin() + kFirstLeafContext,
+                                         cull->triangle_codebook.tables.end(),
+                                         [](const std::vector<VoxelMask>& t) { return t.size() == kCodebookSize; })
+                       : cull->triangle_masks.size() == bvh.triangles.size();
+      if (!triangles_complete)
         throw InputError("GPU culling: the triangle masks do not belong to this BVH or are incomplete");
       coded_triangles = bvh.triangles;
-      for (std::size_t t = 0; t < coded_triangles.size(); ++t) coded_triangles[t].meta = cull->triangle_codes[t];
-      for (int context = kFirstLeafContext; context < kMaskContexts; ++context)
-        for (const VoxelMask& m : cull->triangle_codebook.tables[std::size_t(context)]) pack_mask(m, words, codebook_words);
+      for (std::size_t t = 0; t < coded_triangles.size(); ++t)
+        coded_triangles[t].meta = c.compressed ? cull->triangle_codes[t] : std::uint32_t(children.size() + t);
+      if (c.compressed) {
+        for (int context = kFirstLeafContext; context < kMaskContexts; ++context)
+          for (const VoxelMask& m : cull->triangle_codebook.tables[std::size_t(context)]) pack_mask(m, words, codebook_words);
+      } else {
+        for (const VoxelMask& m : cull->triangle_masks) pack_mask(m, words, codebook_words);
+      }
       triangle_masks_ = true;
     }
     lut_words.reserve((lut.face_face.size() + lut.inner_face.size()) * words);

@@ -33,7 +33,7 @@ bool use_fast_kernels(const VulkanContext& ctx, KernelVariant variant);
 class DeviceBvh {
  public:
   // `cull`: nullptr or RayMaskMode::none for no culling; else RayMaskMode::lut with
-  // codebook or raw masks, and with a codebook optionally triangle masks (InputError
+  // codebook or raw masks, and optionally triangle masks stored alike (InputError
   // otherwise). Nothing needs to outlive the constructor.
   DeviceBvh(VulkanContext& ctx, const WideBvh& bvh, const CullData* cull);
 

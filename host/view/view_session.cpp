@@ -44,8 +44,7 @@ CullConfig ViewSession::culling() const {
   c.codebook = mode_ == 2 ? CodebookKind::frequency : CodebookKind::optimized;
   c.compressed = mode_ != 3;
   c.res = res_;
-  // The GPU takes triangle masks with a codebook only: none with raw masks.
-  c.triangle_masks = triangle_masks_ && c.compressed;
+  c.triangle_masks = triangle_masks_;
   return c;
 }
 

@@ -61,7 +61,7 @@ class ViewSession {
   void cycle_culling();   // C: off -> LUT with the optimized codebook -> the frequency one -> raw masks -> off
   void toggle_res();      // R: 4 <-> 6 (applies while culling is on)
   void toggle_heatmap();  // H
-  void toggle_triangle_masks();  // T: the triangle-mask extension (applies with a codebook)
+  void toggle_triangle_masks();  // T: the triangle-mask extension (applies while culling is on)
   bool heatmap() const { return heatmap_; }
   CullConfig culling() const;  // the configuration in effect
   std::string culling_name() const;  // "off" or CullConfig::name()

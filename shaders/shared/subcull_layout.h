@@ -49,8 +49,10 @@ struct BvhChild {
 SC_CONST float SC_MASK_GRID_PAD = 0.00390625;  // 2^-8
 
 // A triangle in leaf order. prim is the index of the triangle in the loaded scene.
-// meta: 0, or on the device with the triangle-mask extension (SC_SPEC_TRIANGLE_MASKS)
-// bits 0..7 = the codebook index of the triangle's mask.
+// meta: 0, or on the device with the triangle-mask extension (SC_SPEC_TRIANGLE_MASKS):
+// with a codebook (SC_CULL_LUT) bits 0..7 = the codebook index of the triangle's mask;
+// with raw masks (SC_CULL_LUT_RAW) the index of its own mask in the masks buffer, where
+// the triangles' masks follow the child records'.
 struct Triangle {
   vec3 v0;
   uint prim;

@@ -135,16 +135,17 @@ INSTANTIATE_TEST_SUITE_P(Res, GpuTraceCulling, ::testing::Combine(::testing::Val
                            return "R" + std::to_string(std::get<0>(p.param)) + (std::get<1>(p.param) ? "Codebook" : "Raw");
                          });
 
-// The triangle-mask extension on the device: the CPU's hits and counters (closest and
-// any hit), the same box work as without triangle masks and fewer triangle tests, and
-// the triangle tables after the children's.
-class GpuTraceTriangleMasks : public GpuTest, public ::testing::WithParamInterface<int> {};
+// The triangle-mask extension on the device, with a codebook and with raw masks: the
+// CPU's hits and counters (closest and any hit), the same box work as without triangle
+// masks and fewer triangle tests, and the triangles' tables (or masks) after the
+// children's.
+class GpuTraceTriangleMasks : public GpuTest, public ::testing::WithParamInterface<std::tuple<int, bool>> {};
 
 TEST_P(GpuTraceTriangleMasks, DefaultSceneMatchesCpu) {
   TestScene& ts = test::default_scene();
-  const int res = GetParam();
-  const CullData& cull = ts.cull(res, true, true);
-  const CullData& plain_cull = ts.cull(res, true, false);
+  const auto [res, compressed] = GetParam();
+  const CullData& cull = ts.cull(res, compressed, true);
+  const CullData& plain_cull = ts.cull(res, compressed, false);
   gpu::GpuTracer tracer(ctx(), ts.bvh, &cull);
   gpu::GpuTracer without(ctx(), ts.bvh, &plain_cull);
   for (const bool any : {false, true}) {
@@ -173,13 +174,21 @@ TEST_P(GpuTraceTriangleMasks, DefaultSceneMatchesCpu) {
   }
   const std::size_t row = res == 4 ? 8 : 32;
   const gpu::DeviceBvh device(ctx(), ts.bvh, &cull);
-  EXPECT_EQ(device.mask_bytes(), std::size_t(2 * kMaskContexts - kFirstLeafContext) * kCodebookSize * row);
-  EXPECT_EQ(cull.mask_bytes() + cull.triangle_mask_bytes(),
-            device.mask_bytes() + ts.bvh.children.size() + ts.bvh.triangles.size());
+  if (compressed) {
+    EXPECT_EQ(device.mask_bytes(), std::size_t(2 * kMaskContexts - kFirstLeafContext) * kCodebookSize * row);
+    EXPECT_EQ(cull.mask_bytes() + cull.triangle_mask_bytes(),
+              device.mask_bytes() + ts.bvh.children.size() + ts.bvh.triangles.size());
+  } else {
+    EXPECT_EQ(device.mask_bytes(), (ts.bvh.children.size() + ts.bvh.triangles.size()) * row);
+    EXPECT_EQ(cull.mask_bytes() + cull.triangle_mask_bytes(), device.mask_bytes());
+  }
 }
 
-INSTANTIATE_TEST_SUITE_P(Res, GpuTraceTriangleMasks, ::testing::Values(4, 6),
-                         [](const ::testing::TestParamInfo<int>& p) { return "R" + std::to_string(p.param); });
+INSTANTIATE_TEST_SUITE_P(Masks, GpuTraceTriangleMasks,
+                         ::testing::Combine(::testing::Values(4, 6), ::testing::Values(true, false)),
+                         [](const ::testing::TestParamInfo<std::tuple<int, bool>>& p) {
+                           return "R" + std::to_string(std::get<0>(p.param)) + (std::get<1>(p.param) ? "" : "Raw");
+                         });
 
 // The kernel sorts a node's children with a sorting network sized by the BVH's width
 // (a specialization constant): widths 2 and 8 visit nodes in the CPU's order too, with
@@ -286,7 +295,7 @@ TEST_F(GpuTrace, RejectsCullDataItCannotUse) {
   EXPECT_THROW(gpu::GpuTracer(ctx(), ts.bvh, &raw), InputError);
   CullData empty;  // lut, compressed, but no tables
   EXPECT_THROW(gpu::GpuTracer(ctx(), ts.bvh, &empty), InputError);
-  CullData raw_triangles = ts.cull(4, false);  // triangle masks on the device need a codebook
+  CullData raw_triangles = ts.cull(4, false);  // raw triangle masks asked for, none built
   raw_triangles.config.triangle_masks = true;
   EXPECT_THROW(gpu::GpuTracer(ctx(), ts.bvh, &raw_triangles), InputError);
   CullData no_triangle_codes = ts.cull(4);  // triangle masks asked for, none built
@@ -393,6 +402,10 @@ TEST_F(GpuSharedScene, HairCullingMatchesCpuAndSavesIntersections) {
   const auto [off_again, with_triangles] = check("hair", ts, ts.cull(4, true, true), 81);
   EXPECT_EQ(off_again, off);
   EXPECT_LT(with_triangles, on);
+  // Raw masks with triangle masks: each mask a subset of its codebook pattern.
+  const auto [off_raw, raw_with_triangles] = check("hair", ts, ts.cull(4, false, true), 81);
+  EXPECT_EQ(off_raw, off);
+  EXPECT_LE(raw_with_triangles, with_triangles);
 }
 
 // Half the crypt's leaves are flat boxes (walls, floors): culled in grown grids.

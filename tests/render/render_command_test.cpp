@@ -153,8 +153,8 @@ TEST(RenderCommand, HierarchicalMasksKeepTheImage) {
 }
 
 // The triangle-mask extension (--triangle-masks): the image of culling off, fewer
-// triangle tests than the same culling without it, on the GPU and the CPU; on the GPU
-// it needs a codebook.
+// triangle tests than the same culling without it, on the GPU and the CPU, with a
+// codebook and with raw masks.
 TEST(RenderCommand, TriangleMasksKeepTheImage) {
   const fs::path dir = temp_dir("render_cmd_tri");
   const AppRun tri = run_app(render_args(dir, "tri", {"--triangle-masks"}), dir);
@@ -181,10 +181,19 @@ TEST(RenderCommand, TriangleMasksKeepTheImage) {
   const AppRun off = run_app(render_args(dir, "off", {"--triangle-masks", "--cull", "none"}), dir);
   EXPECT_EQ(off.exit_code, 2) << off.err;
   EXPECT_NE(off.err.find("--triangle-masks needs --cull lut"), std::string::npos) << off.err;
+  // Raw masks on the GPU: each child's and triangle's own mask, a subset of its
+  // codebook pattern, so no more tests than with the codebook.
   const AppRun raw = run_app(render_args(dir, "raw", {"--triangle-masks", "--codebook", "none"}), dir);
-  EXPECT_EQ(raw.exit_code, 2) << raw.err;
-  EXPECT_NE(raw.err.find("GPU triangle masks need a codebook"), std::string::npos) << raw.err;
-  EXPECT_EQ(raw.err_lines().size(), 1u) << raw.err;
+  ASSERT_EQ(raw.exit_code, 0) << raw.err;
+  EXPECT_TRUE(read_text_file(dir / "raw.exr") == read_text_file(dir / "none.exr")) << "raw triangle masks changed the EXR";
+  const nlohmann::json jr = nlohmann::json::parse(read_text_file(dir / "raw.json"));
+  EXPECT_EQ(jr.at("configuration").at("cull_config"), "R4 exact raw lut +tri");
+  for (const char* kind : {"primary", "secondary", "shadow"}) {
+    const nlohmann::json& r = jr.at("counters").at(kind);
+    const nlohmann::json& t = jt.at("counters").at(kind);
+    EXPECT_LE(r.at("box_tests").get<std::uint64_t>(), t.at("box_tests").get<std::uint64_t>()) << kind;
+    EXPECT_LE(r.at("tri_tests").get<std::uint64_t>(), t.at("tri_tests").get<std::uint64_t>()) << kind;
+  }
 }
 
 TEST(RenderCommand, CameraOverrideMovesTheView) {

@@ -134,7 +134,6 @@ TEST(ViewCommand, BadOptionsAreUsageErrorsBeforeAnyWindow) {
       {"view", "--frames", "1", "--screenshot", "dir/"},
       {"view", "a.obj", "b.obj"},
       {"view", "--triangle-masks", "--cull", "none"},
-      {"view", "--triangle-masks", "--codebook", "none"},
   };
   for (const auto& args : bad) {
     const AppRun r = run_app(args, dir);

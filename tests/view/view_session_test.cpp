@@ -227,8 +227,8 @@ TEST_F(RenderGpuTest, SessionStopsTracingAtMaxSamplesUntilTheViewChanges) {
   EXPECT_EQ(session.frames(), 5u);
 }
 
-// T: the triangle-mask extension, with a codebook: a restart, the same picture, the
-// same box work and fewer triangle tests; with raw masks (C three times) it is off.
+// T: the triangle-mask extension: a restart, the same picture, the same box work and
+// fewer triangle tests, with a codebook and with raw masks (C three times).
 TEST_F(RenderGpuTest, SessionTogglesTriangleMasks) {
   ViewSession session(ctx(), ball_scene(), ball_bvh(), session_settings(24, 16, 2));
   session.cycle_culling();
@@ -244,9 +244,16 @@ TEST_F(RenderGpuTest, SessionTogglesTriangleMasks) {
   EXPECT_LT(with.counters.tri_tests, plain.counters.tri_tests);
   session.cycle_culling();
   session.cycle_culling();
+  EXPECT_EQ(session.culling_name(), "R4 exact raw lut +tri");
+  const FrameStats raw_with = session.render_frame();
+  EXPECT_TRUE(raw_with.restarted);
+  EXPECT_TRUE(test::bit_identical(session.average(), image)) << "raw triangle masks changed the image";
+  session.toggle_triangle_masks();
   EXPECT_EQ(session.culling_name(), "R4 exact raw lut");
-  EXPECT_FALSE(session.culling().triangle_masks);
-  EXPECT_NO_THROW(session.render_frame());
+  const FrameStats raw = session.render_frame();
+  EXPECT_TRUE(test::bit_identical(session.average(), image));
+  EXPECT_EQ(raw_with.counters.box_tests, raw.counters.box_tests);
+  EXPECT_LT(raw_with.counters.tri_tests, raw.counters.tri_tests);
 }
 
 TEST(RenderLimits, TheViewerStopsWhereRenderSppStops) {
