@@ -107,6 +107,8 @@ int run_trace(const std::vector<std::string>& argv) {
       {"validation", "", "enable the Vulkan validation layers", ""},
       {"cull", "MODE", "none|lut: subspace culling (never changes a hit; default none)", ""},
       {"res", "R", "mask resolution for --cull lut: 4 or 6 (default 4)", ""},
+      kCullOptionSpecs[2],  // --codebook
+      kCullOptionSpecs[3],  // --masks
       kTriangleMasksOptionSpec,
   });
   Args args(argv, specs);
@@ -114,17 +116,12 @@ int run_trace(const std::vector<std::string>& argv) {
     return 0;
   if (!args.has("rays") || !args.has("hits")) throw UsageError("needs --rays IN and --hits OUT");
   check_output_folders(args, {"hits"});
-  const std::string cull_mode = args.get_choice("cull", "none", {"none", "lut"});
-  const std::uint32_t res = args.get_uint("res", 4, 2, kMaxGridRes);
+  const CullConfig config = with_triangle_masks(args, parse_cull_options(args, "none").config);
   const std::uint32_t device = args.get_uint("device", 0, 0, 64);
   const std::vector<gpu::Ray> rays = read_rays(args.get("rays"));
   const Scene scene = load(scene_argument(args, true));
   const BvhBuildOptions bo = bvh_options(args);
   const WideBvh bvh = build_wide_bvh(scene, bo);
-  CullConfig config;
-  config.ray_mask = cull_mode == "lut" ? RayMaskMode::lut : RayMaskMode::none;
-  config.res = int(res);
-  config = with_triangle_masks(args, config);
   const CullData cull = build_cull_data(bvh, config, bo.threads);
   const bool any = args.has("any");
 

@@ -93,9 +93,9 @@ Camera parse_camera(const std::string& text) {
   return c;
 }
 
-CullOptions parse_cull_options(const Args& args) {
+CullOptions parse_cull_options(const Args& args, const std::string& default_mode) {
   CullOptions o;
-  o.mode = args.get_choice("cull", "lut", {"none", "lut"});
+  o.mode = args.get_choice("cull", default_mode, {"none", "lut"});
   o.res = args.get_uint("res", 4, 2, kMaxGridRes);
   o.codebook = args.get_choice("codebook", "opt", {"freq", "opt", "none"});
   o.config.ray_mask = o.mode == "lut" ? RayMaskMode::lut : RayMaskMode::none;

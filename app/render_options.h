@@ -26,7 +26,7 @@ std::string scene_argument(const Args& args, bool required);
 Camera parse_camera(const std::string& text);
 
 // --cull none|lut, --res R, --codebook freq|opt|none, --masks exact|approxN (defaults
-// lut, 4, opt, exact).
+// `default_mode` (lut for render and view, none for trace), 4, opt, exact).
 struct CullOptions {
   std::string mode;      // "none" or "lut"
   std::uint32_t res = 4;
@@ -39,12 +39,12 @@ inline const OptionSpec kDeviceOptionSpec = {
     "device", "N", "Vulkan device index (see subcull devices; default: a discrete GPU if any)", ""};
 inline const OptionSpec kTriangleMasksOptionSpec = {
     "triangle-masks", "", "an extension of the paper: a mask per triangle as well, tested before each triangle test "
-                          "(with --cull lut; on the GPU with a codebook)", ""};
+                          "(with --cull lut)", ""};
 // --triangle-masks on top of the culling options: UsageError without culling.
 CullConfig with_triangle_masks(const Args& args, CullConfig config);
 inline const OptionSpec kPathsOptionSpec = {
     "paths", "N", "GPU paths in flight, at most 2^22 (default 2^20 or the pixel count)", ""};
-CullOptions parse_cull_options(const Args& args);
+CullOptions parse_cull_options(const Args& args, const std::string& default_mode = "lut");
 
 // --res LIST of `stats` and `bench`: mask resolutions separated by commas, each in
 // 2..kMaxGridRes. UsageError on anything else.

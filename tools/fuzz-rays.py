@@ -25,7 +25,8 @@ RUNS = [("cpu", []), ("cpu-lut4", ["--cull", "lut", "--res", "4"]), ("cpu-lut6",
         ("cpu-tri4", ["--cull", "lut", "--res", "4", "--triangle-masks"]),
         ("gpu", ["--gpu"]), ("gpu-lut4", ["--gpu", "--cull", "lut", "--res", "4"]),
         ("gpu-lut6", ["--gpu", "--cull", "lut", "--res", "6"]),
-        ("gpu-tri6", ["--gpu", "--cull", "lut", "--res", "6", "--triangle-masks"])]
+        ("gpu-tri6", ["--gpu", "--cull", "lut", "--res", "6", "--triangle-masks"]),
+        ("gpu-raw-tri4", ["--gpu", "--cull", "lut", "--res", "4", "--codebook", "none", "--triangle-masks"])]
 
 
 def scene_bounds(binary, scene):

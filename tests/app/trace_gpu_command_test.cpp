@@ -39,16 +39,22 @@ TEST(TraceGpuCommand, WritesTheCpuHitFileByteForByte) {
     EXPECT_EQ(g.err.find("vulkan warning"), std::string::npos) << g.err;
     EXPECT_TRUE(read_text_file(out) == expected) << "GPU hits differ from the CPU's, --cull " << cull;
   }
-  // The triangle-mask extension changes no hit either, on the GPU or the CPU.
-  for (const bool gpu : {true, false}) {
-    const auto out = dir / (gpu ? "gpu_tri.bin" : "cpu_tri.bin");
-    std::vector<std::string> args = {"trace", "default", "--rays", rays, "--hits", out.string(), "--cull", "lut",
-                                     "--triangle-masks"};
-    if (gpu) args.insert(args.end(), {"--gpu", "--validation"});
-    const AppRun t = run_app(args, dir);
-    ASSERT_EQ(t.exit_code, 0) << t.err;
-    EXPECT_TRUE(read_text_file(out) == expected) << "triangle masks changed a hit, gpu " << gpu;
-  }
+  // Raw masks, the paper's hierarchical masks and the triangle-mask extension change
+  // no hit either, on the GPU or the CPU.
+  const std::vector<std::vector<std::string>> variants = {
+      {"--codebook", "none"}, {"--masks", "approx1", "--codebook", "freq"}, {"--triangle-masks"},
+      {"--triangle-masks", "--codebook", "none"}};
+  for (const bool gpu : {true, false})
+    for (std::size_t v = 0; v < variants.size(); ++v) {
+      const auto out = dir / ((gpu ? "gpu_" : "cpu_") + std::to_string(v) + ".bin");
+      std::vector<std::string> args = {"trace", "default", "--rays", rays, "--hits", out.string(), "--cull", "lut"};
+      args.insert(args.end(), variants[v].begin(), variants[v].end());
+      if (gpu) args.insert(args.end(), {"--gpu", "--validation"});
+      const AppRun t = run_app(args, dir);
+      ASSERT_EQ(t.exit_code, 0) << t.err;
+      EXPECT_TRUE(read_text_file(out) == expected) << "a hit changed, gpu " << gpu << ", " << variants[v][0] << " "
+                                                   << variants[v].back();
+    }
 }
 
 // Subnormal components are zeros to the device: rays with some trace as on the CPU,
