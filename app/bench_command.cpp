@@ -43,7 +43,7 @@ const std::vector<OptionSpec> kBenchOptions = {
     {"seed", "S", "random seed of the diffuse bounces and the renders (default 1)", ""},
     {"reps", "N", "timed pairs (baseline, configuration) per configuration, 1..99 (default 3)", ""},
     {"res", "LIST", "mask resolutions R, comma separated (default 4,6)", ""},
-    {"triangle-masks", "", "also run cb-opt with a mask per triangle (an extension of the paper), per R", ""},
+    {"triangle-masks", "", "also run raw and cb-opt with a mask per triangle (an extension of the paper), per R", ""},
     {"no-gpu", "", "skip the GPU renders", ""},
     kDeviceOptionSpec,
     {"validation", "", "enable the Vulkan validation layers (an error fails the bench)", ""},

@@ -22,17 +22,28 @@ double median(std::vector<double> values) {
 }
 
 std::vector<CullConfig> bench_cpu_configs(int res, bool triangle_masks) {
+  struct Storage {
+    bool compressed;
+    CodebookKind codebook;
+    bool triangle_masks;
+  };
+  std::vector<Storage> storages = {{false, CodebookKind::optimized, false},
+                                   {true, CodebookKind::frequency, false},
+                                   {true, CodebookKind::optimized, false}};
+  if (triangle_masks) {
+    storages.push_back({false, CodebookKind::optimized, true});
+    storages.push_back({true, CodebookKind::optimized, true});
+  }
   std::vector<CullConfig> configs;
-  // Storages: raw, cb-freq, cb-opt, and cb-opt with triangle masks.
-  for (int storage = 0; storage < (triangle_masks ? 4 : 3); ++storage)
+  for (const Storage& storage : storages)
     for (RayMaskMode ray : {RayMaskMode::lut, RayMaskMode::dda}) {
       CullConfig c;
       c.res = res;
       c.ray_mask = ray;
       c.build = MaskBuild::exact;
-      c.compressed = storage > 0;
-      c.codebook = storage == 1 ? CodebookKind::frequency : CodebookKind::optimized;
-      c.triangle_masks = storage == 3;
+      c.compressed = storage.compressed;
+      c.codebook = storage.codebook;
+      c.triangle_masks = storage.triangle_masks;
       configs.push_back(c);
     }
   return configs;

@@ -6,8 +6,9 @@
 // - CPU, the stats ray set (make_stats_rays: primary rays at pixel centres plus one
 //   diffuse bounce per primary hit): the baseline and, for each R, exact object masks
 //   stored raw, through the paper's frequency codebook and through the optimized one,
-//   each with the LUT and with the DDA ray masks; with `triangle_masks`, also the
-//   optimized codebook with a mask per triangle (the extension of `--triangle-masks`).
+//   each with the LUT and with the DDA ray masks; with `triangle_masks`, also raw masks
+//   and the optimized codebook with a mask per triangle (the extension of
+//   `--triangle-masks`).
 //   Counters, hit mismatches against the baseline (must be 0), mask build times and
 //   bytes, and times.
 // - GPU (when a context is given): wavefront renders of the scene camera, the
@@ -50,7 +51,7 @@ struct BenchSettings {
   std::uint32_t threads = 2;                // CPU and Embree threads (0: all)
   std::vector<int> resolutions = {4, 6};
   bool embree = true;                       // run the peer when built with Embree
-  bool triangle_masks = false;              // also cb-opt with a mask per triangle, per R
+  bool triangle_masks = false;              // also raw and cb-opt with a mask per triangle, per R
   BvhBuildOptions bvh;
   // Status lines ("scene: step"); empty: silent.
   std::function<void(const std::string&)> log;
@@ -160,8 +161,8 @@ SceneBench bench_scene(const Scene& scene, const std::string& name, const BenchS
 double median(std::vector<double> values);
 
 // The culling configurations of the CPU part for one R, in table order: raw, cb-freq
-// and cb-opt, each with the LUT and the DDA, then (with `triangle_masks`) cb-opt with
-// triangle masks, LUT and DDA.
+// and cb-opt, each with the LUT and the DDA, then (with `triangle_masks`) raw and cb-opt
+// with triangle masks, LUT and DDA.
 std::vector<CullConfig> bench_cpu_configs(int res, bool triangle_masks = false);
 // A short column label: "R4 cb-opt lut", "R4 cb-opt lut +tri" (object masks are always
 // exact here).

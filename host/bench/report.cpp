@@ -120,8 +120,8 @@ std::string intersections_markdown(const BenchRun& run) {
          "object masks; raw = R^3 bits per child, cb-freq / cb-opt = 1 byte per child through "
          "the paper's frequency codebook / the optimized codebook; lut / dda = the ray mask by "
          "table / by the exact voxel walk"
-      << (run.settings.triangle_masks ? "; +tri = also a mask per triangle (1 byte per triangle through "
-                                        "its own optimized codebook), an extension of the paper"
+      << (run.settings.triangle_masks ? "; +tri = also a mask per triangle (raw, or 1 byte per triangle "
+                                        "through its own optimized codebook), an extension of the paper"
                                       : "")
       << ".\n";
   for (int res : run.settings.resolutions) {

@@ -283,8 +283,8 @@ TEST(BenchQuick, TablesParseEveryRowHasItsBaselineAndPeersAgree) {
   EXPECT_EQ(report.find("stale"), std::string::npos);
 }
 
-// --triangle-masks: each R gains cb-opt with triangle masks (LUT and DDA on the CPU,
-// the LUT on the GPU), beside the same masks without them. Triangle masks skip only
+// --triangle-masks: each R gains raw masks and cb-opt with triangle masks (LUT and DDA
+// on the CPU, the LUT on the GPU), beside the same masks without them. Triangle masks skip only
 // triangle tests that miss, so box tests equal the twin's, triangle tests do not
 // exceed them, hits and images stay the baseline's, and on hair they skip some.
 TEST(BenchTriangleMasks, EachRGainsItsTriangleMaskRowsBesideTheirTwins) {
@@ -306,31 +306,33 @@ TEST(BenchTriangleMasks, EachRGainsItsTriangleMaskRowsBesideTheirTwins) {
   for (const std::string device : {"cpu", "gpu"}) {
     if (device == "gpu" && !gpu) continue;
     for (const char* res : {"R4", "R6"})
-      for (const char* ray : {"lut", "dda"}) {
-        if (device == "gpu" && std::string(ray) == "dda") continue;
-        const std::string twin = device + "/" + res + " exact cb-opt " + ray;
-        ASSERT_EQ(rows.count(twin), 1u) << twin;
-        ASSERT_EQ(rows.count(twin + " +tri"), 1u) << twin << " +tri";
-        const auto& with = rows.at(twin + " +tri");
-        const auto& without = rows.at(twin);
-        EXPECT_EQ(with.at("triangle_masks"), "true");
-        EXPECT_EQ(without.at("triangle_masks"), "false");
-        EXPECT_EQ(with.at("box_tests"), without.at("box_tests")) << twin;
-        EXPECT_LT(number(with.at("tri_tests")), number(without.at("tri_tests"))) << twin;
-        EXPECT_EQ(with.at(device == "cpu" ? "hit_mismatches" : "image_identical"), device == "cpu" ? "0" : "true")
-            << twin;
-        checked.push_back(twin);
-      }
+      for (const char* storage : {"raw", "cb-opt"})
+        for (const char* ray : {"lut", "dda"}) {
+          if (device == "gpu" && std::string(ray) == "dda") continue;
+          const std::string twin = device + "/" + res + " exact " + storage + " " + ray;
+          ASSERT_EQ(rows.count(twin), 1u) << twin;
+          ASSERT_EQ(rows.count(twin + " +tri"), 1u) << twin << " +tri";
+          const auto& with = rows.at(twin + " +tri");
+          const auto& without = rows.at(twin);
+          EXPECT_EQ(with.at("triangle_masks"), "true");
+          EXPECT_EQ(without.at("triangle_masks"), "false");
+          EXPECT_EQ(with.at("box_tests"), without.at("box_tests")) << twin;
+          EXPECT_LT(number(with.at("tri_tests")), number(without.at("tri_tests"))) << twin;
+          EXPECT_EQ(with.at(device == "cpu" ? "hit_mismatches" : "image_identical"), device == "cpu" ? "0" : "true")
+              << twin;
+          checked.push_back(twin);
+        }
   }
-  EXPECT_EQ(checked.size(), gpu ? 6u : 4u);
+  EXPECT_EQ(checked.size(), gpu ? 12u : 8u);
 
   // The tables' columns and the build time of the triangle masks.
   const std::vector<MdTable> md = parse_markdown_tables(slurp(out / "intersections.md"));
   ASSERT_GE(md.size(), 2u);
   for (std::size_t t = 0; t < 2; ++t) {
     const std::string r = t == 0 ? "R4" : "R6";
-    EXPECT_EQ(md[t].header.end()[-2], r + " cb-opt lut +tri");
-    EXPECT_EQ(md[t].header.back(), r + " cb-opt dda +tri");
+    const std::vector<std::string> last(md[t].header.end() - 4, md[t].header.end());
+    EXPECT_EQ(last, (std::vector<std::string>{r + " raw lut +tri", r + " raw dda +tri", r + " cb-opt lut +tri",
+                                              r + " cb-opt dda +tri"}));
   }
   const auto scenes = csv_records(slurp(out / "scenes.csv"));
   ASSERT_EQ(scenes.size(), 1u);
