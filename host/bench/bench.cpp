@@ -226,7 +226,7 @@ SceneBench bench_scene(const Scene& scene, const std::string& name, const BenchS
   b.cost_off = pixel_cost(rays, base.hits, base.ray_cost);
   std::vector<gpu::Hit> scratch_base, scratch;
   auto run_baseline = [&] { return time_stats_rays(bvh, no_cull, rays, scratch_base, threads); };
-  std::vector<CullData> gpu_culls;  // every storage (raw, both codebooks) with the LUT, for the GPU part
+  std::vector<CullData> gpu_culls;  // every storage (raw, both codebooks, +tri) with the LUT, for the GPU part
   for (int res : settings.resolutions) {
     const std::vector<CullConfig> configs = bench_cpu_configs(res, settings.triangle_masks);
     for (std::size_t i = 0; i + 1 < configs.size(); i += 2) {
