@@ -110,10 +110,11 @@ SC_CONST uint SC_META_CONTEXT_SHIFT = 8u;
 SC_CONST uint SC_META_CONTEXT_MASK = 0xFFu;
 SC_CONST uint SC_CODE_ALL_SET = 255u;
 SC_CONST uint SC_CODEBOOK_SIZE = 256u;
-// The triangle-mask extension (CullConfig::triangle_masks, codebooks only): the
+// The triangle-mask extension (CullConfig::triangle_masks) with a codebook: the
 // codebook buffer holds, after the children's SC_MASK_CONTEXTS tables, one table per
 // leaf context (SC_LEAF_CONTEXT_FIRST ..): a triangle's pattern is
 // (SC_MASK_CONTEXTS + its leaf's context - SC_LEAF_CONTEXT_FIRST) * 256 + its code.
+// With raw masks the triangles' own masks follow the children's (Triangle.meta).
 SC_CONST uint SC_MASK_CONTEXTS = 12u;
 SC_CONST uint SC_LEAF_CONTEXT_FIRST = 6u;
 // Invocations per workgroup of the trace kernel.
