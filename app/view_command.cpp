@@ -72,6 +72,7 @@ int run_view(const std::vector<std::string>& argv) {
   o.session.threads = bo.threads;
   if (args.has("camera")) o.session.camera = parse_camera(args.get("camera"));
   o.session.cull = with_triangle_masks(args, parse_cull_options(args).config);
+  o.session.background_builds = true;  // C, R and T never freeze the window on a large scene
   o.device_index = args.has("device") ? int(args.get_uint("device", 0, 0, 64)) : -1;
   o.validation = args.has("validation");
   o.frames = args.get_uint("frames", 0, 1, 0xFFFFFFFFu);

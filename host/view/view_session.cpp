@@ -50,19 +50,48 @@ CullConfig ViewSession::culling() const {
 
 std::string ViewSession::culling_name() const { return mode_ == 0 ? "off" : culling().name(); }
 
-GpuRenderer& ViewSession::renderer() {
-  const std::string name = culling_name();
+void ViewSession::collect_build() {
+  if (building_.empty() || build_.wait_for(std::chrono::seconds(0)) != std::future_status::ready) return;
+  const std::string name = std::move(building_);
+  building_.clear();
+  cull_data_.emplace(name, build_.get());  // rethrows what the build threw
+}
+
+void ViewSession::wait_for_build() {
+  if (!building_.empty()) build_.wait();
+}
+
+std::string ViewSession::ready_culling(const std::string& wanted, const CullConfig& config) {
+  collect_build();
+  if (wanted == "off" || cull_data_.count(wanted)) return wanted;
+  if (settings_.background_builds && started_) {
+    // One build at a time: a configuration asked for meanwhile waits for its turn.
+    if (building_.empty()) {
+      building_ = wanted;
+      build_ = std::async(std::launch::async, [&bvh = bvh_, config, threads = settings_.threads,
+                                               gate = settings_.build_gate] {
+        if (gate.valid()) gate.wait();
+        return build_cull_data(bvh, config, threads);
+      });
+    }
+    return view_culling_;
+  }
+  if (building_ == wanted) {
+    wait_for_build();
+    collect_build();
+  } else {
+    cull_data_.emplace(wanted, build_cull_data(bvh_, config, settings_.threads));
+  }
+  return wanted;
+}
+
+GpuRenderer& ViewSession::renderer(const std::string& name) {
   for (auto it = renderers_.begin(); it != renderers_.end(); ++it)
     if (it->first == name) {
       renderers_.splice(renderers_.begin(), renderers_, it);
       return *renderers_.front().second;
     }
-  const CullData* cull = nullptr;
-  if (mode_ != 0) {
-    auto it = cull_data_.find(name);
-    if (it == cull_data_.end()) it = cull_data_.emplace(name, build_cull_data(bvh_, culling(), settings_.threads)).first;
-    cull = &it->second;
-  }
+  const CullData* cull = name == "off" ? nullptr : &cull_data_.at(name);
   while (renderers_.size() >= kKeptRenderers) renderers_.pop_back();
   renderers_.emplace_front(name, std::make_unique<GpuRenderer>(ctx_, scene_, bvh_, cull));
   return *renderers_.front().second;
@@ -70,7 +99,9 @@ GpuRenderer& ViewSession::renderer() {
 
 FrameStats ViewSession::render_frame() {
   FrameStats stats;
-  const std::string name = culling_name();
+  const std::string name = ready_culling(culling_name(), culling());
+  stats.culling = name;
+  stats.building = building_;
   if (!started_ || !same_camera(view_camera_, camera()) || view_culling_ != name ||
       accumulator_.width() != width_ || accumulator_.height() != height_) {
     if (started_) ++restarts_;
@@ -95,7 +126,7 @@ FrameStats ViewSession::render_frame() {
   st.seed = settings_.seed;
   st.max_paths = settings_.max_paths;
   st.camera = view_camera_;
-  GpuRenderer& r = renderer();
+  GpuRenderer& r = renderer(name);
   const auto start = std::chrono::steady_clock::now();
   const RenderResult result = r.render(st);
   stats.render_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();

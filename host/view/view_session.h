@@ -7,8 +7,15 @@
 // Each frame traces one sample per pixel with the next sample index, so after N frames
 // of an unchanged view the image is bit for bit a render of N samples. The heatmap
 // (H) shows the accumulated traversal cost and changes nothing else.
+//
+// Masks for a culling configuration not seen before are built on the first frame that
+// needs them. With background_builds (the viewer), a build after the first frame runs
+// on a worker thread while the frames go on with the configuration shown so far; the
+// first frame after it is done switches (and restarts the accumulation). Without it
+// (tests, and the first frame) the frame waits for the build.
 #pragma once
 #include <cstdint>
+#include <future>
 #include <list>
 #include <map>
 #include <memory>
@@ -34,11 +41,16 @@ struct SessionSettings {
   CullConfig cull;                 // the culling at the start (ray_mask none: off)
   // Samples per pixel at which an unchanged view stops tracing (render --spp's limit).
   std::uint32_t max_samples = kMaxSamplesPerPixel;
+  bool background_builds = false;  // build masks on a worker thread after the first frame
+  // For tests: a background build waits for this before it starts (default: ready).
+  std::shared_future<void> build_gate;
 };
 
 struct FrameStats {
   bool restarted = false;          // this frame began a new accumulation
   bool converged = false;          // the view holds max_samples already: nothing traced
+  std::string culling;             // the configuration this frame shows ("off" or CullConfig::name())
+  std::string building;            // the configuration whose masks are building meanwhile, if any
   std::uint32_t samples = 0;       // accumulated, this frame's included
   double render_seconds = 0.0;     // the render call
   TraceCounters counters;          // all ray kinds of this frame
@@ -63,8 +75,12 @@ class ViewSession {
   void toggle_heatmap();  // H
   void toggle_triangle_masks();  // T: the triangle-mask extension (applies while culling is on)
   bool heatmap() const { return heatmap_; }
-  CullConfig culling() const;  // the configuration in effect
+  CullConfig culling() const;  // the configuration the keys ask for
   std::string culling_name() const;  // "off" or CullConfig::name()
+  // The configuration the accumulation shows: culling_name() once its masks are built.
+  const std::string& shown_culling_name() const { return view_culling_; }
+  // Waits for a background build, if one runs (the next frame then switches to it).
+  void wait_for_build();
 
   // Traces one more sample per pixel (first restarting the accumulation if the view
   // changed since the last frame).
@@ -78,7 +94,11 @@ class ViewSession {
   Image display() const;  // the average, or the cost heatmap with H
 
  private:
-  GpuRenderer& renderer();
+  // The configuration to render now: `wanted` when its masks are ready (built here,
+  // or found done), else the one shown so far while a background build runs.
+  std::string ready_culling(const std::string& wanted, const CullConfig& config);
+  void collect_build();  // a finished background build into cull_data_
+  GpuRenderer& renderer(const std::string& name);
 
   gpu::VulkanContext& ctx_;
   const Scene& scene_;
@@ -92,6 +112,8 @@ class ViewSession {
   bool triangle_masks_ = false;
 
   std::map<std::string, CullData> cull_data_;  // by configuration name
+  std::string building_;                       // the background build's configuration, if any
+  std::future<CullData> build_;
   // The renderers of the latest configurations, most recent first (each holds its
   // own scene copy and path state on the device, so only two are kept).
   std::list<std::pair<std::string, std::unique_ptr<GpuRenderer>>> renderers_;

@@ -206,11 +206,12 @@ ViewerReport Viewer::run(const Scene& scene, const WideBvh& bvh) {
       measured_culled += frame.counters.children_culled;
       measured_hits += frame.counters.box_hits;
 
-      char title[512];
-      std::snprintf(title, sizeof title, "%s | %u spp%s | %.0f ms | %.2f M rays/s | %.1f%% culled | culling %s%s",
+      const std::string building = frame.building.empty() ? "" : " (building " + frame.building + ")";
+      char title[640];
+      std::snprintf(title, sizeof title, "%s | %u spp%s | %.0f ms | %.2f M rays/s | %.1f%% culled | culling %s%s%s",
                     options_.title.c_str(), frame.samples, frame.converged ? " (converged)" : "", seconds * 1e3,
                     seconds > 0.0 ? double(frame.counters.rays) / seconds * 1e-6 : 0.0, 100.0 * frame.culled_share(),
-                    session.culling_name().c_str(), session.heatmap() ? " | heatmap" : "");
+                    frame.culling.c_str(), building.c_str(), session.heatmap() ? " | heatmap" : "");
       glfwSetWindowTitle(window_, title);
 
       const std::uint32_t sw = presenter.extent().width, sh = presenter.extent().height;
@@ -243,7 +244,7 @@ ViewerReport Viewer::run(const Scene& scene, const WideBvh& bvh) {
   report.width = session.width();
   report.height = session.height();
   report.camera = session.camera();
-  report.culling = session.culling_name();
+  report.culling = session.shown_culling_name();
   if (report.frames > 1) {
     report.seconds_per_frame = measured_seconds / double(report.frames - 1);
     report.render_seconds_per_frame = measured_render / double(report.frames - 1);

@@ -4,6 +4,7 @@
 // mouse events and the C / R / H switches restart the accumulation exactly when the
 // view changes, and culling never changes the picture.
 #include <cstring>
+#include <future>
 #include <vector>
 
 #include <gtest/gtest.h>
@@ -254,6 +255,59 @@ TEST_F(RenderGpuTest, SessionTogglesTriangleMasks) {
   EXPECT_TRUE(test::bit_identical(session.average(), image));
   EXPECT_EQ(raw_with.counters.box_tests, raw.counters.box_tests);
   EXPECT_LT(raw_with.counters.tri_tests, raw.counters.tri_tests);
+}
+
+// With background builds, masks not built yet build on a worker thread: the frames go
+// on with the configuration shown before, without a restart, and the first frame after
+// the build switches (and restarts), to the same picture. A key pressed meanwhile
+// waits for its turn; the first frame of a session builds at once.
+TEST_F(RenderGpuTest, SessionBuildsMasksInTheBackground) {
+  SessionSettings ss = session_settings(24, 16, 2);
+  ss.background_builds = true;
+  std::promise<void> gate;
+  ss.build_gate = gate.get_future().share();
+  ViewSession session(ctx(), ball_scene(), ball_bvh(), ss);
+  FrameStats f = session.render_frame();
+  EXPECT_EQ(f.culling, "off");
+  const Image first = session.average();
+  session.cycle_culling();
+  f = session.render_frame();
+  EXPECT_FALSE(f.restarted);
+  EXPECT_EQ(f.samples, 2u);
+  EXPECT_EQ(f.culling, "off");
+  EXPECT_EQ(f.building, "R4 exact cb-opt lut");
+  EXPECT_EQ(f.counters.children_culled, 0u);
+  EXPECT_EQ(session.shown_culling_name(), "off");
+  session.cycle_culling();  // the frequency codebook, asked for while the first builds
+  gate.set_value();
+  session.wait_for_build();
+  f = session.render_frame();  // the optimized codebook's build is done, not the one asked for
+  EXPECT_FALSE(f.restarted);
+  EXPECT_EQ(f.culling, "off");
+  EXPECT_EQ(f.building, "R4 exact cb-freq lut");
+  session.wait_for_build();
+  f = session.render_frame();
+  EXPECT_TRUE(f.restarted);
+  EXPECT_EQ(f.samples, 1u);
+  EXPECT_EQ(f.culling, "R4 exact cb-freq lut");
+  EXPECT_TRUE(f.building.empty());
+  EXPECT_GT(f.counters.children_culled, 0u);
+  EXPECT_TRUE(test::bit_identical(session.average(), first)) << "the switch changed the picture";
+  session.cycle_culling();
+  session.cycle_culling();
+  session.cycle_culling();  // back to cb-opt, built meanwhile: no build, at once
+  f = session.render_frame();
+  EXPECT_TRUE(f.restarted);
+  EXPECT_EQ(f.culling, "R4 exact cb-opt lut");
+  EXPECT_TRUE(f.building.empty());
+
+  // A session that starts with culling builds its masks before its first frame.
+  SessionSettings with_culling = ss;
+  with_culling.cull.ray_mask = RayMaskMode::lut;
+  ViewSession started(ctx(), ball_scene(), ball_bvh(), with_culling);
+  f = started.render_frame();
+  EXPECT_EQ(f.culling, "R4 exact cb-opt lut");
+  EXPECT_TRUE(f.building.empty());
 }
 
 TEST(RenderLimits, TheViewerStopsWhereRenderSppStops) {
