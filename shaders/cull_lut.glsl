@@ -2,8 +2,9 @@
 // masks, the twin of RayCuller::operator() and RayCuller::ray_mask() in
 // host/cull/culling.cpp (RayMaskMode::lut, compressed masks).
 //
-// Needs, before inclusion: RES, FACE_RES, MASK_WORDS, CULL_TOLERANCE (specialization
-// constants), the sc_codebook and sc_lut texel buffers and the SlabRay of traverse.glsl.
+// Needs, before inclusion: RES, FACE_RES, MASK_WORDS, CULL_TOLERANCE, TRIANGLE_MASKS
+// (specialization constants), the sc_codebook and sc_lut texel buffers and the SlabRay
+// of traverse.glsl.
 #ifndef SUBCULL_CULL_LUT_GLSL
 #define SUBCULL_CULL_LUT_GLSL
 
@@ -140,11 +141,22 @@ bool row_meets_pattern(uint row, uint pattern) {
 
 // False when the child's mask (codebook pattern, or with SC_CULL_LUT_RAW its own mask,
 // child record `record`) and the ray's LUT row share no voxel: RayCuller::operator().
-bool keep_child(SlabRay slab, vec3 dir, float tmin, BvhChild child, uint record) {
+// With triangle masks a leaf child's row comes back for its triangles (leaf_row, and
+// whether it is usable), also when its own code is all set, as RayCuller keeps it.
+bool keep_child(SlabRay slab, vec3 dir, float tmin, BvhChild child, uint record, out bool leaf_row_usable,
+                out uint leaf_row) {
   const uint code = child.meta & SC_META_CODE_MASK;
-  if (code == SC_CODE_ALL_SET) return true;  // nothing to cull: skip the lookup
+  const bool leaf_needs_row = TRIANGLE_MASKS && is_leaf(child.ref);
+  leaf_row_usable = false;
+  leaf_row = 0u;
+  if (code == SC_CODE_ALL_SET && !leaf_needs_row) return true;  // nothing to cull: skip the lookup
   uint row;
-  if (!lut_row(slab, dir, tmin, child, row)) return true;
+  const bool usable = lut_row(slab, dir, tmin, child, row);
+  if (leaf_needs_row) {
+    leaf_row_usable = usable;
+    leaf_row = row;
+  }
+  if (code == SC_CODE_ALL_SET || !usable) return true;
   const uint context = (child.meta >> SC_META_CONTEXT_SHIFT) & SC_META_CONTEXT_MASK;
   return row_meets_pattern(row, CULL_MODE == SC_CULL_LUT_RAW ? record : context * SC_CODEBOOK_SIZE + code);
 }

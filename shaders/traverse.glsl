@@ -259,20 +259,17 @@ Hit traverse_bvh(Ray ray, uint root, inout TraversalCounts c) {
     }
     // Culling point: the child's mask against the ray's LUT row (keep_child() finds the
     // row from the child's record, read again). With triangle masks a kept leaf keeps
-    // its row for its triangles (RayCuller::keep_triangle()).
+    // that row for its triangles (RayCuller::keep_triangle()).
     bool leaf_row_usable = false;
     uint leaf_row = 0u, leaf_context = 0u;
     if (CULL_MODE != SC_CULL_NONE && is_record) {
       BvhChild child;
       load_child(ref, child.lo, child.hi, child.ref, child.meta);
-      if (!keep_child(slab, ray.dir, ray.tmin, child, ref)) {
+      if (!keep_child(slab, ray.dir, ray.tmin, child, ref, leaf_row_usable, leaf_row)) {
         ++culled;
         continue;
       }
-      if (TRIANGLE_MASKS && is_leaf(child.ref)) {
-        leaf_row_usable = lut_row(slab, ray.dir, ray.tmin, child, leaf_row);
-        leaf_context = (child.meta >> SC_META_CONTEXT_SHIFT) & SC_META_CONTEXT_MASK;
-      }
+      if (TRIANGLE_MASKS) leaf_context = (child.meta >> SC_META_CONTEXT_SHIFT) & SC_META_CONTEXT_MASK;
       ref = child.ref;
     }
 
