@@ -91,13 +91,14 @@ std::size_t CullData::triangle_mask_bytes() const {
 namespace {
 
 // The triangle-mask extension's data (CullData::triangle_masks and what goes with it).
-void build_triangle_cull(CullData& cull, const WideBvh& bvh, std::uint32_t threads) {
+void build_triangle_cull(CullData& cull, const WideBvh& bvh, std::uint32_t threads, const std::atomic<bool>* cancel) {
   const CullConfig& config = cull.config;
   std::vector<std::uint32_t> leaf_of;
   cull.triangle_masks = build_triangle_masks(bvh, {config.res, config.build, config.approx_depth, config.tolerance,
-                                                   threads},
+                                                   threads, cancel},
                                              &leaf_of);
   if (!config.compressed) return;
+  check_cancel(cancel);
   const std::size_t n = cull.triangle_masks.size();
   cull.triangle_context.assign(n, std::uint8_t(kFirstLeafContext));  // under a root leaf: any leaf context
   std::vector<float> weights(n, 0.0f);  // what culling one saves: a test, times P(reaching its leaf)
@@ -113,7 +114,7 @@ void build_triangle_cull(CullData& cull, const WideBvh& bvh, std::uint32_t threa
   cull.triangle_codes = encode_masks(cull.triangle_codebook, input, threads);
 }
 
-CullData build(const WideBvh& bvh, const CullConfig& config, std::uint32_t threads) {
+CullData build(const WideBvh& bvh, const CullConfig& config, std::uint32_t threads, const std::atomic<bool>* cancel) {
   CullData cull;
   cull.config = config;
   cull.all_set = VoxelMask::all_set(config.res);
@@ -121,8 +122,9 @@ CullData build(const WideBvh& bvh, const CullConfig& config, std::uint32_t threa
 
   auto start = std::chrono::steady_clock::now();
   cull.masks = build_object_masks(bvh, {config.res, config.build, config.approx_depth,
-                                       config.tolerance, threads});
+                                       config.tolerance, threads, cancel});
   cull.mask_seconds = seconds_since(start);
+  check_cancel(cancel);
 
   if (config.ray_mask == RayMaskMode::lut) {
     start = std::chrono::steady_clock::now();
@@ -138,8 +140,9 @@ CullData build(const WideBvh& bvh, const CullConfig& config, std::uint32_t threa
     cull.codebook_seconds = seconds_since(start);
   }
   if (config.triangle_masks) {
+    check_cancel(cancel);
     start = std::chrono::steady_clock::now();
-    build_triangle_cull(cull, bvh, threads);
+    build_triangle_cull(cull, bvh, threads, cancel);
     cull.triangle_seconds = seconds_since(start);
   }
   return cull;
@@ -147,8 +150,9 @@ CullData build(const WideBvh& bvh, const CullConfig& config, std::uint32_t threa
 
 }  // namespace
 
-CullData build_cull_data(const WideBvh& bvh, const CullConfig& config, std::uint32_t threads) {
-  if (config.ray_mask == RayMaskMode::none) return build(bvh, config, threads);
+CullData build_cull_data(const WideBvh& bvh, const CullConfig& config, std::uint32_t threads,
+                         const std::atomic<bool>* cancel) {
+  if (config.ray_mask == RayMaskMode::none) return build(bvh, config, threads, cancel);
   // Every child's raw mask, kept beside its code, and as much again while they are
   // built and encoded (measured: 75 bytes per child at R = 4 on ponytail-7m, 115 at
   // R = 6 on the mansion). Triangle masks likewise, per triangle.
@@ -157,7 +161,8 @@ CullData build_cull_data(const WideBvh& bvh, const CullConfig& config, std::uint
   check_host_memory(name, "building the object masks of " + std::to_string(bvh.children.size()) + " child boxes" +
                               (config.triangle_masks ? " and " + std::to_string(bvh.triangles.size()) + " triangles" : ""),
                     masks * 2 * sizeof(VoxelMask));
-  return naming_out_of_memory(name, "while building the object masks", [&] { return build(bvh, config, threads); });
+  return naming_out_of_memory(name, "while building the object masks",
+                              [&] { return build(bvh, config, threads, cancel); });
 }
 
 bool RayCuller::ray_mask(const gpu::BvhChild& child, VoxelMask& out) const {

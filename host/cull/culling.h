@@ -79,7 +79,10 @@ struct CullData {
   std::size_t lut_bytes() const { return config.ray_mask == RayMaskMode::lut ? lut.packed_bytes() : 0; }
 };
 
-CullData build_cull_data(const WideBvh& bvh, const CullConfig& config, std::uint32_t threads = 0);
+// `cancel`: when another thread sets it, the build throws BuildCancelled (object_masks.h)
+// within a few hundred masks, or at the end of its codebook.
+CullData build_cull_data(const WideBvh& bvh, const CullConfig& config, std::uint32_t threads = 0,
+                         const std::atomic<bool>* cancel = nullptr);
 
 // What a codebook builder takes besides the masks (codebook.h): per child record its
 // weight (the work culling it saves: its subtree's tests, times its surface area) and

@@ -490,6 +490,7 @@ std::vector<VoxelMask> build_triangle_masks(const WideBvh& bvh, const ObjectMask
   if (leaf_record) leaf_record->assign(bvh.triangles.size(), kNoLeafRecord);
   // A leaf reference names one contiguous run of triangles, and every triangle is in one leaf.
   parallel_for(bvh.children.size(), 256, options.threads, [&](std::size_t b, std::size_t e, std::uint32_t) {
+    check_cancel(options.cancel);
     for (std::size_t i = b; i < e; ++i) {
       const gpu::BvhChild& child = bvh.children[i];
       if (!gpu::is_leaf(child.ref)) continue;
@@ -515,6 +516,7 @@ std::vector<VoxelMask> build_object_masks(const WideBvh& bvh, const ObjectMaskOp
   std::vector<VoxelMask> masks(bvh.children.size());
   if (options.build == MaskBuild::exact) {
     parallel_for(masks.size(), 256, options.threads, [&](std::size_t b, std::size_t e, std::uint32_t) {
+      check_cancel(options.cancel);
       for (std::size_t i = b; i < e; ++i)
         masks[i] = exact_mask(bvh, bvh.children[i], options.res, options.tolerance);
     });
@@ -535,7 +537,10 @@ std::vector<VoxelMask> build_object_masks(const WideBvh& bvh, const ObjectMaskOp
       tasks.push_back(g);
   }
   parallel_for(tasks.size(), 1, options.threads, [&](std::size_t b, std::size_t e, std::uint32_t) {
-    for (std::size_t i = b; i < e; ++i) builder.build(tasks[i]);
+    for (std::size_t i = b; i < e; ++i) {
+      check_cancel(options.cancel);
+      builder.build(tasks[i]);
+    }
   });
   // The root's children last: their descendants are now final.
   for (std::uint32_t c = first; c < first + n; ++c)

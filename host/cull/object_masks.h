@@ -8,7 +8,9 @@
 // voxel within the tolerance of a subtree triangle is set.
 #pragma once
 #include <algorithm>
+#include <atomic>
 #include <cstdint>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -37,7 +39,19 @@ struct ObjectMaskOptions {
   // triangle is set. It must exceed the traversal's float error (see culling.h).
   double tolerance = kMaskTolerance;
   std::uint32_t threads = 0;   // 0: all hardware threads
+  // When set (by another thread), the build stops within a few hundred masks by
+  // throwing BuildCancelled: the viewer drops a build it no longer wants.
+  const std::atomic<bool>* cancel = nullptr;
 };
+
+// A mask build stopped through its cancel flag.
+struct BuildCancelled : std::runtime_error {
+  BuildCancelled() : std::runtime_error("mask build cancelled") {}
+};
+// Throws BuildCancelled when `cancel` is set.
+inline void check_cancel(const std::atomic<bool>* cancel) {
+  if (cancel && cancel->load(std::memory_order_relaxed)) throw BuildCancelled();
+}
 
 // A build's name: "exact", or "approx1".."approx9" (the approximated build of that
 // depth). parse_mask_build() reads it back; false for any other word.

@@ -27,6 +27,12 @@ ViewSession::ViewSession(gpu::VulkanContext& ctx, const Scene& scene, const Wide
   triangle_masks_ = settings.cull.triangle_masks;
 }
 
+ViewSession::~ViewSession() {
+  if (building_.empty()) return;
+  build_cancel_->store(true);
+  build_.wait();
+}
+
 void ViewSession::resize(std::uint32_t width, std::uint32_t height) {
   width_ = width;
   height_ = height;
@@ -54,7 +60,10 @@ void ViewSession::collect_build() {
   if (building_.empty() || build_.wait_for(std::chrono::seconds(0)) != std::future_status::ready) return;
   const std::string name = std::move(building_);
   building_.clear();
-  cull_data_.emplace(name, build_.get());  // rethrows what the build threw
+  try {
+    cull_data_.emplace(name, build_.get());  // rethrows what the build threw
+  } catch (const BuildCancelled&) {
+  }
 }
 
 void ViewSession::wait_for_build() {
@@ -65,23 +74,21 @@ std::string ViewSession::ready_culling(const std::string& wanted, const CullConf
   collect_build();
   if (wanted == "off" || cull_data_.count(wanted)) return wanted;
   if (settings_.background_builds && started_) {
-    // One build at a time: a configuration asked for meanwhile waits for its turn.
+    // One build at a time: one the keys have left is cancelled, and the configuration
+    // asked for starts once it has stopped.
+    if (!building_.empty() && building_ != wanted) build_cancel_->store(true);
     if (building_.empty()) {
       building_ = wanted;
+      build_cancel_ = std::make_shared<std::atomic<bool>>(false);
       build_ = std::async(std::launch::async, [&bvh = bvh_, config, threads = settings_.threads,
-                                               gate = settings_.build_gate] {
+                                               gate = settings_.build_gate, cancel = build_cancel_] {
         if (gate.valid()) gate.wait();
-        return build_cull_data(bvh, config, threads);
+        return build_cull_data(bvh, config, threads, cancel.get());
       });
     }
     return view_culling_;
   }
-  if (building_ == wanted) {
-    wait_for_build();
-    collect_build();
-  } else {
-    cull_data_.emplace(wanted, build_cull_data(bvh_, config, settings_.threads));
-  }
+  cull_data_.emplace(wanted, build_cull_data(bvh_, config, settings_.threads));
   return wanted;
 }
 
@@ -99,9 +106,10 @@ GpuRenderer& ViewSession::renderer(const std::string& name) {
 
 FrameStats ViewSession::render_frame() {
   FrameStats stats;
-  const std::string name = ready_culling(culling_name(), culling());
+  const std::string wanted = culling_name();
+  const std::string name = ready_culling(wanted, culling());
   stats.culling = name;
-  stats.building = building_;
+  if (name != wanted) stats.building = wanted;
   if (!started_ || !same_camera(view_camera_, camera()) || view_culling_ != name ||
       accumulator_.width() != width_ || accumulator_.height() != height_) {
     if (started_) ++restarts_;

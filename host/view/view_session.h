@@ -11,9 +11,12 @@
 // Masks for a culling configuration not seen before are built on the first frame that
 // needs them. With background_builds (the viewer), a build after the first frame runs
 // on a worker thread while the frames go on with the configuration shown so far; the
-// first frame after it is done switches (and restarts the accumulation). Without it
-// (tests, and the first frame) the frame waits for the build.
+// first frame after it is done switches (and restarts the accumulation). A build the
+// keys have moved away from meanwhile is cancelled, and so is one still running when
+// the session ends. Without background_builds (tests, and the first frame) the frame
+// waits for the build.
 #pragma once
+#include <atomic>
 #include <cstdint>
 #include <future>
 #include <list>
@@ -50,7 +53,7 @@ struct FrameStats {
   bool restarted = false;          // this frame began a new accumulation
   bool converged = false;          // the view holds max_samples already: nothing traced
   std::string culling;             // the configuration this frame shows ("off" or CullConfig::name())
-  std::string building;            // the configuration whose masks are building meanwhile, if any
+  std::string building;            // the configuration asked for whose masks are not built yet, if any
   std::uint32_t samples = 0;       // accumulated, this frame's included
   double render_seconds = 0.0;     // the render call
   TraceCounters counters;          // all ray kinds of this frame
@@ -63,6 +66,9 @@ class ViewSession {
  public:
   // The scene and BVH must outlive the session.
   ViewSession(gpu::VulkanContext& ctx, const Scene& scene, const WideBvh& bvh, const SessionSettings& settings);
+  ~ViewSession();  // cancels a background build and waits for it to stop
+  ViewSession(const ViewSession&) = delete;
+  ViewSession& operator=(const ViewSession&) = delete;
 
   CameraController& controller() { return controller_; }
   const Camera& camera() const { return controller_.camera(); }
@@ -79,7 +85,8 @@ class ViewSession {
   std::string culling_name() const;  // "off" or CullConfig::name()
   // The configuration the accumulation shows: culling_name() once its masks are built.
   const std::string& shown_culling_name() const { return view_culling_; }
-  // Waits for a background build, if one runs (the next frame then switches to it).
+  // Waits for a background build, if one runs (the next frame then takes it: switches
+  // to it, or drops it if it was cancelled).
   void wait_for_build();
 
   // Traces one more sample per pixel (first restarting the accumulation if the view
@@ -114,6 +121,7 @@ class ViewSession {
   std::map<std::string, CullData> cull_data_;  // by configuration name
   std::string building_;                       // the background build's configuration, if any
   std::future<CullData> build_;
+  std::shared_ptr<std::atomic<bool>> build_cancel_;  // the running build's cancel flag
   // The renderers of the latest configurations, most recent first (each holds its
   // own scene copy and path state on the device, so only two are kept).
   std::list<std::pair<std::string, std::unique_ptr<GpuRenderer>>> renderers_;

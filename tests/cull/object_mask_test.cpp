@@ -7,6 +7,7 @@
 #include <gtest/gtest.h>
 
 #include "bvh/bvh.h"
+#include "cull/culling.h"
 #include "cull/object_masks.h"
 #include "scene/hair.h"
 #include "bvh/test_scenes.h"
@@ -252,6 +253,31 @@ TEST(ObjectMask, MasksDoNotDependOnTheThreadCount) {
       EXPECT_EQ(build_object_masks(bvh, options), reference) << mask_build_name(build, depth) << ", " << threads;
     }
   }
+}
+
+// A set cancel flag stops every builder with BuildCancelled (the viewer drops builds
+// so); a clear one changes no mask.
+TEST(ObjectMask, ACancelFlagStopsTheBuildsAndAClearOneChangesNothing) {
+  const Scene scene = make_hair_scene(HairStyle::curly);
+  const WideBvh bvh = build_wide_bvh(scene);
+  std::atomic<bool> cancel{true};
+  for (const auto& [build, depth] : {std::pair{MaskBuild::exact, 1}, std::pair{MaskBuild::approx, 1}}) {
+    ObjectMaskOptions options{.res = 4, .build = build, .approx_depth = depth, .threads = 2, .cancel = &cancel};
+    EXPECT_THROW(build_object_masks(bvh, options), BuildCancelled) << mask_build_name(build, depth);
+    EXPECT_THROW(build_triangle_masks(bvh, options), BuildCancelled) << mask_build_name(build, depth);
+    cancel = false;
+    const std::vector<VoxelMask> masks = build_object_masks(bvh, options);
+    options.cancel = nullptr;
+    EXPECT_EQ(masks, build_object_masks(bvh, options)) << mask_build_name(build, depth);
+    cancel = true;
+  }
+  CullConfig config;
+  config.ray_mask = RayMaskMode::lut;
+  config.triangle_masks = true;
+  EXPECT_THROW(build_cull_data(bvh, config, 2, &cancel), BuildCancelled);
+  cancel = false;
+  const CullData built = build_cull_data(bvh, config, 2, &cancel);
+  EXPECT_EQ(built.codes, build_cull_data(bvh, config, 2).codes);
 }
 
 // The plain mapping: every outer voxel whose closed box, grown by `grow`, touches the

@@ -259,8 +259,9 @@ TEST_F(RenderGpuTest, SessionTogglesTriangleMasks) {
 
 // With background builds, masks not built yet build on a worker thread: the frames go
 // on with the configuration shown before, without a restart, and the first frame after
-// the build switches (and restarts), to the same picture. A key pressed meanwhile
-// waits for its turn; the first frame of a session builds at once.
+// the build switches (and restarts), to the same picture. A build the keys have left
+// meanwhile is cancelled for the one asked for; masks once built stay; the first frame
+// of a session builds at once; a session that ends cancels its build.
 TEST_F(RenderGpuTest, SessionBuildsMasksInTheBackground) {
   SessionSettings ss = session_settings(24, 16, 2);
   ss.background_builds = true;
@@ -278,10 +279,13 @@ TEST_F(RenderGpuTest, SessionBuildsMasksInTheBackground) {
   EXPECT_EQ(f.building, "R4 exact cb-opt lut");
   EXPECT_EQ(f.counters.children_culled, 0u);
   EXPECT_EQ(session.shown_culling_name(), "off");
-  session.cycle_culling();  // the frequency codebook, asked for while the first builds
+  session.cycle_culling();  // the frequency codebook, asked for before the first build began
+  f = session.render_frame();  // cancels the optimized codebook's build
+  EXPECT_EQ(f.culling, "off");
+  EXPECT_EQ(f.building, "R4 exact cb-freq lut");
   gate.set_value();
   session.wait_for_build();
-  f = session.render_frame();  // the optimized codebook's build is done, not the one asked for
+  f = session.render_frame();  // the cancelled build dropped, the one asked for begun
   EXPECT_FALSE(f.restarted);
   EXPECT_EQ(f.culling, "off");
   EXPECT_EQ(f.building, "R4 exact cb-freq lut");
@@ -294,12 +298,19 @@ TEST_F(RenderGpuTest, SessionBuildsMasksInTheBackground) {
   EXPECT_GT(f.counters.children_culled, 0u);
   EXPECT_TRUE(test::bit_identical(session.average(), first)) << "the switch changed the picture";
   session.cycle_culling();
-  session.cycle_culling();
-  session.cycle_culling();  // back to cb-opt, built meanwhile: no build, at once
+  session.cycle_culling();  // off: nothing to build
   f = session.render_frame();
   EXPECT_TRUE(f.restarted);
-  EXPECT_EQ(f.culling, "R4 exact cb-opt lut");
+  EXPECT_EQ(f.culling, "off");
+  session.cycle_culling();
+  session.cycle_culling();  // the frequency codebook again, built already: at once
+  f = session.render_frame();
+  EXPECT_TRUE(f.restarted);
+  EXPECT_EQ(f.culling, "R4 exact cb-freq lut");
   EXPECT_TRUE(f.building.empty());
+  session.toggle_res();  // R6: a build the session's end cancels
+  f = session.render_frame();
+  EXPECT_EQ(f.building, "R6 exact cb-freq lut");
 
   // A session that starts with culling builds its masks before its first frame.
   SessionSettings with_culling = ss;
