@@ -74,9 +74,10 @@ std::string ViewSession::ready_culling(const std::string& wanted, const CullConf
   collect_build();
   if (wanted == "off" || cull_data_.count(wanted)) return wanted;
   if (settings_.background_builds && started_) {
-    // One build at a time: one the keys have left is cancelled, and the configuration
-    // asked for starts once it has stopped.
-    if (!building_.empty() && building_ != wanted) build_cancel_->store(true);
+    // One build at a time: one the keys have left is cancelled (and resumes, if not
+    // stopped yet, when they come back to it), and the configuration asked for starts
+    // once it has stopped.
+    if (!building_.empty()) build_cancel_->store(building_ != wanted);
     if (building_.empty()) {
       building_ = wanted;
       build_cancel_ = std::make_shared<std::atomic<bool>>(false);
