@@ -2,12 +2,14 @@
 
 #include <chrono>
 
+#include "common/error.h"
 #include "render/camera_rays.h"
 
 namespace subcull::view {
 
 namespace {
 constexpr std::size_t kKeptRenderers = 2;
+constexpr std::size_t kKeptCullData = 4;
 }
 
 ViewSession::ViewSession(gpu::VulkanContext& ctx, const Scene& scene, const WideBvh& bvh,
@@ -61,7 +63,7 @@ void ViewSession::collect_build() {
   const std::string name = std::move(building_);
   building_.clear();
   try {
-    cull_data_.emplace(name, build_.get());  // rethrows what the build threw
+    keep_cull(name, build_.get());  // rethrows what the build threw
   } catch (const BuildCancelled&) {
   }
 }
@@ -72,7 +74,7 @@ void ViewSession::wait_for_build() {
 
 std::string ViewSession::ready_culling(const std::string& wanted, const CullConfig& config) {
   collect_build();
-  if (wanted == "off" || cull_data_.count(wanted)) return wanted;
+  if (wanted == "off" || kept_cull(wanted)) return wanted;
   if (settings_.background_builds && started_) {
     // One build at a time: one the keys have left is cancelled (and resumes, if not
     // stopped yet, when they come back to it), and the configuration asked for starts
@@ -89,8 +91,28 @@ std::string ViewSession::ready_culling(const std::string& wanted, const CullConf
     }
     return view_culling_;
   }
-  cull_data_.emplace(wanted, build_cull_data(bvh_, config, settings_.threads));
+  keep_cull(wanted, build_cull_data(bvh_, config, settings_.threads));
   return wanted;
+}
+
+const CullData* ViewSession::kept_cull(const std::string& name) {
+  for (auto it = cull_data_.begin(); it != cull_data_.end(); ++it)
+    if (it->first == name) {
+      cull_data_.splice(cull_data_.begin(), cull_data_, it);
+      return &cull_data_.front().second;
+    }
+  return nullptr;
+}
+
+void ViewSession::keep_cull(const std::string& name, CullData cull) {
+  // The device takes codes and tables, not the masks they encode (32 bytes per child
+  // and triangle): only raw masks are uploaded as they are.
+  if (cull.config.compressed) {
+    std::vector<VoxelMask>().swap(cull.masks);
+    std::vector<VoxelMask>().swap(cull.triangle_masks);
+  }
+  cull_data_.emplace_front(name, std::move(cull));
+  while (cull_data_.size() > kKeptCullData) cull_data_.pop_back();
 }
 
 GpuRenderer& ViewSession::renderer(const std::string& name) {
@@ -99,7 +121,9 @@ GpuRenderer& ViewSession::renderer(const std::string& name) {
       renderers_.splice(renderers_.begin(), renderers_, it);
       return *renderers_.front().second;
     }
-  const CullData* cull = name == "off" ? nullptr : &cull_data_.at(name);
+  const CullData* cull = name == "off" ? nullptr : kept_cull(name);
+  // ready_culling() has just kept the masks of a configuration new to the renderers.
+  if (name != "off" && !cull) throw RuntimeError("viewer: no masks kept for " + name);
   while (renderers_.size() >= kKeptRenderers) renderers_.pop_back();
   renderers_.emplace_front(name, std::make_unique<GpuRenderer>(ctx_, scene_, bvh_, cull));
   return *renderers_.front().second;

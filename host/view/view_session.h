@@ -105,6 +105,10 @@ class ViewSession {
   // or found done), else the one shown so far while a background build runs.
   std::string ready_culling(const std::string& wanted, const CullConfig& config);
   void collect_build();  // a finished background build into cull_data_
+  // The culling data of a configuration built before, made the most recent; nullptr
+  // when it is not kept.
+  const CullData* kept_cull(const std::string& name);
+  void keep_cull(const std::string& name, CullData cull);
   GpuRenderer& renderer(const std::string& name);
 
   gpu::VulkanContext& ctx_;
@@ -118,7 +122,9 @@ class ViewSession {
   bool heatmap_ = false;
   bool triangle_masks_ = false;
 
-  std::map<std::string, CullData> cull_data_;  // by configuration name
+  // The culling data of the latest configurations, most recent first, so that
+  // switching back needs no build (a few, so that memory stays bounded on large scenes).
+  std::list<std::pair<std::string, CullData>> cull_data_;
   std::string building_;                       // the background build's configuration, if any
   std::future<CullData> build_;
   std::shared_ptr<std::atomic<bool>> build_cancel_;  // the running build's cancel flag

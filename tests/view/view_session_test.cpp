@@ -312,6 +312,35 @@ TEST_F(RenderGpuTest, SessionBuildsMasksInTheBackground) {
   f = session.render_frame();
   EXPECT_EQ(f.building, "R6 exact cb-freq lut");
 
+  // The masks of the four latest configurations are kept, no more: after four others,
+  // the first needs a build again.
+  ViewSession lru(ctx(), ball_scene(), ball_bvh(), ss);
+  lru.render_frame();
+  auto show = [&](auto&& change, const std::string& name, bool needs_build) {
+    change();
+    FrameStats g = lru.render_frame();
+    EXPECT_EQ(!g.building.empty(), needs_build) << name;
+    lru.wait_for_build();
+    g = lru.render_frame();
+    EXPECT_EQ(g.culling, name);
+  };
+  auto c = [&] { lru.cycle_culling(); };
+  auto r = [&] { lru.toggle_res(); };
+  auto t = [&] { lru.toggle_triangle_masks(); };
+  show(c, "R4 exact cb-opt lut", true);
+  show(t, "R4 exact cb-opt lut +tri", true);
+  show(r, "R6 exact cb-opt lut +tri", true);
+  show(t, "R6 exact cb-opt lut", true);
+  show(r, "R4 exact cb-opt lut", false);  // kept: shown at once
+  show(t, "R4 exact cb-opt lut +tri", false);
+  show(c, "R4 exact cb-freq lut +tri", true);  // the fifth: R6 cb-opt +tri, the oldest, goes
+  show(r, "R6 exact cb-freq lut +tri", true);
+  c();
+  c();
+  c();
+  show(r, "R4 exact cb-opt lut +tri", false);
+  show(r, "R6 exact cb-opt lut +tri", true);  // built again
+
   // A session that starts with culling builds its masks before its first frame.
   SessionSettings with_culling = ss;
   with_culling.cull.ray_mask = RayMaskMode::lut;
