@@ -33,6 +33,7 @@ controls:
   F                          frame the scene
   C                          culling: off -> LUT (optimized codebook) -> LUT (frequency codebook) -> LUT (raw masks)
   R                          mask resolution 4 <-> 6
+  M                          object masks: exact -> approx1 -> approx2 -> approx3 (the paper's hierarchical build)
   H                          traversal-cost heatmap (box + triangle tests per pixel)
   T                          triangle masks (the extension) on <-> off, used while culling is on
   P                          screenshot: subcull-view-N.exr and .png in the current folder

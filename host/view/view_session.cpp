@@ -26,6 +26,8 @@ ViewSession::ViewSession(gpu::VulkanContext& ctx, const Scene& scene, const Wide
   if (settings.cull.ray_mask != RayMaskMode::none)
     mode_ = !settings.cull.compressed ? 3 : settings.cull.codebook == CodebookKind::frequency ? 2 : 1;
   res_ = settings.cull.res;
+  mask_build_ = settings.cull.build;
+  approx_depth_ = settings.cull.approx_depth;
   triangle_masks_ = settings.cull.triangle_masks;
 }
 
@@ -43,6 +45,16 @@ void ViewSession::resize(std::uint32_t width, std::uint32_t height) {
 
 void ViewSession::cycle_culling() { mode_ = (mode_ + 1) % 4; }
 void ViewSession::toggle_res() { res_ = res_ == 4 ? 6 : 4; }
+void ViewSession::cycle_mask_build() {
+  if (mask_build_ == MaskBuild::exact) {
+    mask_build_ = MaskBuild::approx;
+    approx_depth_ = 1;
+  } else if (approx_depth_ < 3) {
+    ++approx_depth_;
+  } else {
+    mask_build_ = MaskBuild::exact;
+  }
+}
 void ViewSession::toggle_heatmap() { heatmap_ = !heatmap_; }
 void ViewSession::toggle_triangle_masks() { triangle_masks_ = !triangle_masks_; }
 
@@ -52,6 +64,8 @@ CullConfig ViewSession::culling() const {
   c.codebook = mode_ == 2 ? CodebookKind::frequency : CodebookKind::optimized;
   c.compressed = mode_ != 3;
   c.res = res_;
+  c.build = mask_build_;
+  c.approx_depth = approx_depth_;
   c.triangle_masks = triangle_masks_;
   return c;
 }

@@ -78,6 +78,7 @@ class ViewSession {
 
   void cycle_culling();   // C: off -> LUT with the optimized codebook -> the frequency one -> raw masks -> off
   void toggle_res();      // R: 4 <-> 6 (applies while culling is on)
+  void cycle_mask_build();  // M: exact -> approx1 -> approx2 -> approx3 -> exact (the paper's hierarchical masks)
   void toggle_heatmap();  // H
   void toggle_triangle_masks();  // T: the triangle-mask extension (applies while culling is on)
   bool heatmap() const { return heatmap_; }
@@ -119,6 +120,8 @@ class ViewSession {
   CameraController controller_;
   int mode_ = 0;  // 0 off, 1 LUT + optimized codebook, 2 LUT + frequency codebook, 3 LUT + raw masks
   int res_ = 4;
+  MaskBuild mask_build_ = MaskBuild::exact;
+  int approx_depth_ = 1;
   bool heatmap_ = false;
   bool triangle_masks_ = false;
 

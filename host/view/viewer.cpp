@@ -128,6 +128,7 @@ ViewerReport Viewer::run(const Scene& scene, const WideBvh& bvh) {
     switch (key) {
       case GLFW_KEY_C: in->session->cycle_culling(); break;
       case GLFW_KEY_R: in->session->toggle_res(); break;
+      case GLFW_KEY_M: in->session->cycle_mask_build(); break;
       case GLFW_KEY_H: in->session->toggle_heatmap(); break;
       case GLFW_KEY_T: in->session->toggle_triangle_masks(); break;
       case GLFW_KEY_F: cam.frame_scene(); break;

@@ -148,7 +148,7 @@ TEST(ViewCommand, HelpListsTheControls) {
   const AppRun r = run_app({"help", "view"}, dir);
   ASSERT_EQ(r.exit_code, 0) << r.err;
   for (const char* word : {"orbit", "pan", "zoom", "W A S D", "frame the scene", "culling", "mask resolution 4 <-> 6",
-                           "heatmap", "triangle masks", "screenshot", "Esc", "--frames", "--screenshot", "--camera",
+                           "heatmap", "triangle masks", "approx3", "screenshot", "Esc", "--frames", "--screenshot", "--camera",
                            "--masks", "--triangle-masks", "xvfb-run"})
     EXPECT_NE(r.out.find(word), std::string::npos) << word;
   const AppRun top = run_app({"--help"}, dir);

@@ -350,6 +350,33 @@ TEST_F(RenderGpuTest, SessionBuildsMasksInTheBackground) {
   EXPECT_TRUE(f.building.empty());
 }
 
+// M: the paper's hierarchical masks, depth 1 to 3, then exact again; each a restart to
+// the same picture. A mapped mask holds the exact one, so with raw masks no
+// approximation culls more than the exact masks.
+TEST_F(RenderGpuTest, SessionCyclesTheMaskBuild) {
+  SessionSettings ss = session_settings(24, 16, 2);
+  ss.cull.ray_mask = RayMaskMode::lut;
+  ss.cull.compressed = false;
+  ViewSession session(ctx(), ball_scene(), ball_bvh(), ss);
+  const FrameStats exact = session.render_frame();
+  EXPECT_EQ(exact.culling, "R4 exact raw lut");
+  const Image image = session.average();
+  for (const char* name : {"R4 approx1 raw lut", "R4 approx2 raw lut", "R4 approx3 raw lut"}) {
+    session.cycle_mask_build();
+    const FrameStats f = session.render_frame();
+    EXPECT_TRUE(f.restarted) << name;
+    EXPECT_EQ(f.culling, name);
+    EXPECT_TRUE(test::bit_identical(session.average(), image)) << name;
+    EXPECT_EQ(f.counters.rays, exact.counters.rays) << name;
+    EXPECT_GE(f.counters.intersections(), exact.counters.intersections()) << name;
+    EXPECT_GT(f.counters.children_culled, 0u) << name;
+  }
+  session.cycle_mask_build();
+  const FrameStats again = session.render_frame();
+  EXPECT_EQ(again.culling, "R4 exact raw lut");
+  EXPECT_EQ(again.counters, exact.counters);
+}
+
 TEST(RenderLimits, TheViewerStopsWhereRenderSppStops) {
   EXPECT_EQ(SessionSettings{}.max_samples, kMaxSamplesPerPixel);
 }
