@@ -124,6 +124,15 @@ TEST_F(RenderGpuTest, DefaultSceneCullingOnAndOffAreBitIdentical) {
     EXPECT_EQ(on4_tri.counters[k].children_culled, on4.counters[k].children_culled);
     EXPECT_LT(on4_tri.counters[k].tri_tests, on4.counters[k].tri_tests);
   }
+  // And with raw masks: each triangle's own mask after the children's.
+  const CullData r4_raw_tri = cull_data(default_bvh(), RayMaskMode::lut, 4, CodebookKind::optimized, false, true);
+  const RenderResult on4_raw_tri = render_gpu(ctx(), default_scene(), default_bvh(), st, {}, &r4_raw_tri);
+  expect_culling_keeps_the_image("default_r4_raw_tri", off, on4_raw_tri, st.spp);
+  for (std::uint32_t k = 0; k < gpu::SC_RAY_KIND_COUNT; ++k) {
+    SCOPED_TRACE("raw, ray kind " + std::to_string(k));
+    EXPECT_EQ(on4_raw_tri.counters[k].box_tests, on4_raw.counters[k].box_tests);
+    EXPECT_LT(on4_raw_tri.counters[k].tri_tests, on4_raw.counters[k].tri_tests);
+  }
   const test::ChannelStats s = test::channel_stats(off.image);
   EXPECT_GT(s.mean[0], 0.05) << "a dark image";
 }
