@@ -43,6 +43,7 @@ const std::vector<OptionSpec> kBenchOptions = {
     {"seed", "S", "random seed of the diffuse bounces and the renders (default 1)", ""},
     {"reps", "N", "timed pairs (baseline, configuration) per configuration, 1..99 (default 3)", ""},
     {"res", "LIST", "mask resolutions R, comma separated (default 4,6)", ""},
+    {"masks", "LIST", "object mask builds, each with every storage: exact,approx1..approx9 (default exact)", ""},
     {"triangle-masks", "", "also run raw and cb-opt with a mask per triangle (an extension of the paper), per R", ""},
     {"no-gpu", "", "skip the GPU renders", ""},
     kDeviceOptionSpec,
@@ -106,6 +107,17 @@ int run_bench(const std::vector<std::string>& argv) {
   settings.resolutions = parse_resolutions(args.get("res", "4,6"));
   settings.embree = !args.has("no-embree");
   settings.triangle_masks = args.has("triangle-masks");
+  settings.mask_builds.clear();
+  for (const std::string& word : split_list(args.get("masks", "exact"))) {
+    BenchSettings::MaskBuildChoice m;
+    if (!parse_mask_build(word, m.build, m.approx_depth))
+      throw UsageError("--masks wants exact or approx1..approx9, separated by commas, got '" + args.get("masks") + "'");
+    for (const BenchSettings::MaskBuildChoice& seen : settings.mask_builds)
+      if (seen.build == m.build && (m.build == MaskBuild::exact || seen.approx_depth == m.approx_depth))
+        throw UsageError("--masks names '" + word + "' twice");
+    settings.mask_builds.push_back(m);
+  }
+  if (settings.mask_builds.empty()) throw UsageError("--masks wants at least one of exact, approx1..approx9");
   settings.bvh.width = args.get_uint("bvh-width", 4, 2, 8);
   if (settings.bvh.width != 2 && settings.bvh.width != 4 && settings.bvh.width != 8)
     throw UsageError("--bvh-width wants 2, 4 or 8");

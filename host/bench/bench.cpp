@@ -21,7 +21,7 @@ double median(std::vector<double> values) {
   return n % 2 ? values[n / 2] : 0.5 * (values[n / 2 - 1] + values[n / 2]);
 }
 
-std::vector<CullConfig> bench_cpu_configs(int res, bool triangle_masks) {
+std::vector<CullConfig> bench_cpu_configs(int res, const BenchSettings& settings) {
   struct Storage {
     bool compressed;
     CodebookKind codebook;
@@ -30,28 +30,31 @@ std::vector<CullConfig> bench_cpu_configs(int res, bool triangle_masks) {
   std::vector<Storage> storages = {{false, CodebookKind::optimized, false},
                                    {true, CodebookKind::frequency, false},
                                    {true, CodebookKind::optimized, false}};
-  if (triangle_masks) {
+  if (settings.triangle_masks) {
     storages.push_back({false, CodebookKind::optimized, true});
     storages.push_back({true, CodebookKind::optimized, true});
   }
   std::vector<CullConfig> configs;
-  for (const Storage& storage : storages)
-    for (RayMaskMode ray : {RayMaskMode::lut, RayMaskMode::dda}) {
-      CullConfig c;
-      c.res = res;
-      c.ray_mask = ray;
-      c.build = MaskBuild::exact;
-      c.compressed = storage.compressed;
-      c.codebook = storage.codebook;
-      c.triangle_masks = storage.triangle_masks;
-      configs.push_back(c);
-    }
+  for (const BenchSettings::MaskBuildChoice& build : settings.mask_builds)
+    for (const Storage& storage : storages)
+      for (RayMaskMode ray : {RayMaskMode::lut, RayMaskMode::dda}) {
+        CullConfig c;
+        c.res = res;
+        c.ray_mask = ray;
+        c.build = build.build;
+        c.approx_depth = build.approx_depth;
+        c.compressed = storage.compressed;
+        c.codebook = storage.codebook;
+        c.triangle_masks = storage.triangle_masks;
+        configs.push_back(c);
+      }
   return configs;
 }
 
 std::string short_label(const CullConfig& c) {
   if (c.ray_mask == RayMaskMode::none) return "baseline";
   std::string s = "R" + std::to_string(c.res);
+  if (c.build != MaskBuild::exact) s += " " + mask_build_name(c.build, c.approx_depth);
   s += !c.compressed ? " raw" : c.codebook == CodebookKind::frequency ? " cb-freq" : " cb-opt";
   s += c.ray_mask == RayMaskMode::dda ? " dda" : " lut";
   if (c.triangle_masks) s += " +tri";
@@ -228,7 +231,7 @@ SceneBench bench_scene(const Scene& scene, const std::string& name, const BenchS
   auto run_baseline = [&] { return time_stats_rays(bvh, no_cull, rays, scratch_base, threads); };
   std::vector<CullData> gpu_culls;  // every storage (raw, both codebooks, +tri) with the LUT, for the GPU part
   for (int res : settings.resolutions) {
-    const std::vector<CullConfig> configs = bench_cpu_configs(res, settings.triangle_masks);
+    const std::vector<CullConfig> configs = bench_cpu_configs(res, settings);
     for (std::size_t i = 0; i + 1 < configs.size(); i += 2) {
       CullData cull = build_cull_data(bvh, configs[i], threads);  // the LUT row's masks
       std::string storage = short_label(configs[i]);  // "R4 raw lut", "R4 cb-opt lut +tri"
@@ -240,7 +243,7 @@ SceneBench bench_scene(const Scene& scene, const std::string& name, const BenchS
         // depend on the ray mask); only the traversal's ray mask changes.
         cull.config.ray_mask = ray;
         const bool heat = ray == RayMaskMode::lut && res == settings.resolutions.front() &&
-                          cull.config.compressed && cull.config.codebook == CodebookKind::optimized;
+                          short_label(cull.config) == "R" + std::to_string(res) + " cb-opt lut";
         const TraceOutput out = trace_stats_rays(bvh, cull, rays, heat, threads);
         CpuResult row = cpu_row(cull, out, base);
         if (ray == RayMaskMode::dda) row.lut_seconds = 0.0;

@@ -52,6 +52,13 @@ struct BenchSettings {
   std::vector<int> resolutions = {4, 6};
   bool embree = true;                       // run the peer when built with Embree
   bool triangle_masks = false;              // also raw and cb-opt with a mask per triangle, per R
+  // The object masks' builds, each with every storage: exact, and the paper's
+  // hierarchical build (approx_depth levels) with `--masks`.
+  struct MaskBuildChoice {
+    MaskBuild build = MaskBuild::exact;
+    int approx_depth = 1;
+  };
+  std::vector<MaskBuildChoice> mask_builds = {MaskBuildChoice{}};
   BvhBuildOptions bvh;
   // Status lines ("scene: step"); empty: silent.
   std::function<void(const std::string&)> log;
@@ -160,12 +167,12 @@ SceneBench bench_scene(const Scene& scene, const std::string& name, const BenchS
 // Median of a non-empty list (the mean of the middle two for an even count); 0 when empty.
 double median(std::vector<double> values);
 
-// The culling configurations of the CPU part for one R, in table order: raw, cb-freq
-// and cb-opt, each with the LUT and the DDA, then (with `triangle_masks`) raw and cb-opt
-// with triangle masks, LUT and DDA.
-std::vector<CullConfig> bench_cpu_configs(int res, bool triangle_masks = false);
-// A short column label: "R4 cb-opt lut", "R4 cb-opt lut +tri" (object masks are always
-// exact here).
+// The culling configurations of the CPU part for one R, in table order: per mask build
+// of settings.mask_builds raw, cb-freq and cb-opt, each with the LUT and the DDA, then
+// (with settings.triangle_masks) raw and cb-opt with triangle masks, LUT and DDA.
+std::vector<CullConfig> bench_cpu_configs(int res, const BenchSettings& settings = {});
+// A short column label: "R4 cb-opt lut", "R4 cb-opt lut +tri", "R4 approx1 raw dda"
+// (exact masks go unnamed).
 std::string short_label(const CullConfig& config);
 
 }  // namespace subcull

@@ -117,7 +117,7 @@ std::string intersections_markdown(const BenchRun& run) {
       << run.settings.width << "x" << run.settings.height
       << " image of the scene camera plus one diffuse bounce from each primary hit), each cell "
          "(box + triangle) / box / triangle tests in % of the baseline in the same run; exact "
-         "object masks; raw = R^3 bits per child, cb-freq / cb-opt = 1 byte per child through "
+         "object masks, or approxN = the paper's hierarchical build of depth N; raw = R^3 bits per child, cb-freq / cb-opt = 1 byte per child through "
          "the paper's frequency codebook / the optimized codebook; lut / dda = the ray mask by "
          "table / by the exact voxel walk"
       << (run.settings.triangle_masks ? "; +tri = also a mask per triangle (raw, or 1 byte per triangle "
@@ -126,7 +126,7 @@ std::string intersections_markdown(const BenchRun& run) {
       << ".\n";
   for (int res : run.settings.resolutions) {
     std::vector<std::string> cols;
-    for (const CullConfig& c : bench_cpu_configs(res, run.settings.triangle_masks)) cols.push_back(short_label(c));
+    for (const CullConfig& c : bench_cpu_configs(res, run.settings)) cols.push_back(short_label(c));
     out << "\n| scene | triangles | baseline tests/ray (box + triangle) |";
     for (const std::string& c : cols) out << " " << c << " |";
     out << "\n" << md_rule(cols.size() + 3);
@@ -167,7 +167,7 @@ std::string intersections_csv(const BenchRun& run) {
                              "tri_tests", "intersections", "baseline_rays", "baseline_box_tests",
                              "baseline_tri_tests", "baseline_intersections", "relative_intersections",
                              "relative_box_tests", "relative_tri_tests", "children_culled", "hit_mismatches",
-                             "image_identical", "triangle_masks"});
+                             "image_identical", "triangle_masks", "masks"});
   auto row = [&](const SceneBench& s, const char* device, const CullConfig& config, const std::string& name,
                  const TraceCounters& c, const TraceCounters& base, const std::string& mismatches,
                  const std::string& identical) {
@@ -178,7 +178,8 @@ std::string intersections_csv(const BenchRun& run) {
                     std::to_string(base.intersections()), exact(ratio(c.intersections(), base.intersections())),
                     exact(ratio(c.box_tests, base.box_tests)), exact(ratio(c.tri_tests, base.tri_tests)),
                     std::to_string(c.children_culled), mismatches, identical,
-                    config.triangle_masks ? "true" : "false"});
+                    config.triangle_masks ? "true" : "false",
+                    config.ray_mask == RayMaskMode::none ? "" : mask_build_name(config.build, config.approx_depth)});
   };
   for (const SceneBench& s : run.scenes) {
     const TraceCounters base = s.cpu_baseline.total();
@@ -221,7 +222,7 @@ std::string times_markdown(const BenchRun& run) {
   }
   std::vector<std::string> cols;
   for (int res : run.settings.resolutions)
-    for (const CullConfig& c : bench_cpu_configs(res, run.settings.triangle_masks)) cols.push_back(short_label(c));
+    for (const CullConfig& c : bench_cpu_configs(res, run.settings)) cols.push_back(short_label(c));
   out << "Relative trace time, CPU: the stats rays on " << run.settings.threads
       << " threads, culling over the baseline, the median of " << run.settings.reps
       << " back-to-back pairs in the same run.\n\n";
@@ -340,6 +341,8 @@ nlohmann::json config_json(const CullConfig& c, const std::string& name) {
           {"res", c.ray_mask == RayMaskMode::none ? nlohmann::json(nullptr) : nlohmann::json(c.res)},
           {"ray_mask", ray_mask_name(c.ray_mask)},
           {"storage", storage_name(c)},
+          {"masks", c.ray_mask == RayMaskMode::none ? nlohmann::json(nullptr)
+                                                    : nlohmann::json(mask_build_name(c.build, c.approx_depth))},
           {"triangle_masks", c.triangle_masks}};
 }
 
@@ -395,6 +398,9 @@ nlohmann::json to_json(const BenchRun& run) {
                    {"threads", run.settings.threads}, {"resolutions", run.settings.resolutions},
                    {"embree", run.settings.embree},   {"bvh_width", run.settings.bvh.width},
                    {"leaf_size", run.settings.bvh.max_leaf_size}, {"triangle_masks", run.settings.triangle_masks}};
+  j["settings"]["masks"] = nlohmann::json::array();
+  for (const BenchSettings::MaskBuildChoice& m : run.settings.mask_builds)
+    j["settings"]["masks"].push_back(mask_build_name(m.build, m.approx_depth));
   j["embree_version"] = embree_version();
   j["plots"] = run.plots_note;
   j["skipped"] = nlohmann::json::array();

@@ -349,6 +349,57 @@ TEST(BenchTriangleMasks, EachRGainsItsTriangleMaskRowsBesideTheirTwins) {
   }
 }
 
+// --masks exact,approx1: the paper's hierarchical masks with every storage beside the
+// exact ones, on the CPU (LUT and DDA) and the GPU (LUT). A mapped mask holds the exact
+// one, so raw approx1 masks never cull more than raw exact masks; hits and images stay.
+TEST(BenchMasks, EachBuildRunsEveryStorage) {
+  const std::filesystem::path dir = temp_dir("bench_masks");
+  const std::filesystem::path out = dir / "out";
+  const bool gpu = has_vulkan_device();
+  std::vector<std::string> args = {"bench", default_manifest_path().string(), "--scenes", "hair-curly", "--size",
+                                   "32x32", "--reps", "1", "--res", "4", "--masks", "exact,approx1", "--no-embree",
+                                   "--no-plots", "--out", out.string()};
+  if (gpu) args.push_back("--validation");
+  else args.push_back("--no-gpu");
+  const AppRun run = run_app(args, dir);
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+
+  std::map<std::string, std::map<std::string, std::string>> rows;  // device/configuration -> row
+  for (const auto& r : csv_records(slurp(out / "intersections.csv")))
+    rows[r.at("device") + "/" + r.at("configuration")] = r;
+  std::size_t checked = 0;
+  for (const std::string device : {"cpu", "gpu"}) {
+    if (device == "gpu" && !gpu) continue;
+    for (const char* storage : {"raw", "cb-freq", "cb-opt"})
+      for (const char* ray : {"lut", "dda"}) {
+        if (device == "gpu" && std::string(ray) == "dda") continue;
+        const std::string exact = device + "/R4 exact " + storage + " " + ray;
+        const std::string approx = device + "/R4 approx1 " + storage + " " + ray;
+        ASSERT_EQ(rows.count(exact), 1u) << exact;
+        ASSERT_EQ(rows.count(approx), 1u) << approx;
+        EXPECT_EQ(rows.at(exact).at("masks"), "exact");
+        EXPECT_EQ(rows.at(approx).at("masks"), "approx1");
+        EXPECT_EQ(rows.at(approx).at(device == "cpu" ? "hit_mismatches" : "image_identical"),
+                  device == "cpu" ? "0" : "true")
+            << approx;
+        EXPECT_LE(number(rows.at(approx).at("relative_intersections")), 1.0) << approx;
+        if (std::string(storage) == "raw") {
+          EXPECT_GE(number(rows.at(approx).at("intersections")), number(rows.at(exact).at("intersections"))) << approx;
+        }
+        ++checked;
+      }
+  }
+  EXPECT_EQ(checked, gpu ? 9u : 6u);
+  const std::vector<MdTable> md = parse_markdown_tables(slurp(out / "intersections.md"));
+  ASSERT_GE(md.size(), 1u);
+  ASSERT_EQ(md[0].header.size(), 3u + 12u);
+  EXPECT_EQ(md[0].header[3 + 6], "R4 approx1 raw lut");
+  EXPECT_EQ(md[0].header.back(), "R4 approx1 cb-opt dda");
+  const nlohmann::json j = nlohmann::json::parse(slurp(out / "bench.json"));
+  EXPECT_EQ(j["settings"]["masks"], nlohmann::json::array({"exact", "approx1"}));
+  EXPECT_EQ(j["scenes"][0]["heatmap_config"], "R4 cb-opt lut");
+}
+
 class BenchErrors : public ::testing::Test {
  protected:
   void SetUp() override { dir_ = temp_dir("bench_errors"); }
@@ -377,7 +428,8 @@ TEST_F(BenchErrors, UnknownSceneNamesTheManifestAndTheScene) {
 TEST_F(BenchErrors, BadOptionsAreUsageErrors) {
   for (const std::vector<std::string>& extra :
        {std::vector<std::string>{"--size", "0x4"}, {"--res", "4,x"}, {"--reps", "0"}, {"--bvh-width", "3"},
-        {"--no-gpu", "--validation"}, {"--bogus"}}) {
+        {"--no-gpu", "--validation"}, {"--masks", "approx0"}, {"--masks", "exact,exact"}, {"--masks", ""},
+        {"--bogus"}}) {
     std::vector<std::string> args = {default_manifest_path().string(), "--quick"};
     args.insert(args.end(), extra.begin(), extra.end());
     const AppRun r = bench(args);
