@@ -287,21 +287,35 @@ TEST(BenchQuick, TablesParseEveryRowHasItsBaselineAndPeersAgree) {
 // on the CPU, the LUT on the GPU), beside the same masks without them. Triangle masks skip only
 // triangle tests that miss, so box tests equal the twin's, triangle tests do not
 // exceed them, hits and images stay the baseline's, and on hair they skip some.
-TEST(BenchTriangleMasks, EachRGainsItsTriangleMaskRowsBesideTheirTwins) {
-  const std::filesystem::path dir = temp_dir("bench_triangle_masks");
-  const std::filesystem::path out = dir / "out";
-  const bool gpu = has_vulkan_device();
-  std::vector<std::string> args = {"bench", default_manifest_path().string(), "--scenes", "hair-curly",
-                                   "--size", "48x48", "--reps", "1", "--triangle-masks", "--no-embree",
-                                   "--no-plots", "--out", out.string()};
-  if (gpu) args.push_back("--validation");
-  else args.push_back("--no-gpu");
+// One small bench run on hair-curly (--reps 1, no Embree, no plots; the GPU part with
+// validation when there is a device) with `extra` options: its output folder and its
+// intersections.csv rows by "device/configuration".
+struct SmallBench {
+  bool gpu = false;
+  std::filesystem::path out;
+  std::map<std::string, std::map<std::string, std::string>> rows;
+};
+
+void run_small_bench(const std::string& name, const std::vector<std::string>& extra, SmallBench& b) {
+  const std::filesystem::path dir = temp_dir(name);
+  b.out = dir / "out";
+  b.gpu = has_vulkan_device();
+  std::vector<std::string> args = {"bench", default_manifest_path().string(), "--scenes", "hair-curly", "--reps", "1",
+                                   "--no-embree", "--no-plots", "--out", b.out.string()};
+  args.insert(args.end(), extra.begin(), extra.end());
+  args.push_back(b.gpu ? "--validation" : "--no-gpu");
   const AppRun run = run_app(args, dir);
   ASSERT_EQ(run.exit_code, 0) << run.err;
+  for (const auto& r : csv_records(slurp(b.out / "intersections.csv")))
+    b.rows[r.at("device") + "/" + r.at("configuration")] = r;
+}
 
-  std::map<std::string, std::map<std::string, std::string>> rows;  // device/configuration -> row
-  for (const auto& r : csv_records(slurp(out / "intersections.csv")))
-    rows[r.at("device") + "/" + r.at("configuration")] = r;
+TEST(BenchTriangleMasks, EachRGainsItsTriangleMaskRowsBesideTheirTwins) {
+  SmallBench b;
+  ASSERT_NO_FATAL_FAILURE(run_small_bench("bench_triangle_masks", {"--size", "48x48", "--triangle-masks"}, b));
+  const bool gpu = b.gpu;
+  const std::filesystem::path& out = b.out;
+  const auto& rows = b.rows;
   std::vector<std::string> checked;
   for (const std::string device : {"cpu", "gpu"}) {
     if (device == "gpu" && !gpu) continue;
@@ -353,20 +367,12 @@ TEST(BenchTriangleMasks, EachRGainsItsTriangleMaskRowsBesideTheirTwins) {
 // exact ones, on the CPU (LUT and DDA) and the GPU (LUT). A mapped mask holds the exact
 // one, so raw approx1 masks never cull more than raw exact masks; hits and images stay.
 TEST(BenchMasks, EachBuildRunsEveryStorage) {
-  const std::filesystem::path dir = temp_dir("bench_masks");
-  const std::filesystem::path out = dir / "out";
-  const bool gpu = has_vulkan_device();
-  std::vector<std::string> args = {"bench", default_manifest_path().string(), "--scenes", "hair-curly", "--size",
-                                   "32x32", "--reps", "1", "--res", "4", "--masks", "exact,approx1", "--no-embree",
-                                   "--no-plots", "--out", out.string()};
-  if (gpu) args.push_back("--validation");
-  else args.push_back("--no-gpu");
-  const AppRun run = run_app(args, dir);
-  ASSERT_EQ(run.exit_code, 0) << run.err;
-
-  std::map<std::string, std::map<std::string, std::string>> rows;  // device/configuration -> row
-  for (const auto& r : csv_records(slurp(out / "intersections.csv")))
-    rows[r.at("device") + "/" + r.at("configuration")] = r;
+  SmallBench b;
+  ASSERT_NO_FATAL_FAILURE(
+      run_small_bench("bench_masks", {"--size", "32x32", "--res", "4", "--masks", "exact,approx1"}, b));
+  const bool gpu = b.gpu;
+  const std::filesystem::path& out = b.out;
+  const auto& rows = b.rows;
   std::size_t checked = 0;
   for (const std::string device : {"cpu", "gpu"}) {
     if (device == "gpu" && !gpu) continue;
