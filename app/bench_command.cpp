@@ -113,7 +113,7 @@ int run_bench(const std::vector<std::string>& argv) {
     if (!parse_mask_build(word, m.build, m.approx_depth))
       throw UsageError("--masks wants exact or approx1..approx9, separated by commas, got '" + args.get("masks") + "'");
     for (const BenchSettings::MaskBuildChoice& seen : settings.mask_builds)
-      if (seen.build == m.build && (m.build == MaskBuild::exact || seen.approx_depth == m.approx_depth))
+      if (mask_build_name(seen.build, seen.approx_depth) == mask_build_name(m.build, m.approx_depth))
         throw UsageError("--masks names '" + word + "' twice");
     settings.mask_builds.push_back(m);
   }

@@ -1,6 +1,6 @@
-// cull_lut.glsl: the culling filter with the ray-mask look-up table and codebook
-// masks, the twin of RayCuller::operator() and RayCuller::ray_mask() in
-// host/cull/culling.cpp (RayMaskMode::lut, compressed masks).
+// cull_lut.glsl: the culling filter with the ray-mask look-up table, the twin of
+// RayCuller::operator(), ray_mask() and keep_triangle() in host/cull/culling.cpp
+// (RayMaskMode::lut; codebook or raw masks, and the triangle masks).
 //
 // Needs, before inclusion: RES, FACE_RES, MASK_WORDS, CULL_TOLERANCE, TRIANGLE_MASKS
 // (specialization constants), the sc_codebook and sc_lut texel buffers and the SlabRay

@@ -258,12 +258,8 @@ SceneBench bench_scene(const Scene& scene, const std::string& name, const BenchS
         b.cpu.push_back(row);
       }
       cull.config.ray_mask = RayMaskMode::lut;
-      // The GPU reads codes and tables only: drop the codebook configurations' masks
-      // (32 bytes per child or triangle, 170 MiB each on the 7 M-triangle hair).
-      if (cull.config.compressed) {
-        std::vector<VoxelMask>().swap(cull.masks);
-        std::vector<VoxelMask>().swap(cull.triangle_masks);
-      }
+      // The GPU reads codes and tables only (170 MiB of masks each on the 7 M-triangle hair).
+      cull.release_encoded_masks();
       gpu_culls.push_back(std::move(cull));
     }
   }

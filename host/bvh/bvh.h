@@ -49,6 +49,8 @@ inline constexpr std::uint32_t kMaxSahDepth = 40;
 inline constexpr std::uint32_t kMaxTreeDepth = kMaxSahDepth + 27;
 // A bound on BvhStats::max_stack for every tree build_wide_bvh returns.
 inline constexpr std::uint32_t kMaxTraversalStack = kMaxTreeDepth * (gpu::SC_MAX_WIDTH - 1u) + 1u;
+// "No child record": the root, which no record references.
+inline constexpr std::uint32_t kNoRecord = 0xFFFFFFFFu;
 
 struct WideBvh {
   std::uint32_t width = 4;

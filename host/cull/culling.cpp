@@ -88,6 +88,12 @@ std::size_t CullData::triangle_mask_bytes() const {
                            : triangle_masks.size() * row;
 }
 
+void CullData::release_encoded_masks() {
+  if (!config.compressed) return;
+  std::vector<VoxelMask>().swap(masks);
+  std::vector<VoxelMask>().swap(triangle_masks);
+}
+
 namespace {
 
 // The triangle-mask extension's data (CullData::triangle_masks and what goes with it).
@@ -103,7 +109,7 @@ void build_triangle_cull(CullData& cull, const WideBvh& bvh, std::uint32_t threa
   cull.triangle_context.assign(n, std::uint8_t(kFirstLeafContext));  // under a root leaf: any leaf context
   std::vector<float> weights(n, 0.0f);  // what culling one saves: a test, times P(reaching its leaf)
   for (std::size_t t = 0; t < n; ++t) {
-    if (leaf_of[t] == kNoLeafRecord) continue;
+    if (leaf_of[t] == kNoRecord) continue;
     const gpu::BvhChild& leaf = bvh.children[leaf_of[t]];
     cull.triangle_context[t] = std::uint8_t(mask_context(leaf));
     weights[t] = Aabb{leaf.lo, leaf.hi}.half_area();
@@ -219,7 +225,7 @@ bool RayCuller::ray_mask(const gpu::BvhChild& child, VoxelMask& out) const {
 }
 
 bool RayCuller::keep_masked_triangle(std::uint32_t record, std::uint32_t triangle) const {
-  if (cull_.config.ray_mask == RayMaskMode::none || record == kNoLeafRecord) return true;
+  if (cull_.config.ray_mask == RayMaskMode::none || record == kNoRecord) return true;
   if (record != row_record_) {
     row_record_ = record;
     row_usable_ = ray_mask(bvh_.children[record], row_);

@@ -30,8 +30,8 @@ struct CullConfig {
   int face_res = 0;                              // LUT face cells per edge, 0: R
   double tolerance = kMaskTolerance;             // object-mask growth, voxel units
   // An extension of the paper (`--triangle-masks`): a mask per triangle in its leaf's
-  // grid, stored like the children's (raw, or a code into tables of their own; the
-  // GPU takes codes only), tested before each triangle of a leaf the ray visits.
+  // grid, stored like the children's (raw, or a code into tables of their own), tested
+  // before each triangle of a leaf the ray visits.
   bool triangle_masks = false;
 
   // A short name, e.g. "R4 exact cb-opt lut" (" +tri" with triangle masks).
@@ -71,6 +71,10 @@ struct CullData {
   // Bytes the triangle masks add: 1 code per triangle plus the leaf contexts' tables, or the
   // raw masks (each mask_row_bytes()); 0 without them.
   std::size_t triangle_mask_bytes() const;
+  // With a codebook, frees the raw masks its codes encode (32 bytes per child and
+  // triangle): culling reads codes and patterns only (child_mask(), triangle_mask()),
+  // on the CPU and the GPU. Nothing without a codebook, whose masks are the data.
+  void release_encoded_masks();
   // Bytes of mask data: codes (1 per child; on the device they fill unused bits of the
   // child records) + codebook tables, or the raw masks; each pattern or mask
   // mask_row_bytes(). The LUT apart. The device's buffers hold exactly this
@@ -146,7 +150,7 @@ class RayCuller {
   const gpu::Ray& ray_;
   SlabRay slab_;
   // The row of the last leaf keep_triangle() was asked about, computed once per leaf.
-  mutable std::uint32_t row_record_ = kNoLeafRecord;
+  mutable std::uint32_t row_record_ = kNoRecord;
   mutable bool row_usable_ = false;
   mutable VoxelMask row_;
 };

@@ -487,7 +487,7 @@ std::vector<VoxelMask> build_triangle_masks(const WideBvh& bvh, const ObjectMask
                                             std::vector<std::uint32_t>* leaf_record) {
   check_resolution(options.res);
   std::vector<VoxelMask> masks(bvh.triangles.size(), VoxelMask::all_set(options.res));
-  if (leaf_record) leaf_record->assign(bvh.triangles.size(), kNoLeafRecord);
+  if (leaf_record) leaf_record->assign(bvh.triangles.size(), kNoRecord);
   // A leaf reference names one contiguous run of triangles, and every triangle is in one leaf.
   parallel_for(bvh.children.size(), 256, options.threads, [&](std::size_t b, std::size_t e, std::uint32_t) {
     check_cancel(options.cancel);

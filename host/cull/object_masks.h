@@ -97,9 +97,8 @@ std::vector<VoxelMask> build_object_masks(const WideBvh& bvh, const ObjectMaskOp
 // the mask grid of its leaf (bvh.triangles order), the voxels that triangle alone
 // overlaps, so a ray whose row misses it can skip that triangle's test. The union of a
 // leaf's triangle masks is its exact mask. `leaf_record` (when given) gets the child
-// record of each triangle's leaf (kNoLeafRecord under a root that is a leaf). A
+// record of each triangle's leaf (kNoRecord, bvh.h, under a root that is a leaf). A
 // triangle whose leaf has no grid (maskable()), or no record, gets the all-set mask.
-inline constexpr std::uint32_t kNoLeafRecord = 0xFFFFFFFFu;
 std::vector<VoxelMask> build_triangle_masks(const WideBvh& bvh, const ObjectMaskOptions& options,
                                             std::vector<std::uint32_t>* leaf_record = nullptr);
 

@@ -88,7 +88,6 @@ struct StackEntry {
   float t_entry, t_exit;  // the box test's interval when pushed
   std::uint32_t record;   // the child record (kNoRecord: the root)
 };
-inline constexpr std::uint32_t kNoRecord = 0xFFFFFFFFu;
 
 // Traverses for the closest hit (kAnyHit = false; fills hit) or any hit (returns at
 // the first triangle hit). Returns whether a triangle was hit.

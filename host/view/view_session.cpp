@@ -25,10 +25,7 @@ ViewSession::ViewSession(gpu::VulkanContext& ctx, const Scene& scene, const Wide
   controller_.set_viewport(width_, height_);
   if (settings.cull.ray_mask != RayMaskMode::none)
     mode_ = !settings.cull.compressed ? 3 : settings.cull.codebook == CodebookKind::frequency ? 2 : 1;
-  res_ = settings.cull.res;
-  mask_build_ = settings.cull.build;
-  approx_depth_ = settings.cull.approx_depth;
-  triangle_masks_ = settings.cull.triangle_masks;
+  keys_ = settings.cull;
 }
 
 ViewSession::~ViewSession() {
@@ -44,29 +41,25 @@ void ViewSession::resize(std::uint32_t width, std::uint32_t height) {
 }
 
 void ViewSession::cycle_culling() { mode_ = (mode_ + 1) % 4; }
-void ViewSession::toggle_res() { res_ = res_ == 4 ? 6 : 4; }
+void ViewSession::toggle_res() { keys_.res = keys_.res == 4 ? 6 : 4; }
 void ViewSession::cycle_mask_build() {
-  if (mask_build_ == MaskBuild::exact) {
-    mask_build_ = MaskBuild::approx;
-    approx_depth_ = 1;
-  } else if (approx_depth_ < 3) {
-    ++approx_depth_;
+  if (keys_.build == MaskBuild::exact) {
+    keys_.build = MaskBuild::approx;
+    keys_.approx_depth = 1;
+  } else if (keys_.approx_depth < 3) {
+    ++keys_.approx_depth;
   } else {
-    mask_build_ = MaskBuild::exact;
+    keys_.build = MaskBuild::exact;
   }
 }
 void ViewSession::toggle_heatmap() { heatmap_ = !heatmap_; }
-void ViewSession::toggle_triangle_masks() { triangle_masks_ = !triangle_masks_; }
+void ViewSession::toggle_triangle_masks() { keys_.triangle_masks = !keys_.triangle_masks; }
 
 CullConfig ViewSession::culling() const {
-  CullConfig c = settings_.cull;
+  CullConfig c = keys_;
   c.ray_mask = mode_ == 0 ? RayMaskMode::none : RayMaskMode::lut;
   c.codebook = mode_ == 2 ? CodebookKind::frequency : CodebookKind::optimized;
   c.compressed = mode_ != 3;
-  c.res = res_;
-  c.build = mask_build_;
-  c.approx_depth = approx_depth_;
-  c.triangle_masks = triangle_masks_;
   return c;
 }
 
@@ -119,12 +112,7 @@ const CullData* ViewSession::kept_cull(const std::string& name) {
 }
 
 void ViewSession::keep_cull(const std::string& name, CullData cull) {
-  // The device takes codes and tables, not the masks they encode (32 bytes per child
-  // and triangle): only raw masks are uploaded as they are.
-  if (cull.config.compressed) {
-    std::vector<VoxelMask>().swap(cull.masks);
-    std::vector<VoxelMask>().swap(cull.triangle_masks);
-  }
+  cull.release_encoded_masks();  // the device takes codes and tables
   cull_data_.emplace_front(name, std::move(cull));
   while (cull_data_.size() > kKeptCullData) cull_data_.pop_back();
 }

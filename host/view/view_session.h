@@ -118,12 +118,9 @@ class ViewSession {
   SessionSettings settings_;
   std::uint32_t width_, height_;
   CameraController controller_;
-  int mode_ = 0;  // 0 off, 1 LUT + optimized codebook, 2 LUT + frequency codebook, 3 LUT + raw masks
-  int res_ = 4;
-  MaskBuild mask_build_ = MaskBuild::exact;
-  int approx_depth_ = 1;
+  int mode_ = 0;  // C: 0 off, 1 LUT + optimized codebook, 2 LUT + frequency codebook, 3 LUT + raw masks
+  CullConfig keys_;  // the rest of the culling as R, M and T set it (resolution, mask build, triangle masks)
   bool heatmap_ = false;
-  bool triangle_masks_ = false;
 
   // The culling data of the latest configurations, most recent first, so that
   // switching back needs no build (a few, so that memory stays bounded on large scenes).
