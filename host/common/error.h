@@ -1,5 +1,7 @@
-// error.h: the two kinds of failure the command line distinguishes.
+// error.h: the two kinds of failure the command line distinguishes, and the
+// cancellation of a long build.
 #pragma once
+#include <atomic>
 #include <stdexcept>
 #include <string>
 
@@ -19,5 +21,15 @@ struct InputError : std::runtime_error {
 struct RuntimeError : std::runtime_error {
   explicit RuntimeError(const std::string& message) : std::runtime_error(printable_line(message)) {}
 };
+
+// A mask or codebook build stopped through its cancel flag (the viewer drops builds
+// the keys have moved on from).
+struct BuildCancelled : std::runtime_error {
+  BuildCancelled() : std::runtime_error("mask build cancelled") {}
+};
+// Throws BuildCancelled when `cancel` is set.
+inline void check_cancel(const std::atomic<bool>* cancel) {
+  if (cancel && cancel->load(std::memory_order_relaxed)) throw BuildCancelled();
+}
 
 }  // namespace subcull

@@ -165,7 +165,7 @@ std::vector<VoxelMask> frequency_table(std::vector<Item> items, int res) {
 }
 
 std::vector<VoxelMask> optimized_table(std::vector<Item> items, int res, const RowSets& rows,
-                                       std::uint32_t threads) {
+                                       std::uint32_t threads, const std::atomic<bool>* cancel) {
   // Values are memoized: patterns recur from round to round.
   std::unordered_map<VoxelMask, double, VoxelMaskHash> memo;
   auto value = [&](const VoxelMask& p) {
@@ -189,6 +189,7 @@ std::vector<VoxelMask> optimized_table(std::vector<Item> items, int res, const R
   parallel_for(items.size(), 64, threads, [&](std::size_t b, std::size_t e, std::uint32_t) {
     for (std::size_t i = b; i < e; ++i) items[i].value = rows.cull_probability(items[i].mask);
   });
+  check_cancel(cancel);
   for (const Item& it : items) memo.emplace(it.mask, it.value);
   // Masks no ray can cull through are worth nothing; the rest by weighted value.
   std::erase_if(items, [](const Item& it) { return it.value <= 0.0; });
@@ -221,6 +222,7 @@ std::vector<VoxelMask> optimized_table(std::vector<Item> items, int res, const R
   std::vector<VoxelMask> item_masks;
   for (const Item& it : items) item_masks.push_back(it.mask);
   const std::vector<std::vector<std::uint32_t>> subsets = masks_within(item_masks, threads);
+  check_cancel(cancel);
   std::vector<double> covered(items.size(), 0.0);
   auto gain_of = [&](std::size_t c) {
     const double v = items[c].value;
@@ -257,6 +259,7 @@ std::vector<VoxelMask> optimized_table(std::vector<Item> items, int res, const R
   std::vector<int> assigned(items.size());
   std::vector<double> loss(items.size());
   for (int round = 0; round < 8; ++round) {
+    check_cancel(cancel);
     std::vector<double> pattern_value(patterns.size());
     for (std::size_t k = 0; k < patterns.size(); ++k) pattern_value[k] = value(patterns[k]);
     const SupersetFinder finder(patterns);
@@ -390,7 +393,7 @@ std::uint8_t Codebook::encode(const VoxelMask& mask, int context) const {
 }
 
 Codebook build_codebook(const CodebookInput& input, int res, CodebookKind kind,
-                        std::uint32_t threads) {
+                        std::uint32_t threads, const std::atomic<bool>* cancel) {
   if (input.masks.size() != input.weights.size() || input.masks.size() != input.context.size())
     throw InputError("codebook: masks, weights and contexts differ in length");
   if (kind == CodebookKind::optimized &&
@@ -399,6 +402,7 @@ Codebook build_codebook(const CodebookInput& input, int res, CodebookKind kind,
   Codebook book;
   book.res = res;
   std::array<std::vector<Item>, kMaskContexts> items = distinct_masks(input, threads);
+  check_cancel(cancel);
   if (kind == CodebookKind::frequency) {
     for (int context = 0; context < kMaskContexts; ++context)
       book.tables[context] = frequency_table(std::move(items[context]), res);
@@ -416,20 +420,21 @@ Codebook build_codebook(const CodebookInput& input, int res, CodebookKind kind,
   parallel_for(kMaskContexts, 1, threads, [&](std::size_t b, std::size_t e, std::uint32_t) {
     for (std::size_t k = b; k < e; ++k) {
       const int context = order[k];
-      book.tables[context] = optimized_table(std::move(items[context]), res, rows, per_table);
+      book.tables[context] = optimized_table(std::move(items[context]), res, rows, per_table, cancel);
     }
   });
   return book;
 }
 
 std::vector<std::uint8_t> encode_masks(const Codebook& codebook, const CodebookInput& input,
-                                       std::uint32_t threads) {
+                                       std::uint32_t threads, const std::atomic<bool>* cancel) {
   // As Codebook::encode(): the last entry (all set) is the fallback.
   std::vector<SupersetFinder> finders;
   for (const std::vector<VoxelMask>& table : codebook.tables)
     finders.emplace_back(std::span(table).first(table.empty() ? 0 : table.size() - 1));
   std::vector<std::uint8_t> codes(input.masks.size());
   parallel_for(codes.size(), 1024, threads, [&](std::size_t b, std::size_t e, std::uint32_t) {
+    check_cancel(cancel);
     for (std::size_t i = b; i < e; ++i) codes[i] = std::uint8_t(finders[input.context[i]].first(input.masks[i]));
   });
   return codes;

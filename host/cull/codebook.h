@@ -22,6 +22,7 @@
 //   unused slots with the masks that lose most; repeat.
 #pragma once
 #include <array>
+#include <atomic>
 #include <cstdint>
 #include <span>
 #include <vector>
@@ -67,12 +68,14 @@ struct CodebookInput {
   std::uint32_t ray_samples = 0;
 };
 
+// `cancel`: when another thread sets it, the build throws BuildCancelled
+// (common/error.h), checked between the builder's stages and rounds.
 Codebook build_codebook(const CodebookInput& input, int res, CodebookKind kind,
-                        std::uint32_t threads = 0);
+                        std::uint32_t threads = 0, const std::atomic<bool>* cancel = nullptr);
 
-// The codebook index of every child (parallel).
+// The codebook index of every child (parallel); `cancel` as for build_codebook().
 std::vector<std::uint8_t> encode_masks(const Codebook& codebook, const CodebookInput& input,
-                                       std::uint32_t threads = 0);
+                                       std::uint32_t threads = 0, const std::atomic<bool>* cancel = nullptr);
 
 // For every mask i, the indices j of the masks within it (masks[j] a subset of
 // masks[i], i itself included), ascending: the optimized builder's seeding walks these

@@ -116,8 +116,8 @@ void build_triangle_cull(CullData& cull, const WideBvh& bvh, std::uint32_t threa
   }
   const WeightedRows rows = sample_row_weights(*cached_lut(config.res, config.face_res));
   const CodebookInput input{cull.triangle_masks, weights, cull.triangle_context, rows.rows, rows.counts, rows.samples};
-  cull.triangle_codebook = build_codebook(input, config.res, config.codebook, threads);
-  cull.triangle_codes = encode_masks(cull.triangle_codebook, input, threads);
+  cull.triangle_codebook = build_codebook(input, config.res, config.codebook, threads, cancel);
+  cull.triangle_codes = encode_masks(cull.triangle_codebook, input, threads, cancel);
 }
 
 CullData build(const WideBvh& bvh, const CullConfig& config, std::uint32_t threads, const std::atomic<bool>* cancel) {
@@ -141,8 +141,8 @@ CullData build(const WideBvh& bvh, const CullConfig& config, std::uint32_t threa
     start = std::chrono::steady_clock::now();
     const CodebookData data = codebook_data(bvh, config.res, config.face_res);
     const CodebookInput input = data.input(cull.masks);
-    cull.codebook = build_codebook(input, config.res, config.codebook, threads);
-    cull.codes = encode_masks(cull.codebook, input, threads);
+    cull.codebook = build_codebook(input, config.res, config.codebook, threads, cancel);
+    cull.codes = encode_masks(cull.codebook, input, threads, cancel);
     cull.codebook_seconds = seconds_since(start);
   }
   if (config.triangle_masks) {

@@ -83,8 +83,8 @@ struct CullData {
   std::size_t lut_bytes() const { return config.ray_mask == RayMaskMode::lut ? lut.packed_bytes() : 0; }
 };
 
-// `cancel`: when another thread sets it, the build throws BuildCancelled (object_masks.h)
-// within a few hundred masks, or at the end of its codebook.
+// `cancel`: when another thread sets it, the build throws BuildCancelled (common/error.h)
+// within a few hundred masks, or a round of the optimized codebook.
 CullData build_cull_data(const WideBvh& bvh, const CullConfig& config, std::uint32_t threads = 0,
                          const std::atomic<bool>* cancel = nullptr);
 

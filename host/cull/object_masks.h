@@ -44,15 +44,6 @@ struct ObjectMaskOptions {
   const std::atomic<bool>* cancel = nullptr;
 };
 
-// A mask build stopped through its cancel flag.
-struct BuildCancelled : std::runtime_error {
-  BuildCancelled() : std::runtime_error("mask build cancelled") {}
-};
-// Throws BuildCancelled when `cancel` is set.
-inline void check_cancel(const std::atomic<bool>* cancel) {
-  if (cancel && cancel->load(std::memory_order_relaxed)) throw BuildCancelled();
-}
-
 // A build's name: "exact", or "approx1".."approx9" (the approximated build of that
 // depth). parse_mask_build() reads it back; false for any other word.
 std::string mask_build_name(MaskBuild build, int approx_depth);

@@ -1,10 +1,12 @@
 // The codebook: the transposed row sets against the plain per-row cull probability,
 // and the encoding's contract (the first superset of the mask in its table, all-set at
 // 255) for both builders on random masks.
+#include <atomic>
 #include <random>
 
 #include <gtest/gtest.h>
 
+#include "common/error.h"
 #include "cull/codebook.h"
 #include "cull/ray_mask.h"
 
@@ -71,25 +73,51 @@ TEST(Codebook, MasksWithinEqualThePairwiseSubsetTest) {
 
 // The threads take whole tables (and, beyond one per table, share a table's loops):
 // neither may change a table or a code.
-TEST(Codebook, TablesAndCodesDoNotDependOnTheThreads) {
-  std::mt19937 rng(13);
-  const int res = 4;
-  const WeightedRows rows = sample_row_weights(build_ray_mask_lut({res, 0}));
+// 6000 random masks in every context, with repeats and weights, and the R = 4 table's rows.
+struct RandomCodebookInput {
+  static constexpr int res = 4;
+  WeightedRows rows = sample_row_weights(build_ray_mask_lut({res, 0}));
   std::vector<VoxelMask> masks;
   std::vector<float> weights;
   std::vector<std::uint8_t> context;
-  for (int i = 0; i < 6000; ++i) {
-    masks.push_back(i % 4 ? random_mask(rng, res, 0.3 + 0.1 * (i % 5)) : masks.empty() ? VoxelMask{} : masks[rng() % masks.size()]);
-    weights.push_back(float(1 + rng() % 50));
-    context.push_back(std::uint8_t((i * 7 + int(rng() % 3)) % kMaskContexts));
+  RandomCodebookInput() {
+    std::mt19937 rng(13);
+    for (int i = 0; i < 6000; ++i) {
+      masks.push_back(i % 4 ? random_mask(rng, res, 0.3 + 0.1 * (i % 5)) : masks.empty() ? VoxelMask{} : masks[rng() % masks.size()]);
+      weights.push_back(float(1 + rng() % 50));
+      context.push_back(std::uint8_t((i * 7 + int(rng() % 3)) % kMaskContexts));
+    }
   }
-  const CodebookInput input{masks, weights, context, rows.rows, rows.counts, rows.samples};
+  CodebookInput input() const { return {masks, weights, context, rows.rows, rows.counts, rows.samples}; }
+};
+
+TEST(Codebook, TablesAndCodesDoNotDependOnTheThreads) {
+  const RandomCodebookInput random;
+  const CodebookInput input = random.input();
+  const int res = random.res;
   const Codebook one = build_codebook(input, res, CodebookKind::optimized, 1);
   const std::vector<std::uint8_t> codes = encode_masks(one, input, 1);
   for (std::uint32_t threads : {2u, 5u, 30u}) {
     const Codebook book = build_codebook(input, res, CodebookKind::optimized, threads);
     for (int c = 0; c < kMaskContexts; ++c) EXPECT_EQ(book.tables[c], one.tables[c]) << threads << " threads, table " << c;
     EXPECT_EQ(encode_masks(book, input, threads), codes) << threads << " threads";
+  }
+}
+
+// The viewer cancels a build the keys have moved on from: a set flag stops both
+// builders and the encoding; a clear one changes no table and no code.
+TEST(Codebook, ACancelFlagStopsTheBuildAndAClearOneChangesNothing) {
+  const RandomCodebookInput random;
+  const CodebookInput input = random.input();
+  for (CodebookKind kind : {CodebookKind::frequency, CodebookKind::optimized}) {
+    std::atomic<bool> cancel{true};
+    EXPECT_THROW(build_codebook(input, random.res, kind, 2, &cancel), BuildCancelled);
+    const Codebook book = build_codebook(input, random.res, kind, 2);
+    EXPECT_THROW(encode_masks(book, input, 2, &cancel), BuildCancelled);
+    cancel = false;
+    const Codebook same = build_codebook(input, random.res, kind, 2, &cancel);
+    for (int c = 0; c < kMaskContexts; ++c) EXPECT_EQ(same.tables[c], book.tables[c]) << "table " << c;
+    EXPECT_EQ(encode_masks(same, input, 2, &cancel), encode_masks(book, input, 2));
   }
 }
 

@@ -7,6 +7,7 @@
 #include <gtest/gtest.h>
 
 #include "bvh/bvh.h"
+#include "common/error.h"
 #include "cull/culling.h"
 #include "cull/object_masks.h"
 #include "scene/hair.h"
