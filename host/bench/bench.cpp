@@ -67,6 +67,17 @@ double seconds_since(std::chrono::steady_clock::time_point start) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
 }
 
+// The culling data among `built` that `config` is with triangle masks added (the same
+// configuration without them), or null.
+const CullData* triangle_twin(const CullConfig& config, const std::vector<CullData>& built) {
+  if (!config.triangle_masks) return nullptr;
+  CullConfig twin = config;
+  twin.triangle_masks = false;
+  for (const CullData& cull : built)
+    if (cull.config.name() == twin.name()) return &cull;
+  return nullptr;
+}
+
 // The stats rays with their hits, as one traced set.
 struct TraceOutput {
   std::vector<gpu::Hit> hits;  // primary then diffuse
@@ -233,7 +244,9 @@ SceneBench bench_scene(const Scene& scene, const std::string& name, const BenchS
   for (int res : settings.resolutions) {
     const std::vector<CullConfig> configs = bench_cpu_configs(res, settings);
     for (std::size_t i = 0; i + 1 < configs.size(); i += 2) {
-      CullData cull = build_cull_data(bvh, configs[i], threads);  // the LUT row's masks
+      // The LUT row's masks; a "+tri" row adds triangle masks to its twin's, built above.
+      const CullData* twin = triangle_twin(configs[i], gpu_culls);
+      CullData cull = twin ? add_triangle_masks(*twin, bvh, threads) : build_cull_data(bvh, configs[i], threads);
       std::string storage = short_label(configs[i]);  // "R4 raw lut", "R4 cb-opt lut +tri"
       storage.erase(storage.find(" lut"), 4);
       log(storage + ": masks " + std::to_string(cull.mask_seconds + cull.codebook_seconds) + " s" +

@@ -6,6 +6,7 @@
 #include <memory>
 #include <mutex>
 
+#include "common/error.h"
 #include "common/host_memory.h"
 #include "common/parallel.h"
 
@@ -94,16 +95,29 @@ void CullData::release_encoded_masks() {
   std::vector<VoxelMask>().swap(triangle_masks);
 }
 
+void CullData::drop_triangle_masks() {
+  config.triangle_masks = false;
+  std::vector<VoxelMask>().swap(triangle_masks);
+  std::vector<std::uint8_t>().swap(triangle_context);
+  std::vector<std::uint8_t>().swap(triangle_codes);
+  triangle_codebook = Codebook{};
+  triangle_seconds = 0.0;
+}
+
 namespace {
 
 // The triangle-mask extension's data (CullData::triangle_masks and what goes with it).
 void build_triangle_cull(CullData& cull, const WideBvh& bvh, std::uint32_t threads, const std::atomic<bool>* cancel) {
+  const auto start = std::chrono::steady_clock::now();
   const CullConfig& config = cull.config;
   std::vector<std::uint32_t> leaf_of;
   cull.triangle_masks = build_triangle_masks(bvh, {config.res, config.build, config.approx_depth, config.tolerance,
                                                    threads, cancel},
                                              &leaf_of);
-  if (!config.compressed) return;
+  if (!config.compressed) {
+    cull.triangle_seconds = seconds_since(start);
+    return;
+  }
   check_cancel(cancel);
   const std::size_t n = cull.triangle_masks.size();
   cull.triangle_context.assign(n, std::uint8_t(kFirstLeafContext));  // under a root leaf: any leaf context
@@ -118,6 +132,7 @@ void build_triangle_cull(CullData& cull, const WideBvh& bvh, std::uint32_t threa
   const CodebookInput input{cull.triangle_masks, weights, cull.triangle_context, rows.rows, rows.counts, rows.samples};
   cull.triangle_codebook = build_codebook(input, config.res, config.codebook, threads, cancel);
   cull.triangle_codes = encode_masks(cull.triangle_codebook, input, threads, cancel);
+  cull.triangle_seconds = seconds_since(start);
 }
 
 CullData build(const WideBvh& bvh, const CullConfig& config, std::uint32_t threads, const std::atomic<bool>* cancel) {
@@ -147,9 +162,7 @@ CullData build(const WideBvh& bvh, const CullConfig& config, std::uint32_t threa
   }
   if (config.triangle_masks) {
     check_cancel(cancel);
-    start = std::chrono::steady_clock::now();
     build_triangle_cull(cull, bvh, threads, cancel);
-    cull.triangle_seconds = seconds_since(start);
   }
   return cull;
 }
@@ -169,6 +182,19 @@ CullData build_cull_data(const WideBvh& bvh, const CullConfig& config, std::uint
                     masks * 2 * sizeof(VoxelMask));
   return naming_out_of_memory(name, "while building the object masks",
                               [&] { return build(bvh, config, threads, cancel); });
+}
+
+CullData add_triangle_masks(CullData cull, const WideBvh& bvh, std::uint32_t threads, const std::atomic<bool>* cancel) {
+  if (cull.config.ray_mask == RayMaskMode::none || cull.config.triangle_masks)
+    throw RuntimeError("add_triangle_masks: needs culling data without triangle masks");
+  cull.config.triangle_masks = true;
+  const std::string name = bvh.source.empty() ? "culling" : bvh.source;
+  check_host_memory(name, "building the masks of " + std::to_string(bvh.triangles.size()) + " triangles",
+                    bvh.triangles.size() * 2 * sizeof(VoxelMask));
+  naming_out_of_memory(name, "while building the triangle masks", [&] {
+    build_triangle_cull(cull, bvh, threads, cancel);
+  });
+  return cull;
 }
 
 bool RayCuller::ray_mask(const gpu::BvhChild& child, VoxelMask& out) const {

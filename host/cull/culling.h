@@ -75,6 +75,9 @@ struct CullData {
   // triangle): culling reads codes and patterns only (child_mask(), triangle_mask()),
   // on the CPU and the GPU. Nothing without a codebook, whose masks are the data.
   void release_encoded_masks();
+  // The same culling without the triangle-mask extension (config.triangle_masks off,
+  // its data freed): what build_cull_data() gives for that configuration.
+  void drop_triangle_masks();
   // Bytes of mask data: codes (1 per child; on the device they fill unused bits of the
   // child records) + codebook tables, or the raw masks; each pattern or mask
   // mask_row_bytes(). The LUT apart. The device's buffers hold exactly this
@@ -87,6 +90,14 @@ struct CullData {
 // within a few hundred masks, or a round of the optimized codebook.
 CullData build_cull_data(const WideBvh& bvh, const CullConfig& config, std::uint32_t threads = 0,
                          const std::atomic<bool>* cancel = nullptr);
+
+// The triangle-mask extension added to culling data built without it (config.
+// triangle_masks off): its object masks, codebook and table are kept and only the
+// triangles' masks are built, so the result is what build_cull_data() gives with
+// triangle masks on, in the time of their part alone. The bench's and the viewer's
+// "+tri" configurations come from their twins so. `cancel` as above.
+CullData add_triangle_masks(CullData cull, const WideBvh& bvh, std::uint32_t threads = 0,
+                            const std::atomic<bool>* cancel = nullptr);
 
 // What a codebook builder takes besides the masks (codebook.h): per child record its
 // weight (the work culling it saves: its subtree's tests, times its surface area) and

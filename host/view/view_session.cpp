@@ -82,6 +82,19 @@ void ViewSession::wait_for_build() {
 std::string ViewSession::ready_culling(const std::string& wanted, const CullConfig& config) {
   collect_build();
   if (wanted == "off" || kept_cull(wanted)) return wanted;
+  // The other side of the T toggle, if kept: the same masks and codebook.
+  CullConfig other = config;
+  other.triangle_masks = !config.triangle_masks;
+  std::shared_ptr<const CullData> twin = kept_cull(other.name());
+  if (twin && !config.triangle_masks) {
+    CullData without = *twin;
+    without.drop_triangle_masks();
+    keep_cull(wanted, std::move(without));
+    return wanted;
+  }
+  auto build = [&bvh = bvh_, config, twin, threads = settings_.threads](const std::atomic<bool>* cancel) {
+    return twin ? add_triangle_masks(*twin, bvh, threads, cancel) : build_cull_data(bvh, config, threads, cancel);
+  };
   if (settings_.background_builds && started_) {
     // One build at a time: one the keys have left is cancelled (and resumes, if not
     // stopped yet, when they come back to it), and the configuration asked for starts
@@ -90,30 +103,29 @@ std::string ViewSession::ready_culling(const std::string& wanted, const CullConf
     if (building_.empty()) {
       building_ = wanted;
       build_cancel_ = std::make_shared<std::atomic<bool>>(false);
-      build_ = std::async(std::launch::async, [&bvh = bvh_, config, threads = settings_.threads,
-                                               gate = settings_.build_gate, cancel = build_cancel_] {
+      build_ = std::async(std::launch::async, [build, gate = settings_.build_gate, cancel = build_cancel_] {
         if (gate.valid()) gate.wait();
-        return build_cull_data(bvh, config, threads, cancel.get());
+        return build(cancel.get());
       });
     }
     return view_culling_;
   }
-  keep_cull(wanted, build_cull_data(bvh_, config, settings_.threads));
+  keep_cull(wanted, build(nullptr));
   return wanted;
 }
 
-const CullData* ViewSession::kept_cull(const std::string& name) {
+std::shared_ptr<const CullData> ViewSession::kept_cull(const std::string& name) {
   for (auto it = cull_data_.begin(); it != cull_data_.end(); ++it)
     if (it->first == name) {
       cull_data_.splice(cull_data_.begin(), cull_data_, it);
-      return &cull_data_.front().second;
+      return cull_data_.front().second;
     }
   return nullptr;
 }
 
 void ViewSession::keep_cull(const std::string& name, CullData cull) {
   cull.release_encoded_masks();  // the device takes codes and tables
-  cull_data_.emplace_front(name, std::move(cull));
+  cull_data_.emplace_front(name, std::make_shared<const CullData>(std::move(cull)));
   while (cull_data_.size() > kKeptCullData) cull_data_.pop_back();
 }
 
@@ -123,11 +135,11 @@ GpuRenderer& ViewSession::renderer(const std::string& name) {
       renderers_.splice(renderers_.begin(), renderers_, it);
       return *renderers_.front().second;
     }
-  const CullData* cull = name == "off" ? nullptr : kept_cull(name);
+  const std::shared_ptr<const CullData> cull = name == "off" ? nullptr : kept_cull(name);
   // ready_culling() has just kept the masks of a configuration new to the renderers.
   if (name != "off" && !cull) throw RuntimeError("viewer: no masks kept for " + name);
   while (renderers_.size() >= kKeptRenderers) renderers_.pop_back();
-  renderers_.emplace_front(name, std::make_unique<GpuRenderer>(ctx_, scene_, bvh_, cull));
+  renderers_.emplace_front(name, std::make_unique<GpuRenderer>(ctx_, scene_, bvh_, cull.get()));
   return *renderers_.front().second;
 }
 

@@ -14,7 +14,9 @@
 // first frame after it is done switches (and restarts the accumulation). A build the
 // keys have moved away from meanwhile is cancelled, and so is one still running when
 // the session ends. Without background_builds (tests, and the first frame) the frame
-// waits for the build.
+// waits for the build. T (triangle masks) needs no full build when the other side of
+// the toggle is kept: its triangle masks are added to it (add_triangle_masks()) or,
+// switching them off, dropped at once.
 #pragma once
 #include <atomic>
 #include <cstdint>
@@ -108,7 +110,7 @@ class ViewSession {
   void collect_build();  // a finished background build into cull_data_
   // The culling data of a configuration built before, made the most recent; nullptr
   // when it is not kept.
-  const CullData* kept_cull(const std::string& name);
+  std::shared_ptr<const CullData> kept_cull(const std::string& name);
   void keep_cull(const std::string& name, CullData cull);
   GpuRenderer& renderer(const std::string& name);
 
@@ -124,7 +126,9 @@ class ViewSession {
 
   // The culling data of the latest configurations, most recent first, so that
   // switching back needs no build (a few, so that memory stays bounded on large scenes).
-  std::list<std::pair<std::string, CullData>> cull_data_;
+  // Shared, so a background build can read a kept twin (triangle masks added to it)
+  // that the list drops meanwhile.
+  std::list<std::pair<std::string, std::shared_ptr<const CullData>>> cull_data_;
   std::string building_;                       // the background build's configuration, if any
   std::future<CullData> build_;
   std::shared_ptr<std::atomic<bool>> build_cancel_;  // the running build's cancel flag

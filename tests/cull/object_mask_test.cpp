@@ -281,6 +281,47 @@ TEST(ObjectMask, ACancelFlagStopsTheBuildsAndAClearOneChangesNothing) {
   EXPECT_EQ(built.codes, build_cull_data(bvh, config, 2).codes);
 }
 
+// The same culling data, field by field (timings apart).
+void expect_same_cull(const CullData& a, const CullData& b, const std::string& what) {
+  EXPECT_EQ(a.config.name(), b.config.name()) << what;
+  EXPECT_EQ(a.masks, b.masks) << what;
+  EXPECT_EQ(a.codes, b.codes) << what;
+  EXPECT_EQ(a.codebook.tables, b.codebook.tables) << what;
+  EXPECT_EQ(a.triangle_masks, b.triangle_masks) << what;
+  EXPECT_EQ(a.triangle_context, b.triangle_context) << what;
+  EXPECT_EQ(a.triangle_codes, b.triangle_codes) << what;
+  EXPECT_EQ(a.triangle_codebook.tables, b.triangle_codebook.tables) << what;
+  EXPECT_EQ(a.mask_bytes() + a.triangle_mask_bytes(), b.mask_bytes() + b.triangle_mask_bytes()) << what;
+}
+
+// The bench and the viewer derive a "+tri" configuration from its twin and back:
+// each way gives what a build of that configuration gives.
+TEST(TriangleMasks, AddedToTheirTwinOrDroppedTheyEqualTheBuildOfThatConfiguration) {
+  const Scene scene = make_hair_scene(HairStyle::curly);
+  const WideBvh bvh = build_wide_bvh(scene);
+  for (int storage = 0; storage < 3; ++storage) {
+    CullConfig twin;
+    twin.compressed = storage != 0;
+    twin.codebook = storage == 1 ? CodebookKind::frequency : CodebookKind::optimized;
+    twin.build = storage == 2 ? MaskBuild::approx : MaskBuild::exact;
+    CullConfig tri = twin;
+    tri.triangle_masks = true;
+    const CullData built_twin = build_cull_data(bvh, twin, 2);
+    const CullData built_tri = build_cull_data(bvh, tri, 2);
+    ASSERT_FALSE(built_tri.triangle_masks.empty()) << tri.name();
+    const CullData added = add_triangle_masks(built_twin, bvh, 2);
+    expect_same_cull(added, built_tri, "added: " + tri.name());
+    EXPECT_GT(added.triangle_seconds, 0.0) << tri.name();
+    CullData dropped = built_tri;
+    dropped.drop_triangle_masks();
+    expect_same_cull(dropped, built_twin, "dropped: " + twin.name());
+    EXPECT_EQ(dropped.triangle_seconds, 0.0) << twin.name();
+  }
+  EXPECT_THROW(add_triangle_masks(build_cull_data(bvh, CullConfig{.triangle_masks = true}, 2), bvh), RuntimeError);
+  std::atomic<bool> cancel{true};
+  EXPECT_THROW(add_triangle_masks(build_cull_data(bvh, CullConfig{}, 2), bvh, 2, &cancel), BuildCancelled);
+}
+
 // The plain mapping: every outer voxel whose closed box, grown by `grow`, touches the
 // closed box of a set inner voxel, one voxel pair at a time.
 VoxelMask reference_mapped_mask(const glm::vec3& lo, const glm::vec3& hi, int res, double grow,

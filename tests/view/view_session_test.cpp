@@ -330,11 +330,11 @@ TEST_F(RenderGpuTest, SessionBuildsMasksInTheBackground) {
   show(c, "R4 exact cb-opt lut", true);
   show(t, "R4 exact cb-opt lut +tri", true);
   show(r, "R6 exact cb-opt lut +tri", true);
-  show(t, "R6 exact cb-opt lut", true);
+  show(t, "R6 exact cb-opt lut", false);  // its "+tri" twin kept: the triangle masks dropped at once
   show(r, "R4 exact cb-opt lut", false);  // kept: shown at once
   show(t, "R4 exact cb-opt lut +tri", false);
   show(c, "R4 exact cb-freq lut +tri", true);  // the fifth: R6 cb-opt +tri, the oldest, goes
-  show(r, "R6 exact cb-freq lut +tri", true);
+  show(r, "R6 exact cb-freq lut +tri", true);  // the sixth: R6 cb-opt goes
   c();
   c();
   c();
