@@ -14,5 +14,6 @@ int run_stats(const std::vector<std::string>& argv);
 int run_view(const std::vector<std::string>& argv);   // app/view_command.cpp
 int run_bench(const std::vector<std::string>& argv);  // app/bench_command.cpp
 int run_devices(const std::vector<std::string>& argv);
+int run_masks(const std::vector<std::string>& argv);  // app/masks_command.cpp
 
 }  // namespace subcull::app

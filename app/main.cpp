@@ -22,6 +22,7 @@ commands:
   info [SCENE]     print the scene's and its BVH's statistics
   trace SCENE      closest hits for a binary ray file (see README)
   stats [SCENE]    relative intersections of the culling configurations (CPU)
+  masks [SCENE]    the object masks of one BVH level as voxel cubes (OBJ), to look at
   bench [MANIFEST] every scene x configuration: the paper's tables, plots, Embree
   devices          list the Vulkan devices
   help COMMAND     options of a command
@@ -62,6 +63,7 @@ int main(int argc, char** argv) {
     if (command == "stats") return app::run_stats(args);
     if (command == "bench") return app::run_bench(args);
     if (command == "devices") return app::run_devices(args);
+    if (command == "masks") return app::run_masks(args);
     std::cerr << "subcull: unknown command '" << printable_line(command) << "'\n\n" << kUsage;
     return 2;
   } catch (const app::UsageError& e) {

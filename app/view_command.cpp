@@ -9,6 +9,7 @@
 #include "commands.h"
 #include "common/error.h"
 #include "cull/culling.h"
+#include "render/camera_rays.h"
 #include "render_options.h"
 #include "scene/scene.h"
 #include "view/viewer.h"
@@ -100,7 +101,7 @@ int run_view(const std::vector<std::string>& argv) {
               r.culling.c_str(), r.seconds_per_frame * 1e3, r.render_seconds_per_frame * 1e3,
               r.seconds_per_frame > 0.0 ? 1.0 / r.seconds_per_frame : 0.0,
               r.rays_per_second * 1e-6, 100.0 * r.culled_share, r.validation_errors, r.validation_warnings,
-              view::format_camera(r.camera).c_str());
+              format_camera(r.camera).c_str());
   if (r.validation_errors > 0)
     throw RuntimeError(std::to_string(r.validation_errors) + " Vulkan validation errors in the viewer");
   return 0;

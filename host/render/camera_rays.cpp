@@ -1,6 +1,7 @@
 #include "render/camera_rays.h"
 
 #include <cmath>
+#include <cstdio>
 #include <limits>
 
 namespace subcull {
@@ -28,6 +29,14 @@ gpu::Ray CameraFrame::ray(float px, float py, std::uint32_t width, std::uint32_t
 
 Camera scene_camera(const Scene& scene, float aspect) {
   return scene.camera ? *scene.camera : fit_camera(scene.bounds(), aspect);
+}
+
+std::string format_camera(const Camera& c) {
+  char text[256];
+  std::snprintf(text, sizeof text, "%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g", double(c.position.x), double(c.position.y),
+                double(c.position.z), double(c.target.x), double(c.target.y), double(c.target.z),
+                double(c.yfov) * 180.0 / 3.14159265358979);
+  return text;
 }
 
 }  // namespace subcull

@@ -1,6 +1,7 @@
 // camera_rays.h: pinhole camera rays, shared by the renderers and the stats ray set.
 #pragma once
 #include <cstdint>
+#include <string>
 
 #include "scene/scene.h"
 #include "subcull_layout.h"
@@ -17,5 +18,8 @@ struct CameraFrame {
 
 // The scene's camera, or one fitted to its bounds.
 Camera scene_camera(const Scene& scene, float aspect);
+
+// "px,py,pz,tx,ty,tz,fov_degrees", as --camera takes it (9 significant digits).
+std::string format_camera(const Camera& camera);
 
 }  // namespace subcull

@@ -30,14 +30,6 @@ const char* const kXvfbHint = "run it under Xvfb: xvfb-run -a subcull view ...";
 
 }  // namespace
 
-std::string format_camera(const Camera& c) {
-  char text[256];
-  std::snprintf(text, sizeof text, "%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g", double(c.position.x), double(c.position.y),
-                double(c.position.z), double(c.target.x), double(c.target.y), double(c.target.z),
-                double(c.yfov) * 180.0 / 3.14159265358979);
-  return text;
-}
-
 // What the callbacks reach: the session and the requests for the main loop.
 struct Viewer::Input {
   ViewSession* session = nullptr;

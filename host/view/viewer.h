@@ -72,7 +72,4 @@ class Viewer {
   std::unique_ptr<gpu::VulkanContext> ctx_;
 };
 
-// "px,py,pz,tx,ty,tz,fov_degrees", as --camera takes it.
-std::string format_camera(const Camera& camera);
-
 }  // namespace subcull::view

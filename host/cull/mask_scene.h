@@ -1,0 +1,51 @@
+// mask_scene.h: the object masks as geometry, to look at (`subcull masks`): for each
+// child box at one level of the BVH, a cube per voxel of its mask grid that culling
+// treats as occupied. Cubes of the child's own mask (the voxels its subtree's triangles
+// touch) and cubes that only the stored pattern sets (what the 1-byte code's codebook
+// pattern adds) get different materials, so the codebook's loss shows; the subtrees'
+// triangles may come along. The result is a Scene, written as OBJ (io/obj_writer.h)
+// and rendered like any other (`subcull render masks.obj`).
+#pragma once
+#include <cstdint>
+
+#include "bvh/bvh.h"
+#include "cull/culling.h"
+#include "scene/scene.h"
+
+namespace subcull {
+
+struct MaskSceneOptions {
+  // The child boxes of the inner nodes this many steps below the root (0: the root's
+  // own children). Leaves above that level are not shown.
+  std::uint32_t level = 2;
+  // Each cube shrunk by this share of its voxel on every side, so that neighbours
+  // stay apart; 0 gives the voxels' exact boxes. 0 .. kMaxMaskSceneGap.
+  float gap = 0.1f;
+  bool triangles = false;  // also the triangles of each shown child's subtree
+};
+inline constexpr float kMaxMaskSceneGap = 0.45f;
+
+// The scene's materials, by index.
+enum MaskSceneMaterial : std::uint32_t {
+  kMaskVoxelMaterial = 0,   // a voxel of the child's own mask
+  kStoredVoxelMaterial = 1, // a voxel only the stored pattern sets (codebook)
+  kTriangleMaterial = 2,    // the scene's triangles
+};
+
+struct MaskSceneSummary {
+  std::uint32_t depth = 0;      // inner-node levels of the tree (BvhStats::depth): levels 0 .. depth - 1
+  std::uint64_t children = 0;   // child boxes at the level
+  std::uint64_t maskable = 0;   // of those, with a mask grid (maskable())
+  std::uint64_t voxels = 0;     // set in their own masks
+  std::uint64_t stored_voxels = 0;  // set in the stored patterns (a superset: >= voxels)
+  std::uint64_t triangles = 0;  // subtree triangles added (options.triangles)
+};
+
+// Needs the raw masks (cull.masks: not released) and culling on (config.ray_mask not
+// none). A child without a mask grid is skipped (culling never tests it). The scene
+// has no light but a white environment. InputError when the level has no child boxes
+// (it names the tree's depth) or the gap is out of range.
+Scene mask_scene(const WideBvh& bvh, const CullData& cull, const MaskSceneOptions& options,
+                 MaskSceneSummary* summary = nullptr);
+
+}  // namespace subcull

@@ -1,0 +1,141 @@
+// mask_scene_test.cpp: the masks as geometry (`subcull masks`): one cube per voxel
+// that culling treats as occupied, where the voxel is, with the child's own voxels and
+// those only the stored pattern adds apart.
+#include <gtest/gtest.h>
+
+#include "bvh/bvh.h"
+#include "common/error.h"
+#include "cull/culling.h"
+#include "cull/mask_scene.h"
+#include "scene/hair.h"
+
+namespace subcull {
+namespace {
+
+// The child records at `level` below the root, found by a recursive walk (mask_scene()
+// walks breadth first).
+void collect(const WideBvh& bvh, std::uint32_t ref, std::uint32_t depth, std::uint32_t level,
+             std::vector<std::uint32_t>& out) {
+  for (std::uint32_t r = gpu::inner_first(ref); r < gpu::inner_first(ref) + gpu::inner_count(ref); ++r) {
+    if (depth == level) out.push_back(r);
+    else if (!gpu::is_leaf(bvh.children[r].ref)) collect(bvh, bvh.children[r].ref, depth + 1, level, out);
+  }
+}
+
+// The cubes of a mask scene: every 12 triangles of a voxel material span 8 vertices.
+struct Cube {
+  Aabb box;
+  std::uint32_t material;
+};
+std::vector<Cube> cubes_of(const Scene& scene) {
+  std::vector<Cube> cubes;
+  std::size_t cube_triangles = 0;  // the subtrees' triangles come between the cubes
+  for (std::size_t t = 0; t < scene.triangles.size(); ++t) {
+    if (scene.material_ids[t] == kTriangleMaterial) continue;
+    if (cube_triangles++ % 12 == 0) cubes.push_back({Aabb{}, scene.material_ids[t]});
+    EXPECT_EQ(cubes.back().material, scene.material_ids[t]) << "a cube of two materials, triangle " << t;
+    for (int k = 0; k < 3; ++k) cubes.back().box.grow(scene.positions[scene.triangles[t][k]]);
+  }
+  return cubes;
+}
+
+int popcount_outside(const VoxelMask& stored, const VoxelMask& own) {
+  int n = 0;
+  for (int w = 0; w < kMaskWords; ++w) n += std::popcount(stored.words[w] & ~own.words[w]);
+  return n;
+}
+
+TEST(MaskScene, ACubePerVoxelOfEachMaskAtItsPlaceAroundTheSubtreesTriangles) {
+  const Scene hair = make_hair_scene(HairStyle::curly);
+  const WideBvh bvh = build_wide_bvh(hair);
+  for (CodebookKind kind : {CodebookKind::frequency, CodebookKind::optimized}) {
+    CullConfig config;
+    config.codebook = kind;
+    const CullData cull = build_cull_data(bvh, config, 2);
+    for (std::uint32_t level : {0u, 2u}) {
+      SCOPED_TRACE(config.name() + ", level " + std::to_string(level));
+      std::vector<std::uint32_t> records;
+      collect(bvh, bvh.root, 0, level, records);
+      std::uint64_t own = 0, added = 0, triangles = 0;
+      for (std::uint32_t r : records) {
+        own += std::uint64_t(cull.masks[r].count());
+        added += std::uint64_t(popcount_outside(cull.child_mask(r, bvh.children[r]), cull.masks[r]));
+        triangles += subtree_triangles(bvh, bvh.children[r].ref).count;
+      }
+      MaskSceneSummary s;
+      const Scene scene = mask_scene(bvh, cull, {.level = level, .gap = 0.0f, .triangles = true}, &s);
+      EXPECT_EQ(s.children, records.size());
+      EXPECT_EQ(s.voxels, own);
+      EXPECT_EQ(s.stored_voxels, own + added);
+      EXPECT_EQ(s.triangles, triangles);
+      const std::vector<Cube> cubes = cubes_of(scene);
+      std::uint64_t own_cubes = 0;
+      for (const Cube& c : cubes) own_cubes += c.material == kMaskVoxelMaterial;
+      EXPECT_EQ(own_cubes, own);
+      EXPECT_EQ(cubes.size(), own + added);
+      EXPECT_EQ(scene.triangle_count(), 12 * cubes.size() + triangles);
+      // Each triangle's centroid lies in a cube of the own masks: the cubes stand where
+      // the voxels its triangles touch are. Voxels have no common size, so the slack is
+      // relative to the scene.
+      const float slack = 1e-5f * glm::length(hair.bounds().hi - hair.bounds().lo);
+      std::size_t outside = 0;
+      for (std::size_t t = 0; t < scene.triangles.size(); ++t) {
+        if (scene.material_ids[t] != kTriangleMaterial) continue;
+        const glm::uvec3 f = scene.triangles[t];
+        const glm::vec3 c = (scene.positions[f.x] + scene.positions[f.y] + scene.positions[f.z]) / 3.0f;
+        bool inside = false;
+        for (const Cube& cube : cubes)
+          inside = inside || (cube.material == kMaskVoxelMaterial && glm::all(glm::greaterThanEqual(c, cube.box.lo - slack)) &&
+                              glm::all(glm::lessThanEqual(c, cube.box.hi + slack)));
+        outside += !inside;
+      }
+      EXPECT_EQ(outside, 0u);
+      if (kind == CodebookKind::frequency && level == 2) {
+        EXPECT_GT(added, 0u) << "the codebook adds no voxel here";
+      }
+
+      // The gap shrinks every cube about its centre.
+      const std::vector<Cube> apart = cubes_of(mask_scene(bvh, cull, {.level = level, .gap = 0.25f}));
+      ASSERT_EQ(apart.size(), cubes.size());
+      for (std::size_t i = 0; i < cubes.size(); ++i) {
+        const glm::vec3 e = cubes[i].box.hi - cubes[i].box.lo, f = apart[i].box.hi - apart[i].box.lo;
+        for (int a = 0; a < 3; ++a) EXPECT_NEAR(f[a], 0.5f * e[a], 1e-4f * e[a]) << "cube " << i;
+        EXPECT_LT(glm::length(cubes[i].box.center() - apart[i].box.center()), 1e-4f * glm::length(e)) << "cube " << i;
+      }
+    }
+  }
+}
+
+TEST(MaskScene, RawMasksAddNothingAndBadRequestsAreRefused) {
+  const Scene hair = make_hair_scene(HairStyle::straight);
+  const WideBvh bvh = build_wide_bvh(hair);
+  CullConfig raw;
+  raw.compressed = false;
+  MaskSceneSummary s;
+  const Scene scene = mask_scene(bvh, build_cull_data(bvh, raw, 2), {.level = 1}, &s);
+  EXPECT_GT(s.voxels, 0u);
+  EXPECT_EQ(s.stored_voxels, s.voxels);
+  for (std::uint32_t m : scene.material_ids) EXPECT_EQ(m, kMaskVoxelMaterial);
+
+  CullData released = build_cull_data(bvh, CullConfig{}, 2);
+  EXPECT_NO_THROW(mask_scene(bvh, released, {}));
+  released.release_encoded_masks();
+  EXPECT_THROW(mask_scene(bvh, released, {}), RuntimeError);
+  EXPECT_THROW(mask_scene(bvh, build_cull_data(bvh, CullConfig{.ray_mask = RayMaskMode::none}, 2), {}), InputError);
+  const CullData cull = build_cull_data(bvh, CullConfig{}, 2);
+  EXPECT_THROW(mask_scene(bvh, cull, {.gap = 0.5f}), InputError);
+  EXPECT_THROW(mask_scene(bvh, cull, {.gap = -0.1f}), InputError);
+  try {
+    mask_scene(bvh, cull, {.level = bvh.stats.depth});
+    ADD_FAILURE() << "a level below the deepest node";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("no child boxes at level " + std::to_string(bvh.stats.depth) +
+                                         " (the tree has levels 0.." + std::to_string(bvh.stats.depth - 1) + ")"),
+              std::string::npos)
+        << e.what();
+  }
+  EXPECT_NO_THROW(mask_scene(bvh, cull, {.level = bvh.stats.depth - 1}));
+}
+
+}  // namespace
+}  // namespace subcull
