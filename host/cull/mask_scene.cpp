@@ -3,6 +3,7 @@
 #include <cmath>
 
 #include "common/error.h"
+#include "common/host_memory.h"
 #include "cull/object_masks.h"
 
 namespace subcull {
@@ -54,6 +55,21 @@ Scene mask_scene(const WideBvh& bvh, const CullData& cull, const MaskSceneOption
     throw InputError((bvh.source.empty() ? std::string("masks") : bvh.source) + ": no child boxes at level " +
                      std::to_string(options.level) + " (the tree has levels 0.." +
                      std::to_string(bvh.stats.depth - 1) + ")");
+
+  // The cubes first counted, so that a level too large for the host memory is refused
+  // before the work (8 positions, 12 triangles and their materials per cube).
+  std::uint64_t cubes = 0, subtree_triangles_total = 0;
+  for (std::uint32_t record : records) {
+    const gpu::BvhChild& child = bvh.children[record];
+    if (!maskable(mask_grid_box(child))) continue;
+    cubes += std::uint64_t(cull.child_mask(record, child).count());
+    if (options.triangles) subtree_triangles_total += subtree_triangles(bvh, child.ref).count;
+  }
+  const std::uint64_t triangle_bytes = sizeof(glm::uvec3) + 2 * sizeof(std::uint32_t);  // + material, source index
+  check_host_memory(bvh.source, "the mask cubes of level " + std::to_string(options.level) + " (" +
+                                    std::to_string(cubes) + " cubes)",
+                    cubes * (8 * sizeof(glm::vec3) + 12 * triangle_bytes) +
+                        subtree_triangles_total * (3 * sizeof(glm::vec3) + triangle_bytes));
 
   Scene scene;
   scene.source = "masks of " + bvh.source;

@@ -44,7 +44,8 @@ struct MaskSceneSummary {
 // Needs the raw masks (cull.masks: not released) and culling on (config.ray_mask not
 // none). A child without a mask grid is skipped (culling never tests it). The scene
 // has no light but a white environment. InputError when the level has no child boxes
-// (it names the tree's depth) or the gap is out of range.
+// (it names the tree's depth), when the gap is out of range, or when its cubes would
+// not fit the host memory (check_host_memory(), before they are made).
 Scene mask_scene(const WideBvh& bvh, const CullData& cull, const MaskSceneOptions& options,
                  MaskSceneSummary* summary = nullptr);
 

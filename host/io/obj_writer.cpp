@@ -32,8 +32,20 @@ void write_obj(const Scene& scene, const std::filesystem::path& obj) {
     materials += "\n";
   }
 
+  write_file(mtl, materials);
+
+  // Streamed in pieces: a level of a large scene's masks makes gigabytes of text.
+  CheckedFile out(obj);
   std::string text = "# " + scene.source + "\nmtllib " + mtl.filename().string() + "\n";
-  for (const glm::vec3& p : scene.positions) append(text, "v %.9g %.9g %.9g\n", double(p.x), double(p.y), double(p.z));
+  auto flush_full = [&] {
+    if (text.size() < (1u << 20)) return;
+    out.write(text.data(), text.size());
+    text.clear();
+  };
+  for (const glm::vec3& p : scene.positions) {
+    append(text, "v %.9g %.9g %.9g\n", double(p.x), double(p.y), double(p.z));
+    flush_full();
+  }
   // Triangles by material, each run under its usemtl.
   for (std::size_t m = 0; m < scene.materials.size(); ++m) {
     bool named = false;
@@ -43,10 +55,11 @@ void write_obj(const Scene& scene, const std::filesystem::path& obj) {
       named = true;
       const glm::uvec3& f = scene.triangles[t];
       append(text, "f %u %u %u\n", f.x + 1, f.y + 1, f.z + 1);
+      flush_full();
     }
   }
-  write_file(mtl, materials);
-  write_file(obj, text);
+  out.write(text.data(), text.size());
+  out.close();
 }
 
 }  // namespace subcull

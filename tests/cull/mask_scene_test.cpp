@@ -1,10 +1,13 @@
 // mask_scene_test.cpp: the masks as geometry (`subcull masks`): one cube per voxel
 // that culling treats as occupied, where the voxel is, with the child's own voxels and
 // those only the stored pattern adds apart.
+#include <cstdlib>
+
 #include <gtest/gtest.h>
 
 #include "bvh/bvh.h"
 #include "common/error.h"
+#include "common/host_memory.h"
 #include "cull/culling.h"
 #include "cull/mask_scene.h"
 #include "scene/hair.h"
@@ -135,6 +138,21 @@ TEST(MaskScene, RawMasksAddNothingAndBadRequestsAreRefused) {
         << e.what();
   }
   EXPECT_NO_THROW(mask_scene(bvh, cull, {.level = bvh.stats.depth - 1}));
+
+  // Cubes past the host memory are refused before they are made: a budget of what is
+  // resident now plus 64 KiB, where level 3's cubes need megabytes.
+  const std::optional<std::uint64_t> resident = process_status_bytes("VmRSS");
+  ASSERT_TRUE(resident);
+  setenv("SUBCULL_HOST_MEMORY", std::to_string(*resident + (64 << 10)).c_str(), 1);
+  try {
+    mask_scene(bvh, cull, {.level = 3});
+    ADD_FAILURE() << "cubes past the budget";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("too large for the host memory: the mask cubes of level 3 ("), std::string::npos)
+        << e.what();
+  }
+  unsetenv("SUBCULL_HOST_MEMORY");
+  EXPECT_NO_THROW(mask_scene(bvh, cull, {.level = 3}));
 }
 
 }  // namespace
