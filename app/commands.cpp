@@ -94,6 +94,15 @@ int run_info(const std::vector<std::string>& argv) {
   }
   std::printf("thin boxes   %zu of %zu child records (%zu leaves) get a grown mask grid\n", thin,
               bvh.children.size(), thin_leaves);
+  // The levels `subcull masks --level` shows.
+  std::printf("by level     child boxes (leaves) below the root:");
+  const std::vector<std::vector<std::uint32_t>> levels = records_by_level(bvh);
+  for (std::size_t l = 0; l < levels.size(); ++l) {
+    std::size_t leaves = 0;
+    for (std::uint32_t r : levels[l]) leaves += gpu::is_leaf(bvh.children[r].ref);
+    std::printf("%s %zu: %zu (%zu)", l ? "," : "", l, levels[l].size(), leaves);
+  }
+  std::printf("\n");
   return 0;
 }
 

@@ -263,4 +263,20 @@ TriangleRange subtree_triangles(const WideBvh& bvh, std::uint32_t ref) {
   return {first, gpu::leaf_first(hi) + gpu::leaf_count(hi) - first};
 }
 
+std::vector<std::vector<std::uint32_t>> records_by_level(const WideBvh& bvh) {
+  std::vector<std::vector<std::uint32_t>> levels;
+  std::vector<std::uint32_t> nodes = {bvh.root};  // the inner nodes of the current level
+  while (!nodes.empty()) {
+    std::vector<std::uint32_t>& records = levels.emplace_back();
+    std::vector<std::uint32_t> next;
+    for (std::uint32_t ref : nodes)
+      for (std::uint32_t r = gpu::inner_first(ref); r < gpu::inner_first(ref) + gpu::inner_count(ref); ++r) {
+        records.push_back(r);
+        if (!gpu::is_leaf(bvh.children[r].ref)) next.push_back(bvh.children[r].ref);
+      }
+    nodes = std::move(next);
+  }
+  return levels;
+}
+
 }  // namespace subcull

@@ -72,4 +72,9 @@ struct TriangleRange {
 };
 TriangleRange subtree_triangles(const WideBvh& bvh, std::uint32_t ref);
 
+// The child records by level: [L] holds those of the inner nodes L steps below the
+// root ([0]: the root's own children), ascending (records are depth first, so a level's
+// nodes come in the order of their parents); stats.depth levels in all.
+std::vector<std::vector<std::uint32_t>> records_by_level(const WideBvh& bvh);
+
 }  // namespace subcull

@@ -10,21 +10,6 @@ namespace subcull {
 
 namespace {
 
-// The child records of the inner nodes `level` steps below the root, in record order.
-std::vector<std::uint32_t> records_at_level(const WideBvh& bvh, std::uint32_t level) {
-  std::vector<std::uint32_t> nodes = {bvh.root};  // inner-node references at the current level
-  for (std::uint32_t l = 0;; ++l) {
-    std::vector<std::uint32_t> records, next;
-    for (std::uint32_t ref : nodes)
-      for (std::uint32_t r = gpu::inner_first(ref); r < gpu::inner_first(ref) + gpu::inner_count(ref); ++r) {
-        records.push_back(r);
-        if (!gpu::is_leaf(bvh.children[r].ref)) next.push_back(bvh.children[r].ref);
-      }
-    if (l == level || records.empty()) return l == level ? records : std::vector<std::uint32_t>{};
-    nodes = std::move(next);
-  }
-}
-
 // A closed box as 12 triangles with outward winding, appended to the scene.
 void add_box(Scene& scene, const glm::vec3& lo, const glm::vec3& hi, std::uint32_t material) {
   const auto base = std::uint32_t(scene.positions.size());
@@ -50,11 +35,12 @@ Scene mask_scene(const WideBvh& bvh, const CullData& cull, const MaskSceneOption
     throw RuntimeError("masks: the raw masks were released (CullData::release_encoded_masks())");
   if (!(options.gap >= 0.0f && options.gap <= kMaxMaskSceneGap))
     throw InputError("masks: the gap must be in 0.." + std::to_string(kMaxMaskSceneGap).substr(0, 4));
-  const std::vector<std::uint32_t> records = records_at_level(bvh, options.level);
-  if (records.empty())
+  const std::vector<std::vector<std::uint32_t>> levels = records_by_level(bvh);
+  if (options.level >= levels.size())
     throw InputError((bvh.source.empty() ? std::string("masks") : bvh.source) + ": no child boxes at level " +
                      std::to_string(options.level) + " (the tree has levels 0.." +
-                     std::to_string(bvh.stats.depth - 1) + ")");
+                     std::to_string(levels.size() - 1) + ")");
+  const std::vector<std::uint32_t>& records = levels[options.level];
 
   // The cubes first counted, so that a level too large for the host memory is refused
   // before the work (8 positions, 12 triangles and their materials per cube).

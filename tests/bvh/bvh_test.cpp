@@ -1,4 +1,5 @@
 // bvh_test.cpp: the wide BVH build: option checks, invariants, split decisions.
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <limits>
@@ -249,6 +250,30 @@ TEST(BvhBuild, WiderTreesAreShallower) {
   EXPECT_LT(b4.stats.sah_cost, b2.stats.sah_cost);
   // A binary tree of L leaves has L - 1 inner nodes.
   EXPECT_EQ(b2.stats.inner_nodes, b2.stats.leaves - 1);
+}
+
+// records_by_level() against a recursive walk: every record once, at its depth.
+TEST(BvhLevels, EveryRecordOnceAtItsDepthAndAsManyLevelsAsTheTreeIsDeep) {
+  for (std::uint32_t width : kWidths) {
+    const WideBvh bvh = build_wide_bvh(test::random_triangles(5000, 3), options_for(width, 4));
+    std::vector<std::uint32_t> level_of(bvh.children.size(), kNoRecord);
+    auto visit = [&](auto&& self, std::uint32_t ref, std::uint32_t level) -> void {
+      for (std::uint32_t r = gpu::inner_first(ref); r < gpu::inner_first(ref) + gpu::inner_count(ref); ++r) {
+        level_of[r] = level;
+        if (!gpu::is_leaf(bvh.children[r].ref)) self(self, bvh.children[r].ref, level + 1);
+      }
+    };
+    visit(visit, bvh.root, 0);
+    const std::vector<std::vector<std::uint32_t>> levels = records_by_level(bvh);
+    EXPECT_EQ(levels.size(), bvh.stats.depth) << width;
+    std::size_t records = 0;
+    for (std::uint32_t l = 0; l < levels.size(); ++l) {
+      EXPECT_TRUE(std::is_sorted(levels[l].begin(), levels[l].end())) << width << " level " << l;
+      for (std::uint32_t r : levels[l]) EXPECT_EQ(level_of[r], l) << width << " record " << r;
+      records += levels[l].size();
+    }
+    EXPECT_EQ(records, bvh.children.size()) << width;
+  }
 }
 
 }  // namespace
