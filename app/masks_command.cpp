@@ -1,7 +1,9 @@
 // masks_command.cpp: `subcull masks SCENE -o FILE.obj`: the object masks of one BVH
 // level as voxel cubes (host/cull/mask_scene.h), to look at in any 3D tool or to render
 // with `subcull render FILE.obj`.
+#include <cmath>
 #include <cstdio>
+#include <optional>
 
 #include "bvh/bvh.h"
 #include "cli.h"
@@ -25,7 +27,23 @@ a cube per voxel that culling treats as occupied, blue (material m0) where the c
 own mask is set (its subtree's triangles touch the voxel), orange (m1) where only the
 stored pattern is (what the 1-byte code's codebook pattern adds), with --triangles the
 subtrees' triangles in grey (m2). FILE.mtl is written beside it. Render it with
-`subcull render FILE.obj --camera ...` or open it in any 3D tool.)";
+`subcull render FILE.obj --camera ...` or open it in any 3D tool.
+
+With --ray PX,PY instead: the culling of the camera ray through that pixel (of an image
+of --size, seen by --camera). Every child box the ray's mask test culled, with its
+stored mask in blue (m0) and the ray's mask in green (m3), the voxels the table's row
+sets for the ray's segment through the box: the two share no voxel, which is why the
+box was skipped. The ray itself is a thin yellow prism (m4) to its hit.)";
+
+// "PX,PY": a pixel of a WxH image.
+std::pair<std::uint32_t, std::uint32_t> parse_pixel(const std::string& text, std::uint32_t w, std::uint32_t h) {
+  unsigned x = 0, y = 0;
+  char end = 0;
+  if (std::sscanf(text.c_str(), "%u,%u%c", &x, &y, &end) != 2 || x >= w || y >= h)
+    throw UsageError("--ray wants a pixel PX,PY of the " + std::to_string(w) + "x" + std::to_string(h) +
+                     " image, got '" + text + "'");
+  return {x, y};
+}
 
 }  // namespace
 
@@ -38,6 +56,9 @@ int run_masks(const std::vector<std::string>& argv) {
       kCullOptionSpecs[3],  // --masks
       {"gap", "F", "shrink each cube by this share of its voxel on every side, 0..0.45 (default 0.1)", ""},
       {"triangles", "", "also the triangles of each shown child's subtree", ""},
+      {"ray", "PX,PY", "instead of a level: the boxes that culled the camera ray through this pixel", ""},
+      {"size", "WxH", "with --ray: the image the pixel is of (default 640x360)", ""},
+      {"camera", "P,T,FOV", "with --ray: the camera (default: the scene's)", ""},
   });
   Args args(argv, specs);
   if (print_help(args, kUsage, specs)) return 0;
@@ -49,10 +70,49 @@ int run_masks(const std::vector<std::string>& argv) {
   if (!(options.gap >= 0.0f && options.gap <= kMaxMaskSceneGap)) throw UsageError("--gap must be in 0..0.45");
   options.triangles = args.has("triangles");
   const CullConfig config = parse_cull_options(args).config;
+  const bool one_ray = args.has("ray");
+  if (one_ray && args.has("level")) throw UsageError("--ray and --level exclude each other");
+  if (!one_ray && (args.has("size") || args.has("camera"))) throw UsageError("--size and --camera go with --ray");
+  const auto [width, height] = args.get_size("size", 640, 360);
+  const std::pair<std::uint32_t, std::uint32_t> pixel =
+      one_ray ? parse_pixel(args.get("ray"), width, height) : std::pair<std::uint32_t, std::uint32_t>{};
+  const std::optional<Camera> chosen =
+      args.has("camera") ? std::optional<Camera>(parse_camera(args.get("camera"))) : std::nullopt;
   const Scene scene = load_scene(scene_argument(args, false));
   const BvhBuildOptions bo = bvh_options(args);
   const WideBvh bvh = build_wide_bvh(scene, bo);
   const CullData cull = build_cull_data(bvh, config, bo.threads);
+  if (one_ray) {
+    const Camera camera = chosen ? *chosen : scene_camera(scene, float(width) / float(height));
+    const gpu::Ray ray = CameraFrame(camera, width, height)
+                             .ray(float(pixel.first) + 0.5f, float(pixel.second) + 0.5f, width, height);
+    RayCullSummary r;
+    const Scene cubes = ray_cull_scene(bvh, cull, ray, options, &r);
+    write_obj(cubes, args.get("output"));
+    std::printf("masks: %s, %s, the ray through pixel %u,%u of %ux%u: %llu child boxes at the culling point, "
+                "%llu culled (%llu mask and %llu ray voxels, none shared); %s; %zu triangles written to %s\n",
+                scene.source.c_str(), config.name().c_str(), pixel.first, pixel.second, width, height,
+                (unsigned long long)r.offered, (unsigned long long)r.culled, (unsigned long long)r.voxels,
+                (unsigned long long)r.ray_voxels,
+                r.hit.prim == gpu::SC_NO_HIT ? "no hit"
+                                             : ("hit at t = " + std::to_string(r.hit.t)).c_str(),
+                cubes.triangle_count(), args.get("output").c_str());
+    // From the camera the ray is a point: look at the culled boxes (or the camera's
+    // target) from 30 degrees aside, about the camera's up axis.
+    Camera aside = camera;
+    glm::vec3 arm = camera.position - camera.target;
+    if (r.culled > 0) {
+      aside.target = r.culled_bounds.center();
+      const float fit = glm::length(r.culled_bounds.hi - r.culled_bounds.lo) / std::tan(0.5f * camera.yfov);
+      arm = -glm::normalize(ray.dir) * fit;
+    }
+    const glm::vec3 up = glm::normalize(camera.up);
+    const float c = std::cos(0.5236f), sn = std::sin(0.5236f);  // Rodrigues' rotation by 30 degrees
+    aside.position = aside.target + arm * c + glm::cross(up, arm) * sn + up * glm::dot(up, arm) * (1.0f - c);
+    std::printf("render it with: subcull render %s --camera %s\n", args.get("output").c_str(),
+                format_camera(aside).c_str());
+    return 0;
+  }
   MaskSceneSummary s;
   const Scene masks = mask_scene(bvh, cull, options, &s);
   write_obj(masks, args.get("output"));

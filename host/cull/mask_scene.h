@@ -25,11 +25,14 @@ struct MaskSceneOptions {
 };
 inline constexpr float kMaxMaskSceneGap = 0.45f;
 
-// The scene's materials, by index.
+// The scenes' materials, by index (both scenes carry all five).
 enum MaskSceneMaterial : std::uint32_t {
-  kMaskVoxelMaterial = 0,   // a voxel of the child's own mask
+  kMaskVoxelMaterial = 0,   // a voxel of the child's own mask (ray_cull_scene(): of its stored mask)
   kStoredVoxelMaterial = 1, // a voxel only the stored pattern sets (codebook)
   kTriangleMaterial = 2,    // the scene's triangles
+  kRayVoxelMaterial = 3,    // a voxel of the ray's mask (the table's row for its segment)
+  kRayMaterial = 4,         // the ray itself
+  kMaskSceneMaterials = 5,
 };
 
 struct MaskSceneSummary {
@@ -48,5 +51,23 @@ struct MaskSceneSummary {
 // not fit the host memory (check_host_memory(), before they are made).
 Scene mask_scene(const WideBvh& bvh, const CullData& cull, const MaskSceneOptions& options,
                  MaskSceneSummary* summary = nullptr);
+
+struct RayCullSummary {
+  std::uint64_t offered = 0;  // child boxes the ray hit whose turn came (the culling point)
+  std::uint64_t culled = 0;   // of those, culled by the mask test: the boxes shown
+  std::uint64_t voxels = 0, ray_voxels = 0;  // cubes of the culled boxes' masks and of the ray's
+  std::uint64_t triangles = 0;  // subtree triangles added (options.triangles)
+  gpu::Hit hit;               // the ray's closest hit (the same with culling as without)
+  Aabb culled_bounds;         // of the culled boxes' mask grids (empty when none)
+};
+
+// One ray's culling as geometry: every child box whose mask test culled the ray, as the
+// CPU traversal ran it (RayCuller), with a cube per voxel of its stored mask (what the
+// traversal tests) and per voxel of the ray's mask in it (the table's row for the ray's
+// segment through the box). The two never share a voxel: that is why the box was
+// culled. The ray is a thin prism from its origin to its hit (or out of the scene's
+// bounds). options.level is not used; options.gap and options.triangles are.
+Scene ray_cull_scene(const WideBvh& bvh, const CullData& cull, const gpu::Ray& ray, const MaskSceneOptions& options,
+                     RayCullSummary* summary = nullptr);
 
 }  // namespace subcull

@@ -10,6 +10,7 @@
 #include "bvh/bvh.h"
 #include "cull/culling.h"
 #include "cull/mask_scene.h"
+#include "render/camera_rays.h"
 #include "scene/hair.h"
 #include "scene/scene.h"
 #include "test_support.h"
@@ -52,6 +53,35 @@ TEST(AppMasks, WritesTheLevelsCubesAsAnObjThatRendersWithThePrintedCamera) {
   EXPECT_EQ(render.exit_code, 0) << render.err;
 }
 
+// --ray: the boxes that culled the camera ray through a pixel, counted as
+// ray_cull_scene() counts them for the same ray.
+TEST(AppMasks, ARayShowsTheBoxesThatCulledIt) {
+  const auto dir = test::temp_dir("app_masks_ray");
+  const std::string obj = (dir / "ray.obj").string();
+  const Scene hair = load_scene("hair-curly");
+  const WideBvh bvh = build_wide_bvh(hair);
+  const CullData cull = build_cull_data(bvh, CullConfig{}, 2);
+  const CameraFrame frame(scene_camera(hair, 64.0f / 36.0f), 64, 36);
+  // The first pixel of the middle row whose ray gets culled somewhere.
+  std::uint32_t px = 0;
+  RayCullSummary s;
+  for (; px < 64; ++px) {
+    ray_cull_scene(bvh, cull, frame.ray(float(px) + 0.5f, 18.5f, 64, 36), {}, &s);
+    if (s.culled > 0) break;
+  }
+  ASSERT_LT(px, 64u) << "no ray of the row is culled";
+  const AppRun run = run_app({"masks", "hair-curly", "--ray", std::to_string(px) + ",18", "--size", "64x36",
+                              "--threads", "2", "-o", obj},
+                             dir);
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  const std::string summary = "the ray through pixel " + std::to_string(px) + ",18 of 64x36: " +
+                              std::to_string(s.offered) + " child boxes at the culling point, " +
+                              std::to_string(s.culled) + " culled (" + std::to_string(s.voxels) + " mask and " +
+                              std::to_string(s.ray_voxels) + " ray voxels, none shared)";
+  EXPECT_NE(run.out.find(summary), std::string::npos) << run.out;
+  EXPECT_EQ(load_scene(obj).triangle_count(), 12 * (s.voxels + s.ray_voxels) + 12);  // the cubes and the ray
+}
+
 TEST(AppMasks, BadRequestsAreOneLineAndExitCode2) {
   const auto dir = test::temp_dir("app_masks_bad");
   const std::string obj = (dir / "m.obj").string();
@@ -66,6 +96,10 @@ TEST(AppMasks, BadRequestsAreOneLineAndExitCode2) {
       {{"masks", "--gap", "0.6", "-o", obj}, "--gap must be in 0..0.45"},
       {{"masks", "--res", "9", "-o", obj}, "9"},
       {{"masks", "-o", (dir / "missing" / "m.obj").string()}, "does not exist"},
+      {{"masks", "--ray", "1,1", "--level", "2", "-o", obj}, "--ray and --level exclude each other"},
+      {{"masks", "--ray", "640,1", "-o", obj}, "--ray wants a pixel PX,PY of the 640x360 image, got '640,1'"},
+      {{"masks", "--ray", "1;2", "-o", obj}, "--ray wants a pixel"},
+      {{"masks", "--size", "64x36", "-o", obj}, "--size and --camera go with --ray"},
   };
   for (const Case& c : cases) {
     const AppRun run = run_app(c.args, dir);

@@ -10,6 +10,7 @@
 #include "common/host_memory.h"
 #include "cull/culling.h"
 #include "cull/mask_scene.h"
+#include "render/camera_rays.h"
 #include "scene/hair.h"
 
 namespace subcull {
@@ -153,6 +154,77 @@ TEST(MaskScene, RawMasksAddNothingAndBadRequestsAreRefused) {
   }
   unsetenv("SUBCULL_HOST_MEMORY");
   EXPECT_NO_THROW(mask_scene(bvh, cull, {.level = 3}));
+}
+
+// The culling of one ray as geometry: the boxes the traversal culled, each with its
+// mask's cubes and the ray's. Along the ray's segment through each culled box, every
+// point lies in a cube of the ray's mask and strictly inside no cube of a mask: the ray
+// passes only through voxels that its mask holds and its boxes' masks do not.
+TEST(RayCullScene, TheRayCrossesItsMasksVoxelsAndNoneOfTheCulledBoxesMasks) {
+  const Scene hair = make_hair_scene(HairStyle::curly);
+  const WideBvh bvh = build_wide_bvh(hair);
+  const CullData cull = build_cull_data(bvh, CullConfig{}, 2);
+  const CullData none = build_cull_data(bvh, CullConfig{.ray_mask = RayMaskMode::none}, 2);
+  const Camera camera = scene_camera(hair, 1.0f);
+  const CameraFrame frame(camera, 24, 24);
+  std::uint64_t culled = 0;
+  for (std::uint32_t py = 0; py < 24; ++py)
+    for (std::uint32_t px = 0; px < 24; ++px) {
+      SCOPED_TRACE("pixel " + std::to_string(px) + "," + std::to_string(py));
+      const gpu::Ray ray = frame.ray(float(px) + 0.5f, float(py) + 0.5f, 24, 24);
+      RayCullSummary s;
+      const Scene scene = ray_cull_scene(bvh, cull, ray, {.gap = 0.0f, .triangles = true}, &s);
+      TraceCounters with, without;
+      std::vector<std::uint32_t> culled_records;
+      const RayCuller culler(bvh, cull, ray);
+      const gpu::Hit hit = closest_hit_filtered(bvh, ray, with, [&](std::uint32_t r, float t_entry, float t_exit) {
+        const bool keep = culler(r, t_entry, t_exit);
+        if (!keep) culled_records.push_back(r);
+        return keep;
+      });
+      EXPECT_EQ(s.culled, with.children_culled);
+      EXPECT_EQ(s.culled, culled_records.size());
+      EXPECT_EQ(s.hit.t, hit.t);
+      EXPECT_EQ(s.hit.prim, hit.prim);
+      const gpu::Hit plain = closest_hit_filtered(bvh, ray, without, RayCuller(bvh, none, ray));
+      EXPECT_EQ(s.hit.prim, plain.prim);
+      culled += s.culled;
+
+      const std::vector<Cube> cubes = cubes_of(scene);
+      std::uint64_t mask_cubes = 0, ray_cubes = 0;
+      for (const Cube& c : cubes) {
+        mask_cubes += c.material == kMaskVoxelMaterial;
+        ray_cubes += c.material == kRayVoxelMaterial;
+      }
+      EXPECT_EQ(mask_cubes, s.voxels);
+      EXPECT_EQ(ray_cubes, s.ray_voxels);
+      EXPECT_EQ(s.triangles > 0, s.culled > 0);
+      // The segment through each culled box's grid, sampled away from its faces.
+      for (std::uint32_t record : culled_records) {
+        const Aabb grid = mask_grid_box(bvh.children[record]);
+        gpu::BvhChild box{};
+        box.lo = grid.lo;
+        box.hi = grid.hi;
+        float t0 = 0.0f, t1 = 0.0f;
+        ASSERT_TRUE(intersect_box(SlabRay(ray), box, ray.tmin, ray.tmax, t0, t1)) << record;
+        const glm::vec3 slack = 1e-3f * (grid.hi - grid.lo);
+        for (int k = 0; k <= 100; ++k) {
+          const glm::vec3 p = ray.origin + (t0 + (t1 - t0) * float(k) / 100.0f) * ray.dir;
+          if (!glm::all(glm::greaterThan(p, grid.lo + slack)) || !glm::all(glm::lessThan(p, grid.hi - slack))) continue;
+          bool in_ray_cube = false;
+          for (const Cube& c : cubes) {
+            const bool inside = glm::all(glm::greaterThanEqual(p, c.box.lo - slack)) &&
+                                glm::all(glm::lessThanEqual(p, c.box.hi + slack));
+            const bool strictly = glm::all(glm::greaterThan(p, c.box.lo + slack)) &&
+                                  glm::all(glm::lessThan(p, c.box.hi - slack));
+            if (c.material == kRayVoxelMaterial) in_ray_cube = in_ray_cube || inside;
+            EXPECT_FALSE(c.material == kMaskVoxelMaterial && strictly) << "record " << record << " sample " << k;
+          }
+          EXPECT_TRUE(in_ray_cube) << "record " << record << " sample " << k;
+        }
+      }
+    }
+  EXPECT_GT(culled, 20u) << "too few culled boxes to test";
 }
 
 }  // namespace
