@@ -76,10 +76,8 @@ std::uint64_t add_subtree_triangles(Scene& scene, const WideBvh& bvh, std::uint3
   return range.count;
 }
 
-void check_inputs(const CullData& cull, const WideBvh& bvh, const MaskSceneOptions& options) {
+void check_inputs(const CullData& cull, const MaskSceneOptions& options) {
   if (cull.config.ray_mask == RayMaskMode::none) throw InputError("masks: culling is off, so there are no masks");
-  if (cull.masks.size() != bvh.children.size())
-    throw RuntimeError("masks: the raw masks were released (CullData::release_encoded_masks())");
   if (!(options.gap >= 0.0f && options.gap <= kMaxMaskSceneGap))
     throw InputError("masks: the gap must be in 0.." + std::to_string(kMaxMaskSceneGap).substr(0, 4));
 }
@@ -104,7 +102,9 @@ struct RecordingCuller {
 
 Scene mask_scene(const WideBvh& bvh, const CullData& cull, const MaskSceneOptions& options,
                  MaskSceneSummary* summary) {
-  check_inputs(cull, bvh, options);
+  check_inputs(cull, options);
+  if (cull.masks.size() != bvh.children.size())  // the own masks, beside the stored patterns
+    throw RuntimeError("masks: the raw masks were released (CullData::release_encoded_masks())");
   const std::vector<std::vector<std::uint32_t>> levels = records_by_level(bvh);
   if (options.level >= levels.size())
     throw InputError((bvh.source.empty() ? std::string("masks") : bvh.source) + ": no child boxes at level " +
@@ -148,7 +148,7 @@ Scene mask_scene(const WideBvh& bvh, const CullData& cull, const MaskSceneOption
 
 Scene ray_cull_scene(const WideBvh& bvh, const CullData& cull, const gpu::Ray& ray, const MaskSceneOptions& options,
                      RayCullSummary* summary) {
-  check_inputs(cull, bvh, options);
+  check_inputs(cull, options);
   RayCullSummary s;
   std::vector<std::uint32_t> culled;
   TraceCounters counters;

@@ -66,7 +66,8 @@ struct RayCullSummary {
 // traversal tests) and per voxel of the ray's mask in it (the table's row for the ray's
 // segment through the box). The two never share a voxel: that is why the box was
 // culled. The ray is a thin prism from its origin to its hit (or out of the scene's
-// bounds). options.level is not used; options.gap and options.triangles are.
+// bounds). options.level is not used; options.gap and options.triangles are. Unlike
+// mask_scene() it reads what the traversal reads, so released raw masks do not matter.
 Scene ray_cull_scene(const WideBvh& bvh, const CullData& cull, const gpu::Ray& ray, const MaskSceneOptions& options,
                      RayCullSummary* summary = nullptr);
 

@@ -168,6 +168,7 @@ TEST(RayCullScene, TheRayCrossesItsMasksVoxelsAndNoneOfTheCulledBoxesMasks) {
   const Camera camera = scene_camera(hair, 1.0f);
   const CameraFrame frame(camera, 24, 24);
   std::uint64_t culled = 0;
+  gpu::Ray culled_ray{};  // one that some box culled
   for (std::uint32_t py = 0; py < 24; ++py)
     for (std::uint32_t px = 0; px < 24; ++px) {
       SCOPED_TRACE("pixel " + std::to_string(px) + "," + std::to_string(py));
@@ -189,6 +190,7 @@ TEST(RayCullScene, TheRayCrossesItsMasksVoxelsAndNoneOfTheCulledBoxesMasks) {
       const gpu::Hit plain = closest_hit_filtered(bvh, ray, without, RayCuller(bvh, none, ray));
       EXPECT_EQ(s.hit.prim, plain.prim);
       culled += s.culled;
+      if (s.culled > 0) culled_ray = ray;
 
       const std::vector<Cube> cubes = cubes_of(scene);
       std::uint64_t mask_cubes = 0, ray_cubes = 0;
@@ -225,6 +227,13 @@ TEST(RayCullScene, TheRayCrossesItsMasksVoxelsAndNoneOfTheCulledBoxesMasks) {
       }
     }
   EXPECT_GT(culled, 20u) << "too few culled boxes to test";
+  // It reads what the traversal reads: the same without the raw masks a codebook encodes.
+  CullData released = cull;
+  released.release_encoded_masks();
+  RayCullSummary s;
+  EXPECT_EQ(ray_cull_scene(bvh, released, culled_ray, {}, &s).positions,
+            ray_cull_scene(bvh, cull, culled_ray, {}).positions);
+  EXPECT_GT(s.culled, 0u);
 }
 
 }  // namespace
