@@ -38,6 +38,7 @@ controls:
   H                          traversal-cost heatmap (box + triangle tests per pixel)
   T                          triangle masks (the extension) on <-> off, used while culling is on
   P                          screenshot: subcull-view-N.exr and .png in the current folder
+  X                          the boxes that culled the ray under the cursor: subcull-view-ray-N.obj (subcull masks --ray)
   Esc                        quit
 
 With --frames N the viewer renders N frames, saves --screenshot (what the window shows:

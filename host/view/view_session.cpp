@@ -129,6 +129,15 @@ void ViewSession::keep_cull(const std::string& name, CullData cull) {
   while (cull_data_.size() > kKeptCullData) cull_data_.pop_back();
 }
 
+Scene ViewSession::ray_culling(std::uint32_t px, std::uint32_t py, RayCullSummary* summary) {
+  if (px >= width_ || py >= height_)
+    throw InputError("viewer: pixel " + std::to_string(px) + "," + std::to_string(py) + " is outside the view");
+  const std::shared_ptr<const CullData> cull = view_culling_ == "off" ? nullptr : kept_cull(view_culling_);
+  if (!cull) throw InputError("viewer: culling is off (press C), so no box culls the ray");
+  const gpu::Ray ray = CameraFrame(camera(), width_, height_).ray(float(px) + 0.5f, float(py) + 0.5f, width_, height_);
+  return ray_cull_scene(bvh_, *cull, ray, {}, summary);
+}
+
 GpuRenderer& ViewSession::renderer(const std::string& name) {
   for (auto it = renderers_.begin(); it != renderers_.end(); ++it)
     if (it->first == name) {

@@ -29,6 +29,7 @@
 
 #include "bvh/bvh.h"
 #include "cull/culling.h"
+#include "cull/mask_scene.h"
 #include "gpu/vulkan_context.h"
 #include "render/gpu_render.h"
 #include "scene/scene.h"
@@ -99,6 +100,11 @@ class ViewSession {
   std::uint32_t samples() const { return accumulator_.samples(); }
   std::uint64_t restarts() const { return restarts_; }  // accumulations begun after the first
   std::uint64_t frames() const { return frames_; }
+
+  // X: the culling of the camera ray through pixel (px, py) of the view, as geometry
+  // (ray_cull_scene(), `subcull masks --ray`), with the culling shown. InputError when
+  // culling is off or the pixel is outside the view.
+  Scene ray_culling(std::uint32_t px, std::uint32_t py, RayCullSummary* summary = nullptr);
 
   Image average() const { return accumulator_.average(); }
   Image display() const;  // the average, or the cost heatmap with H

@@ -12,6 +12,7 @@
 
 #include "common/error.h"
 #include "io/image_io.h"
+#include "io/obj_writer.h"
 #include "view/presenter.h"
 
 namespace subcull::view {
@@ -34,6 +35,7 @@ const char* const kXvfbHint = "run it under Xvfb: xvfb-run -a subcull view ...";
 struct Viewer::Input {
   ViewSession* session = nullptr;
   bool screenshot = false;
+  bool inspect = false;  // X: write the culling of the ray under the cursor
 };
 
 Viewer::Viewer(const ViewerOptions& options) : options_(options) {
@@ -93,6 +95,31 @@ void Viewer::save_screenshot(const std::string& stem, const Image& image, const 
   write_png_rgb(stem + ".png", width, height, rgb);
 }
 
+void Viewer::write_ray_culling(ViewSession& session, std::uint32_t& number) {
+  double x = 0.0, y = 0.0;
+  int ww = 0, wh = 0;
+  glfwGetCursorPos(window_, &x, &y);
+  glfwGetWindowSize(window_, &ww, &wh);
+  if (ww <= 0 || wh <= 0 || x < 0.0 || y < 0.0 || x >= ww || y >= wh) {
+    std::fprintf(stderr, "view: the cursor is outside the window\n");
+    return;
+  }
+  // Window coordinates to the view's pixels (they differ on high-density displays).
+  const auto px = std::uint32_t(x / ww * session.width()), py = std::uint32_t(y / wh * session.height());
+  try {
+    RayCullSummary s;
+    const Scene cubes = session.ray_culling(px, py, &s);
+    std::string name;
+    do name = "subcull-view-ray-" + std::to_string(number++) + ".obj";
+    while (std::filesystem::exists(name));
+    write_obj(cubes, name);
+    std::fprintf(stderr, "view: saved %s: the ray through pixel %u,%u, %llu boxes at the culling point, %llu culled\n",
+                 name.c_str(), px, py, (unsigned long long)s.offered, (unsigned long long)s.culled);
+  } catch (const InputError& e) {
+    std::fprintf(stderr, "view: %s\n", e.what());
+  }
+}
+
 ViewerReport Viewer::run(const Scene& scene, const WideBvh& bvh) {
   auto session_ptr = std::make_unique<ViewSession>(*ctx_, scene, bvh, options_.session);
   auto presenter_ptr = std::make_unique<Presenter>(*ctx_);
@@ -125,6 +152,7 @@ ViewerReport Viewer::run(const Scene& scene, const WideBvh& bvh) {
       case GLFW_KEY_T: in->session->toggle_triangle_masks(); break;
       case GLFW_KEY_F: cam.frame_scene(); break;
       case GLFW_KEY_P: in->screenshot = true; break;
+      case GLFW_KEY_X: in->inspect = true; break;
       case GLFW_KEY_ESCAPE: glfwSetWindowShouldClose(w, GLFW_TRUE); break;
       default: break;
     }
@@ -148,7 +176,7 @@ ViewerReport Viewer::run(const Scene& scene, const WideBvh& bvh) {
   ViewerReport report;
   double measured_seconds = 0.0, first_seconds = 0.0, measured_render = 0.0, first_render = 0.0;
   std::uint64_t measured_rays = 0, first_rays = 0, measured_culled = 0, measured_hits = 0;
-  std::uint32_t screenshots = 0;
+  std::uint32_t screenshots = 0, ray_files = 0;
   int fb_width = -1, fb_height = -1;
   double last_input = now_seconds();
   const double pi = 3.14159265358979;
@@ -215,6 +243,10 @@ ViewerReport Viewer::run(const Scene& scene, const WideBvh& bvh) {
         while (std::filesystem::exists(stem + ".exr") || std::filesystem::exists(stem + ".png"));
         save_screenshot(stem, shown, presenter.shown_rgba(), sw, sh);
         std::fprintf(stderr, "view: saved %s.exr and %s.png\n", stem.c_str(), stem.c_str());
+      }
+      if (input.inspect) {
+        input.inspect = false;
+        write_ray_culling(session, ++ray_files);
       }
       if (last) {
         if (!options_.screenshot.empty()) save_screenshot(options_.screenshot, shown, presenter.shown_rgba(), sw, sh);

@@ -1,7 +1,7 @@
 // view_input_test.cpp: the running viewer driven through its window: X11 key and mouse
 // events sent to the GLFW window (XSendEvent on the private Xvfb) reach the callbacks:
 // a left drag restarts the accumulation, C and R switch the culling, H the heatmap, P
-// writes a screenshot, Esc quits; the title bar shows samples, ms, rays/s, the share
+// writes a screenshot, X the culling of the ray under the pointer, Esc quits; the title bar shows samples, ms, rays/s, the share
 // culled and the culling, and validation reports nothing.
 #include <fcntl.h>
 #include <sys/wait.h>
@@ -19,6 +19,7 @@
 
 #include "app/app_runner.h"
 #include "io/image_io.h"
+#include "scene/scene.h"
 #include "test_support.h"
 #include "xvfb_server.h"
 
@@ -264,6 +265,21 @@ TEST(ViewInput, KeysAndMouseThroughTheWindow) {
   EXPECT_EQ(shot.width, 64u);
   EXPECT_EQ(shot.height, 48u);
 
+  // X with the pointer over the window's centre: the culling of the ray there.
+  XWarpPointer(d, 0, w, 0, 0, 0, 0, 32, 24);
+  XFlush(d);
+  key(d, w, XK_x);
+  std::smatch saved;
+  const std::regex saved_line("saved subcull-view-ray-1.obj: the ray through pixel (\\d+),(\\d+), \\d+ boxes at the "
+                              "culling point, \\d+ culled");
+  std::string err;
+  for (int i = 0; i < 600 && !std::regex_search(err = viewer.err(), saved, saved_line); ++i)
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  ASSERT_FALSE(saved.empty()) << err;
+  EXPECT_EQ(saved[1], "32");
+  EXPECT_EQ(saved[2], "24");
+  EXPECT_GE(load_scene((dir / "subcull-view-ray-1.obj").string()).triangle_count(), 12u);  // the ray at least
+
   // Esc: the viewer ends, cleanly.
   key(d, w, XK_Escape);
   std::string out;
@@ -271,7 +287,7 @@ TEST(ViewInput, KeysAndMouseThroughTheWindow) {
   EXPECT_NE(out.find("culling R6 exact cb-opt lut"), std::string::npos) << out;
   std::smatch m;
   ASSERT_TRUE(std::regex_search(out, m, std::regex("restarts (\\d+)"))) << out;
-  EXPECT_EQ(std::stoi(m[1]), 3) << out;  // the drag, C and R; not H or P
+  EXPECT_EQ(std::stoi(m[1]), 3) << out;  // the drag, C and R; not H, P or X
   ASSERT_TRUE(std::regex_search(out, m, std::regex("camera ([-0-9.e]+),([-0-9.e]+),([-0-9.e]+),"))) << out;
   const glm::vec3 end(std::stof(m[1]), std::stof(m[2]), std::stof(m[3]));
   EXPECT_GT(glm::length(end - glm::vec3(0.5f, 1.5f, 4.0f)), 0.05f) << "the drag did not move the camera: " << out;

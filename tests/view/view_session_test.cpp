@@ -9,6 +9,8 @@
 
 #include <gtest/gtest.h>
 
+#include "common/error.h"
+#include "render/camera_rays.h"
 #include "render/render_test_support.h"
 #include "view/accumulator.h"
 #include "view/view_session.h"
@@ -348,6 +350,33 @@ TEST_F(RenderGpuTest, SessionBuildsMasksInTheBackground) {
   f = started.render_frame();
   EXPECT_EQ(f.culling, "R4 exact cb-opt lut");
   EXPECT_TRUE(f.building.empty());
+}
+
+// X: the culling of the ray through a pixel, with the culling shown: what
+// ray_cull_scene() gives for the session's camera ray there.
+TEST_F(RenderGpuTest, SessionWritesTheCullingOfTheRayThroughAPixel) {
+  SessionSettings ss = session_settings(24, 16, 2);
+  ViewSession session(ctx(), ball_scene(), ball_bvh(), ss);
+  session.render_frame();
+  EXPECT_THROW(session.ray_culling(3, 3), InputError) << "culling is off";
+  session.cycle_culling();
+  session.render_frame();
+  const CullData cull = build_cull_data(ball_bvh(), session.culling(), 2);
+  const CameraFrame frame(session.camera(), 24, 16);
+  std::uint64_t culled = 0;
+  for (std::uint32_t py = 0; py < 16; py += 3)
+    for (std::uint32_t px = 0; px < 24; px += 3) {
+      RayCullSummary got, expected;
+      const Scene scene = session.ray_culling(px, py, &got);
+      const Scene direct =
+          ray_cull_scene(ball_bvh(), cull, frame.ray(float(px) + 0.5f, float(py) + 0.5f, 24, 16), {}, &expected);
+      EXPECT_EQ(scene.positions, direct.positions) << px << "," << py;
+      EXPECT_EQ(got.culled, expected.culled) << px << "," << py;
+      EXPECT_EQ(got.hit.prim, expected.hit.prim) << px << "," << py;
+      culled += got.culled;
+    }
+  EXPECT_GT(culled, 0u) << "no ray culled: nothing compared";
+  EXPECT_THROW(session.ray_culling(24, 0), InputError);
 }
 
 // M: the paper's hierarchical masks, depth 1 to 3, then exact again; each a restart to
