@@ -37,6 +37,7 @@ controls:
   M                          object masks: exact -> approx1 -> approx2 -> approx3 (the paper's hierarchical build)
   H                          traversal-cost heatmap (box + triangle tests per pixel)
   T                          triangle masks (the extension) on <-> off, used while culling is on
+  - =                        larger / smaller pixels: render at 1/2, 1/3, ... of the window's size, or back
   P                          screenshot: subcull-view-N.exr and .png in the current folder
   X                          the boxes that culled the ray under the cursor: subcull-view-ray-N.obj (subcull masks --ray)
   Esc                        quit
@@ -63,6 +64,8 @@ int run_view(const std::vector<std::string>& argv) {
       {"frames", "N", "render N frames, then exit (default: until the window closes)", ""},
       {"screenshot", "FILE", "with --frames: save the last frame as FILE.exr and FILE.png", ""},
       {"orbit", "DEG", "a scripted camera path: orbit DEG degrees about the target after each frame", ""},
+      {"downscale", "N", "render at 1/N of the window's width and height, each pixel shown N x N, 1..8 (default 1; "
+                         "keys - and =)", ""},
   });
   Args args(argv, specs);
   if (print_help(args, kUsage, specs)) return 0;
@@ -71,6 +74,7 @@ int run_view(const std::vector<std::string>& argv) {
   o.session.max_depth = args.get_uint("max-depth", 4, 0, gpu::SC_WF_MAX_DEPTH);
   o.session.seed = args.get_uint("seed", 1, 0, 0xFFFFFFFFu);
   o.session.max_paths = args.get_uint("paths", 1u << 20, 1, 1u << 22);
+  o.session.downscale = args.get_uint("downscale", 1, 1, view::kMaxDownscale);
   const BvhBuildOptions bo = bvh_options(args);
   o.session.threads = bo.threads;
   if (args.has("camera")) o.session.camera = parse_camera(args.get("camera"));
@@ -96,9 +100,10 @@ int run_view(const std::vector<std::string>& argv) {
   const Scene scene = load_scene(scene_path);
   const WideBvh bvh = build_wide_bvh(scene, bo);
   const view::ViewerReport r = viewer.run(scene, bvh);
-  std::printf("view: frames %llu, samples %u, restarts %llu, size %ux%u, culling %s, ms/frame %.1f, render ms/frame "
+  std::printf("view: frames %llu, samples %u, restarts %llu, size %ux%u%s, culling %s, ms/frame %.1f, render ms/frame "
               "%.1f, fps %.3f, M rays/s %.3f, culled %.2f%%, validation errors %u, warnings %u, camera %s\n",
               (unsigned long long)r.frames, r.samples, (unsigned long long)r.restarts, r.width, r.height,
+              r.downscale > 1 ? (" (1/" + std::to_string(r.downscale) + " of the window)").c_str() : "",
               r.culling.c_str(), r.seconds_per_frame * 1e3, r.render_seconds_per_frame * 1e3,
               r.seconds_per_frame > 0.0 ? 1.0 / r.seconds_per_frame : 0.0,
               r.rays_per_second * 1e-6, 100.0 * r.culled_share, r.validation_errors, r.validation_warnings,

@@ -1,5 +1,6 @@
 #include "view/view_session.h"
 
+#include <algorithm>
 #include <chrono>
 
 #include "common/error.h"
@@ -18,11 +19,14 @@ ViewSession::ViewSession(gpu::VulkanContext& ctx, const Scene& scene, const Wide
       scene_(scene),
       bvh_(bvh),
       settings_(settings),
-      width_(settings.width),
-      height_(settings.height),
+      window_width_(settings.width),
+      window_height_(settings.height),
+      downscale_(std::clamp(settings.downscale, 1u, kMaxDownscale)),
+      width_((settings.width + downscale_ - 1) / downscale_),
+      height_((settings.height + downscale_ - 1) / downscale_),
       controller_(settings.camera ? *settings.camera : scene_camera(scene, float(settings.width) / float(settings.height)),
                   scene.bounds()) {
-  controller_.set_viewport(width_, height_);
+  controller_.set_viewport(window_width_, window_height_);
   if (settings.cull.ray_mask != RayMaskMode::none)
     mode_ = !settings.cull.compressed ? 3 : settings.cull.codebook == CodebookKind::frequency ? 2 : 1;
   keys_ = settings.cull;
@@ -35,9 +39,30 @@ ViewSession::~ViewSession() {
 }
 
 void ViewSession::resize(std::uint32_t width, std::uint32_t height) {
-  width_ = width;
-  height_ = height;
-  controller_.set_viewport(width, height);
+  window_width_ = width;
+  window_height_ = height;
+  width_ = std::max(1u, (width + downscale_ - 1) / downscale_);
+  height_ = std::max(1u, (height + downscale_ - 1) / downscale_);
+  controller_.set_viewport(width, height);  // the mouse moves in window pixels
+}
+
+void ViewSession::coarser() {
+  downscale_ = std::min(downscale_ + 1, kMaxDownscale);
+  resize(window_width_, window_height_);
+}
+void ViewSession::finer() {
+  downscale_ = std::max(downscale_ - 1, 1u);
+  resize(window_width_, window_height_);
+}
+
+Image upscale_nearest(const Image& image, std::uint32_t factor, std::uint32_t width, std::uint32_t height) {
+  if (factor == 1 && image.width == width && image.height == height) return image;
+  Image out(width, height);
+  if (image.width == 0 || image.height == 0) return out;  // nothing rendered yet: black
+  for (std::uint32_t y = 0; y < height; ++y)
+    for (std::uint32_t x = 0; x < width; ++x)
+      out.at(x, y) = image.at(std::min(x / factor, image.width - 1), std::min(y / factor, image.height - 1));
+  return out;
 }
 
 void ViewSession::cycle_culling() { mode_ = (mode_ + 1) % 4; }
@@ -195,6 +220,10 @@ FrameStats ViewSession::render_frame() {
 Image ViewSession::display() const {
   if (!heatmap_) return accumulator_.average();
   return subcull::heatmap(accumulator_.cost(), accumulator_.width(), accumulator_.height());
+}
+
+Image ViewSession::window_image() const {
+  return upscale_nearest(display(), downscale_, window_width_, window_height_);
 }
 
 }  // namespace subcull::view

@@ -42,6 +42,9 @@ struct SessionSettings {
   std::uint32_t width = 640, height = 480;
   std::uint32_t max_depth = 4, seed = 1;
   std::uint32_t max_paths = 1u << 20;
+  // Rendered at 1/downscale of the window's width and height (rounded up), each pixel
+  // shown as downscale x downscale window pixels: 1..kMaxDownscale (keys - and =).
+  std::uint32_t downscale = 1;
   std::uint32_t threads = 0;       // mask builds
   std::optional<Camera> camera;    // else the scene's, or a fit
   CullConfig cull;                 // the culling at the start (ray_mask none: off)
@@ -51,6 +54,12 @@ struct SessionSettings {
   // For tests: a background build waits for this before it starts (default: ready).
   std::shared_future<void> build_gate;
 };
+
+inline constexpr std::uint32_t kMaxDownscale = 8;
+
+// The window's image from a rendered one: each pixel repeated factor x factor times,
+// cut to width x height (the last row and column of blocks may be partial).
+Image upscale_nearest(const Image& image, std::uint32_t factor, std::uint32_t width, std::uint32_t height);
 
 struct FrameStats {
   bool restarted = false;          // this frame began a new accumulation
@@ -75,9 +84,13 @@ class ViewSession {
 
   CameraController& controller() { return controller_; }
   const Camera& camera() const { return controller_.camera(); }
-  void resize(std::uint32_t width, std::uint32_t height);
+  void resize(std::uint32_t width, std::uint32_t height);  // the window's size
+  // The rendered image's size: the window's divided by downscale(), rounded up.
   std::uint32_t width() const { return width_; }
   std::uint32_t height() const { return height_; }
+  std::uint32_t downscale() const { return downscale_; }
+  void coarser();  // -: one step larger pixels (up to kMaxDownscale); a restart
+  void finer();    // =: one step smaller pixels (down to 1); a restart
 
   void cycle_culling();   // C: off -> LUT with the optimized codebook -> the frequency one -> raw masks -> off
   void toggle_res();      // R: 4 <-> 6 (applies while culling is on)
@@ -108,6 +121,7 @@ class ViewSession {
 
   Image average() const { return accumulator_.average(); }
   Image display() const;  // the average, or the cost heatmap with H
+  Image window_image() const;  // display() at the window's size (upscale_nearest())
 
  private:
   // The configuration to render now: `wanted` when its masks are ready (built here,
@@ -124,7 +138,9 @@ class ViewSession {
   const Scene& scene_;
   const WideBvh& bvh_;
   SessionSettings settings_;
-  std::uint32_t width_, height_;
+  std::uint32_t window_width_, window_height_;
+  std::uint32_t downscale_;
+  std::uint32_t width_, height_;  // rendered
   CameraController controller_;
   int mode_ = 0;  // C: 0 off, 1 LUT + optimized codebook, 2 LUT + frequency codebook, 3 LUT + raw masks
   CullConfig keys_;  // the rest of the culling as R, M and T set it (resolution, mask build, triangle masks)

@@ -153,6 +153,10 @@ ViewerReport Viewer::run(const Scene& scene, const WideBvh& bvh) {
       case GLFW_KEY_F: cam.frame_scene(); break;
       case GLFW_KEY_P: in->screenshot = true; break;
       case GLFW_KEY_X: in->inspect = true; break;
+      case GLFW_KEY_MINUS:
+      case GLFW_KEY_KP_SUBTRACT: in->session->coarser(); break;
+      case GLFW_KEY_EQUAL:
+      case GLFW_KEY_KP_ADD: in->session->finer(); break;
       case GLFW_KEY_ESCAPE: glfwSetWindowShouldClose(w, GLFW_TRUE); break;
       default: break;
     }
@@ -210,7 +214,7 @@ ViewerReport Viewer::run(const Scene& scene, const WideBvh& bvh) {
       converged = frame.converged;
       const bool last = options_.frames > 0 && report.frames + 1 >= options_.frames;
       const bool save = input.screenshot || (last && !options_.screenshot.empty());
-      const Image shown = session.display();
+      const Image shown = session.window_image();
       if (presenter.show(shown, save) == Presenter::Shown::no) continue;  // recreated next time round
       const double seconds = now_seconds() - start;
 
@@ -228,11 +232,12 @@ ViewerReport Viewer::run(const Scene& scene, const WideBvh& bvh) {
       measured_hits += frame.counters.box_hits;
 
       const std::string building = frame.building.empty() ? "" : " (building " + frame.building + ")";
+      const std::string scale = session.downscale() == 1 ? "" : " | 1/" + std::to_string(session.downscale()) + " res";
       char title[640];
-      std::snprintf(title, sizeof title, "%s | %u spp%s | %.0f ms | %.2f M rays/s | %.1f%% culled | culling %s%s%s",
+      std::snprintf(title, sizeof title, "%s | %u spp%s | %.0f ms | %.2f M rays/s | %.1f%% culled | culling %s%s%s%s",
                     options_.title.c_str(), frame.samples, frame.converged ? " (converged)" : "", seconds * 1e3,
                     seconds > 0.0 ? double(frame.counters.rays) / seconds * 1e-6 : 0.0, 100.0 * frame.culled_share(),
-                    frame.culling.c_str(), building.c_str(), session.heatmap() ? " | heatmap" : "");
+                    frame.culling.c_str(), building.c_str(), session.heatmap() ? " | heatmap" : "", scale.c_str());
       glfwSetWindowTitle(window_, title);
 
       const std::uint32_t sw = presenter.extent().width, sh = presenter.extent().height;
@@ -268,6 +273,7 @@ ViewerReport Viewer::run(const Scene& scene, const WideBvh& bvh) {
   report.restarts = session.restarts();
   report.width = session.width();
   report.height = session.height();
+  report.downscale = session.downscale();
   report.camera = session.camera();
   report.culling = session.shown_culling_name();
   if (report.frames > 1) {

@@ -36,7 +36,8 @@ struct ViewerReport {
   std::uint64_t frames = 0;    // presented
   std::uint32_t samples = 0;   // in the last accumulation
   std::uint64_t restarts = 0;
-  std::uint32_t width = 0, height = 0;
+  std::uint32_t width = 0, height = 0;  // rendered, at the end
+  std::uint32_t downscale = 1;          // at the end: the window is this many times larger
   Camera camera;               // at the end
   std::string culling;         // at the end
   // Over the frames after the first (the first compiles shaders), or the first alone.

@@ -14,6 +14,7 @@
 #include "io/image_io.h"
 #include "render/render_test_support.h"
 #include "test_support.h"
+#include "view/view_session.h"
 #include "xvfb_server.h"
 
 namespace subcull::test {
@@ -67,6 +68,28 @@ TEST(ViewCommand, ScreenshotAfterNFramesIsTheHeadlessRenderBitForBit) {
   EXPECT_FALSE(read_file_bytes(dir / "shot.png").empty());
   EXPECT_TRUE(read_file_bytes(dir / "shot.png") == read_file_bytes(dir / "ref.png"))
       << "what the window showed is not render's PNG";
+}
+
+// --downscale 3: the frames are a render at a third of the window's size, each pixel
+// shown as 3 x 3 window pixels.
+TEST(ViewCommand, ADownscaledViewIsTheSmallerRenderWithLargerPixels) {
+  SUBCULL_REQUIRE_XVFB();
+  const fs::path dir = temp_dir("view_downscale");
+  const AppRun v = run_app({"view", "--size", "72x48", "--downscale", "3", "--frames", "2", "--seed", "4", "--max-depth",
+                            "2", "--camera", kCamera, "--screenshot", (dir / "shot").string()},
+                           dir);
+  if (no_vulkan(v)) GTEST_SKIP() << v.err;
+  ASSERT_EQ(v.exit_code, 0) << v.err << v.out;
+  EXPECT_NE(v.out.find("size 24x16 (1/3 of the window)"), std::string::npos) << v.out;
+  const AppRun r = run_app({"render", "--size", "24x16", "--spp", "2", "--seed", "4", "--max-depth", "2", "--camera",
+                            kCamera, "-o", (dir / "ref.exr").string()},
+                           dir);
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const Image shot = read_exr(dir / "shot.exr"), ref = read_exr(dir / "ref.exr");
+  ASSERT_EQ(shot.width, 72u);
+  ASSERT_EQ(shot.height, 48u);
+  EXPECT_TRUE(bit_identical(shot, view::upscale_nearest(ref, 3, 72, 48)));
+  EXPECT_GT(channel_stats(ref).mean[0], 0.02) << "a black image proves little";
 }
 
 TEST(ViewCommand, ScriptedOrbitMovesTheCameraAndRestartsEveryFrame) {
@@ -134,6 +157,8 @@ TEST(ViewCommand, BadOptionsAreUsageErrorsBeforeAnyWindow) {
       {"view", "--frames", "1", "--screenshot", "dir/"},
       {"view", "a.obj", "b.obj"},
       {"view", "--triangle-masks", "--cull", "none"},
+      {"view", "--downscale", "9"},
+      {"view", "--downscale", "0"},
   };
   for (const auto& args : bad) {
     const AppRun r = run_app(args, dir);

@@ -1,8 +1,9 @@
 // view_input_test.cpp: the running viewer driven through its window: X11 key and mouse
 // events sent to the GLFW window (XSendEvent on the private Xvfb) reach the callbacks:
 // a left drag restarts the accumulation, C and R switch the culling, H the heatmap, P
-// writes a screenshot, X the culling of the ray under the pointer, Esc quits; the title bar shows samples, ms, rays/s, the share
-// culled and the culling, and validation reports nothing.
+// writes a screenshot, X the culling of the ray under the pointer, - larger pixels, Esc
+// quits; the title bar shows samples, ms, rays/s, the share culled and the culling, and
+// validation reports nothing.
 #include <fcntl.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -280,6 +281,11 @@ TEST(ViewInput, KeysAndMouseThroughTheWindow) {
   EXPECT_EQ(saved[2], "24");
   EXPECT_GE(load_scene((dir / "subcull-view-ray-1.obj").string()).triangle_count(), 12u);  // the ray at least
 
+  // -: pixels twice as large, a restart.
+  key(d, w, XK_minus);
+  t = wait_title(d, w, viewer, std::regex("\\| heatmap \\| 1/2 res$"));
+  ASSERT_FALSE(t.empty()) << viewer.err();
+
   // Esc: the viewer ends, cleanly.
   key(d, w, XK_Escape);
   std::string out;
@@ -287,7 +293,8 @@ TEST(ViewInput, KeysAndMouseThroughTheWindow) {
   EXPECT_NE(out.find("culling R6 exact cb-opt lut"), std::string::npos) << out;
   std::smatch m;
   ASSERT_TRUE(std::regex_search(out, m, std::regex("restarts (\\d+)"))) << out;
-  EXPECT_EQ(std::stoi(m[1]), 3) << out;  // the drag, C and R; not H, P or X
+  EXPECT_EQ(std::stoi(m[1]), 4) << out;  // the drag, C, R and -; not H, P or X
+  EXPECT_NE(out.find("size 32x24 (1/2 of the window)"), std::string::npos) << out;
   ASSERT_TRUE(std::regex_search(out, m, std::regex("camera ([-0-9.e]+),([-0-9.e]+),([-0-9.e]+),"))) << out;
   const glm::vec3 end(std::stof(m[1]), std::stof(m[2]), std::stof(m[3]));
   EXPECT_GT(glm::length(end - glm::vec3(0.5f, 1.5f, 4.0f)), 0.05f) << "the drag did not move the camera: " << out;

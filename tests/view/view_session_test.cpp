@@ -352,6 +352,61 @@ TEST_F(RenderGpuTest, SessionBuildsMasksInTheBackground) {
   EXPECT_TRUE(f.building.empty());
 }
 
+// The window's image of a downscaled view: each pixel a block, the last ones cut.
+TEST(ViewDownscale, EachRenderedPixelFillsItsBlockOfTheWindow) {
+  Image small(9, 6);
+  for (std::uint32_t y = 0; y < 6; ++y)
+    for (std::uint32_t x = 0; x < 9; ++x) small.at(x, y) = glm::vec4(float(x), float(y), 0.5f, 1.0f);
+  const Image big = upscale_nearest(small, 3, 25, 17);  // 25 = 8 * 3 + 1: a last column of width 1
+  ASSERT_EQ(big.width, 25u);
+  ASSERT_EQ(big.height, 17u);
+  for (std::uint32_t y = 0; y < 17; ++y)
+    for (std::uint32_t x = 0; x < 25; ++x) ASSERT_EQ(big.at(x, y), small.at(x / 3, y / 3)) << x << "," << y;
+  EXPECT_TRUE(test::bit_identical(upscale_nearest(small, 1, 9, 6), small));
+}
+
+// - and =: the render's size follows the window's divided by the downscale, rounded up;
+// each change is a restart, and the window image keeps the window's size.
+TEST_F(RenderGpuTest, SessionRendersAtTheDownscaledSize) {
+  SessionSettings ss = session_settings(25, 17, 2);
+  ss.downscale = 3;
+  ViewSession session(ctx(), ball_scene(), ball_bvh(), ss);
+  EXPECT_EQ(session.width(), 9u);
+  EXPECT_EQ(session.height(), 6u);
+  session.render_frame();
+  FrameStats f = session.render_frame();
+  EXPECT_FALSE(f.restarted);
+  {
+    GpuRenderer reference(ctx(), ball_scene(), ball_bvh());
+    RenderSettings st = settings(9, 6, 2);
+    st.max_depth = 2;
+    st.camera = session.camera();
+    EXPECT_TRUE(test::bit_identical(session.average(), reference.render(st).image));
+  }
+  const Image window = session.window_image();
+  EXPECT_EQ(window.width, 25u);
+  EXPECT_EQ(window.height, 17u);
+  EXPECT_TRUE(test::bit_identical(window, upscale_nearest(session.average(), 3, 25, 17)));
+  session.finer();
+  EXPECT_EQ(session.downscale(), 2u);
+  EXPECT_EQ(session.width(), 13u);
+  EXPECT_EQ(session.height(), 9u);
+  f = session.render_frame();
+  EXPECT_TRUE(f.restarted);
+  EXPECT_EQ(f.samples, 1u);
+  session.finer();
+  session.finer();  // no finer than the window
+  EXPECT_EQ(session.downscale(), 1u);
+  EXPECT_EQ(session.width(), 25u);
+  for (int i = 0; i < 10; ++i) session.coarser();
+  EXPECT_EQ(session.downscale(), kMaxDownscale);
+  EXPECT_EQ(session.width(), 4u);  // 25 / 8, rounded up
+  EXPECT_EQ(session.height(), 3u);
+  session.resize(7, 1);  // a window smaller than a block: one pixel
+  EXPECT_EQ(session.width(), 1u);
+  EXPECT_EQ(session.height(), 1u);
+}
+
 // X: the culling of the ray through a pixel, with the culling shown: what
 // ray_cull_scene() gives for the session's camera ray there.
 TEST_F(RenderGpuTest, SessionWritesTheCullingOfTheRayThroughAPixel) {
