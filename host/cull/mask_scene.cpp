@@ -41,10 +41,11 @@ Scene empty_mask_scene(const std::string& source) {
   return scene;
 }
 
-// The cubes of the voxels of `mask` on the child's grid, shrunk by `gap`; material
-// `inside` for those also set in `split` (when given), else `outside`. Returns the count.
+// The cubes of the voxels of `mask` on the child's grid, shrunk by `gap`, voxel v's of
+// material material_of(v). Returns the count.
+template <class MaterialOf>
 std::uint64_t add_voxels(Scene& scene, const Aabb& grid, int res, float gap, const VoxelMask& mask,
-                         const VoxelMask* split, std::uint32_t inside, std::uint32_t outside) {
+                         MaterialOf&& material_of) {
   const glm::vec3 step = (grid.hi - grid.lo) / float(res);
   const glm::vec3 inset = step * gap;
   std::uint64_t n = 0;
@@ -59,7 +60,7 @@ std::uint64_t add_voxels(Scene& scene, const Aabb& grid, int res, float gap, con
         const glm::vec3 hi = glm::vec3(x + 1 == res ? grid.hi.x : grid.lo.x + step.x * float(x + 1),
                                        y + 1 == res ? grid.hi.y : grid.lo.y + step.y * float(y + 1),
                                        z + 1 == res ? grid.hi.z : grid.lo.z + step.z * float(z + 1));
-        add_box(scene, lo + inset, hi - inset, !split || split->test(v) ? inside : outside);
+        add_box(scene, lo + inset, hi - inset, material_of(v));
       }
   return n;
 }
@@ -137,8 +138,9 @@ Scene mask_scene(const WideBvh& bvh, const CullData& cull, const MaskSceneOption
     if (!maskable(grid)) continue;
     ++s.maskable;
     s.voxels += std::uint64_t(cull.masks[record].count());
+    const VoxelMask& own = cull.masks[record];
     s.stored_voxels += add_voxels(scene, grid, cull.config.res, options.gap, cull.child_mask(record, child),
-                                  &cull.masks[record], kMaskVoxelMaterial, kStoredVoxelMaterial);
+                                  [&](int v) { return own.test(v) ? kMaskVoxelMaterial : kStoredVoxelMaterial; });
     if (options.triangles) s.triangles += add_subtree_triangles(scene, bvh, child.ref);
   }
   for (std::uint32_t t = 0; t < scene.triangles.size(); ++t) scene.source_index.push_back(t);
@@ -163,10 +165,9 @@ Scene ray_cull_scene(const WideBvh& bvh, const CullData& cull, const gpu::Ray& r
     culler.ray_mask(child, row);  // usable: the box was culled through it
     const Aabb grid = mask_grid_box(child);
     s.culled_bounds.grow(grid);
-    s.voxels += add_voxels(scene, grid, cull.config.res, options.gap, cull.child_mask(record, child), nullptr,
-                           kMaskVoxelMaterial, kMaskVoxelMaterial);
-    s.ray_voxels += add_voxels(scene, grid, cull.config.res, options.gap, row, nullptr, kRayVoxelMaterial,
-                               kRayVoxelMaterial);
+    s.voxels += add_voxels(scene, grid, cull.config.res, options.gap, cull.child_mask(record, child),
+                           [](int) { return kMaskVoxelMaterial; });
+    s.ray_voxels += add_voxels(scene, grid, cull.config.res, options.gap, row, [](int) { return kRayVoxelMaterial; });
     if (options.triangles) s.triangles += add_subtree_triangles(scene, bvh, child.ref);
   }
 
