@@ -45,6 +45,58 @@ std::pair<std::uint32_t, std::uint32_t> parse_pixel(const std::string& text, std
   return {x, y};
 }
 
+// From the camera the ray is a point: the camera that looks at the culled boxes (or at
+// the camera's target, when none) from 30 degrees aside, about the camera's up axis.
+Camera camera_aside(const Camera& camera, const gpu::Ray& ray, const RayCullSummary& r) {
+  Camera aside = camera;
+  glm::vec3 arm = camera.position - camera.target;
+  if (r.culled > 0) {
+    aside.target = r.culled_bounds.center();
+    const float fit = glm::length(r.culled_bounds.hi - r.culled_bounds.lo) / std::tan(0.5f * camera.yfov);
+    arm = -glm::normalize(ray.dir) * fit;
+  }
+  const glm::vec3 up = glm::normalize(camera.up);
+  const float c = std::cos(0.5236f), sn = std::sin(0.5236f);  // Rodrigues' rotation by 30 degrees
+  aside.position = aside.target + arm * c + glm::cross(up, arm) * sn + up * glm::dot(up, arm) * (1.0f - c);
+  return aside;
+}
+
+void write_level(const Scene& scene, const WideBvh& bvh, const CullData& cull, const MaskSceneOptions& options,
+                 const std::string& output) {
+  MaskSceneSummary s;
+  const Scene masks = mask_scene(bvh, cull, options, &s);
+  write_obj(masks, output);
+  std::printf("masks: %s, %s, level %u of 0..%u: %llu child boxes (%llu with a mask grid), %llu voxels set in "
+              "their masks, %llu in the stored patterns (%.1f%% more)%s; %zu triangles written to %s\n",
+              scene.source.c_str(), cull.config.name().c_str(), options.level, s.depth - 1,
+              (unsigned long long)s.children, (unsigned long long)s.maskable, (unsigned long long)s.voxels,
+              (unsigned long long)s.stored_voxels,
+              s.voxels ? 100.0 * double(s.stored_voxels - s.voxels) / double(s.voxels) : 0.0,
+              options.triangles ? (", " + std::to_string(s.triangles) + " subtree triangles").c_str() : "",
+              masks.triangle_count(), output.c_str());
+  // An OBJ holds no camera: the scene's own (render's default 640x360) comes along.
+  std::printf("render it with: subcull render %s --camera %s\n", output.c_str(),
+              format_camera(scene_camera(scene, 640.0f / 360.0f)).c_str());
+}
+
+void write_ray(const Scene& scene, const WideBvh& bvh, const CullData& cull, const MaskSceneOptions& options,
+               const Camera& camera, std::uint32_t width, std::uint32_t height, std::uint32_t px, std::uint32_t py,
+               const std::string& output) {
+  const gpu::Ray ray = CameraFrame(camera, width, height).ray(float(px) + 0.5f, float(py) + 0.5f, width, height);
+  RayCullSummary r;
+  const Scene cubes = ray_cull_scene(bvh, cull, ray, options, &r);
+  write_obj(cubes, output);
+  std::printf("masks: %s, %s, the ray through pixel %u,%u of %ux%u: %llu child boxes at the culling point, "
+              "%llu culled (%llu mask and %llu ray voxels, none shared); %s; %zu triangles written to %s\n",
+              scene.source.c_str(), cull.config.name().c_str(), px, py, width, height,
+              (unsigned long long)r.offered, (unsigned long long)r.culled, (unsigned long long)r.voxels,
+              (unsigned long long)r.ray_voxels,
+              r.hit.prim == gpu::SC_NO_HIT ? "no hit" : ("hit at t = " + std::to_string(r.hit.t)).c_str(),
+              cubes.triangle_count(), output.c_str());
+  std::printf("render it with: subcull render %s --camera %s\n", output.c_str(),
+              format_camera(camera_aside(camera, ray, r)).c_str());
+}
+
 }  // namespace
 
 int run_masks(const std::vector<std::string>& argv) {
@@ -84,49 +136,10 @@ int run_masks(const std::vector<std::string>& argv) {
   const CullData cull = build_cull_data(bvh, config, bo.threads);
   if (one_ray) {
     const Camera camera = chosen ? *chosen : scene_camera(scene, float(width) / float(height));
-    const gpu::Ray ray = CameraFrame(camera, width, height)
-                             .ray(float(pixel.first) + 0.5f, float(pixel.second) + 0.5f, width, height);
-    RayCullSummary r;
-    const Scene cubes = ray_cull_scene(bvh, cull, ray, options, &r);
-    write_obj(cubes, args.get("output"));
-    std::printf("masks: %s, %s, the ray through pixel %u,%u of %ux%u: %llu child boxes at the culling point, "
-                "%llu culled (%llu mask and %llu ray voxels, none shared); %s; %zu triangles written to %s\n",
-                scene.source.c_str(), config.name().c_str(), pixel.first, pixel.second, width, height,
-                (unsigned long long)r.offered, (unsigned long long)r.culled, (unsigned long long)r.voxels,
-                (unsigned long long)r.ray_voxels,
-                r.hit.prim == gpu::SC_NO_HIT ? "no hit"
-                                             : ("hit at t = " + std::to_string(r.hit.t)).c_str(),
-                cubes.triangle_count(), args.get("output").c_str());
-    // From the camera the ray is a point: look at the culled boxes (or the camera's
-    // target) from 30 degrees aside, about the camera's up axis.
-    Camera aside = camera;
-    glm::vec3 arm = camera.position - camera.target;
-    if (r.culled > 0) {
-      aside.target = r.culled_bounds.center();
-      const float fit = glm::length(r.culled_bounds.hi - r.culled_bounds.lo) / std::tan(0.5f * camera.yfov);
-      arm = -glm::normalize(ray.dir) * fit;
-    }
-    const glm::vec3 up = glm::normalize(camera.up);
-    const float c = std::cos(0.5236f), sn = std::sin(0.5236f);  // Rodrigues' rotation by 30 degrees
-    aside.position = aside.target + arm * c + glm::cross(up, arm) * sn + up * glm::dot(up, arm) * (1.0f - c);
-    std::printf("render it with: subcull render %s --camera %s\n", args.get("output").c_str(),
-                format_camera(aside).c_str());
-    return 0;
+    write_ray(scene, bvh, cull, options, camera, width, height, pixel.first, pixel.second, args.get("output"));
+  } else {
+    write_level(scene, bvh, cull, options, args.get("output"));
   }
-  MaskSceneSummary s;
-  const Scene masks = mask_scene(bvh, cull, options, &s);
-  write_obj(masks, args.get("output"));
-  std::printf("masks: %s, %s, level %u of 0..%u: %llu child boxes (%llu with a mask grid), %llu voxels set in "
-              "their masks, %llu in the stored patterns (%.1f%% more)%s; %zu triangles written to %s\n",
-              scene.source.c_str(), config.name().c_str(), options.level, s.depth - 1,
-              (unsigned long long)s.children, (unsigned long long)s.maskable, (unsigned long long)s.voxels,
-              (unsigned long long)s.stored_voxels,
-              s.voxels ? 100.0 * double(s.stored_voxels - s.voxels) / double(s.voxels) : 0.0,
-              options.triangles ? (", " + std::to_string(s.triangles) + " subtree triangles").c_str() : "",
-              masks.triangle_count(), args.get("output").c_str());
-  // An OBJ holds no camera: the scene's own (render's default 640x360) comes along.
-  std::printf("render it with: subcull render %s --camera %s\n", args.get("output").c_str(),
-              format_camera(scene_camera(scene, 640.0f / 360.0f)).c_str());
   return 0;
 }
 
