@@ -121,6 +121,21 @@ template <typename Lanes>
   return __builtin_convertvector(((one << end) - 1) & ~((one << first) - 1), typename Lanes::Bits);
 }
 
+// std::min({a, b, c}) and std::max({a, b, c}), the same comparisons in the same order,
+// but inlined: the kernels below run in AVX2 code, and a call out of it into the SSE2
+// library code costs more than the comparisons (the exact build was 1.4x slower with
+// these and AxisTest::edge's projection as calls; perf, ponytail, R = 4).
+[[gnu::always_inline]] inline double min3(double a, double b, double c) {
+  double r = a;
+  r = b < r ? b : r;
+  return c < r ? c : r;
+}
+[[gnu::always_inline]] inline double max3(double a, double b, double c) {
+  double r = a;
+  r = r < b ? b : r;
+  return r < c ? c : r;
+}
+
 // One separating axis n, tested on the rows of cells of a plane: a cell with centre c
 // passes when dot(n, c) lies within the triangle's projection grown by the voxel's
 // radius.
@@ -135,21 +150,22 @@ struct AxisTest {
   // axis `row_dir` (along the row) and n_other on box axis `other`, zero along the
   // projection. The edge's two ends project alike (up to rounding, far inside the
   // rounding margin), so only p[k] and the opposite vertex are projected.
-  static AxisTest edge(int k, double n_along, double n_other, const dvec3 (&p)[3], double half, int row_dir,
-                       int other) {
-    auto project = [&](const dvec3& v) { return n_along * v[row_dir] + n_other * v[other]; };
+  // Inlined, as min3() explains.
+  [[gnu::always_inline]] static AxisTest edge(int k, double n_along, double n_other, const dvec3 (&p)[3], double half,
+                                              int row_dir, int other) {
+    auto project = [&](const dvec3& v) __attribute__((always_inline)) { return n_along * v[row_dir] + n_other * v[other]; };
     const double on_edge = project(p[k]), opposite = project(p[(k + 2) % 3]);
     return AxisTest(half * (std::abs(n_along) + std::abs(n_other)), n_along, on_edge, on_edge, opposite);
   }
-  AxisTest(const dvec3& n, const dvec3 (&p)[3], double half, int row_dir)
+  [[gnu::always_inline]] AxisTest(const dvec3& n, const dvec3 (&p)[3], double half, int row_dir)
       : AxisTest(half * (std::abs(n.x) + std::abs(n.y) + std::abs(n.z)), n[row_dir], glm::dot(n, p[0]),
                  glm::dot(n, p[1]), glm::dot(n, p[2])) {}
   // From the voxel's radius r on the axis and the vertices' projections d0..d2. A zero
   // axis (r == 0) separates nothing and keeps the defaults.
-  AxisTest(double r, double along_row, double d0, double d1, double d2) {
+  [[gnu::always_inline]] AxisTest(double r, double along_row, double d0, double d1, double d2) {
     if (r == 0.0) return;
-    lo = std::min({d0, d1, d2}) - r;
-    hi = std::max({d0, d1, d2}) + r;
+    lo = min3(d0, d1, d2) - r;
+    hi = max3(d0, d1, d2) + r;
     across = along_row == 0.0;
     if (across) return;
     inv = 1.0 / along_row;
@@ -172,13 +188,13 @@ struct AxisTest {
 };
 
 // Bits offset..offset + count - 1 of the mask (count <= 64) as one word: read, and ORed in.
-std::uint64_t get_bits(const VoxelMask& mask, int offset, int count) {
+[[gnu::always_inline]] inline std::uint64_t get_bits(const VoxelMask& mask, int offset, int count) {
   const int word = offset >> 6, shift = offset & 63;
   std::uint64_t bits = mask.words[word] >> shift;
   if (shift + count > 64) bits |= mask.words[word + 1] << (64 - shift);
   return count == 64 ? bits : bits & ((1ull << count) - 1);
 }
-void or_bits(VoxelMask& mask, int offset, int count, std::uint64_t bits) {
+[[gnu::always_inline]] inline void or_bits(VoxelMask& mask, int offset, int count, std::uint64_t bits) {
   const int word = offset >> 6, shift = offset & 63;
   mask.words[word] |= bits << shift;
   if (shift + count > 64) mask.words[word + 1] |= bits >> (64 - shift);
@@ -203,8 +219,8 @@ template <int kLanes, int kGroups>
   bool in_one_cell[3];  // the triangle lies within one grown cell on this axis
   int inside = 0;
   for (int a = 0; a < 3; ++a) {
-    const double mn = std::min({p[0][a], p[1][a], p[2][a]});
-    const double mx = std::max({p[0][a], p[1][a], p[2][a]});
+    const double mn = min3(p[0][a], p[1][a], p[2][a]);
+    const double mx = max3(p[0][a], p[1][a], p[2][a]);
     bound_cells[a] = touched_cells(mn - grow, mx + grow, res);
     if (!bound_cells[a]) return;
     first[a] = std::countr_zero(bound_cells[a]);
