@@ -120,15 +120,9 @@ void Viewer::write_ray_culling(ViewSession& session, std::uint32_t& number) {
   }
 }
 
-ViewerReport Viewer::run(const Scene& scene, const WideBvh& bvh) {
-  auto session_ptr = std::make_unique<ViewSession>(*ctx_, scene, bvh, options_.session);
-  auto presenter_ptr = std::make_unique<Presenter>(*ctx_);
-  ViewSession& session = *session_ptr;
-  Presenter& presenter = *presenter_ptr;
-  Input input;
-  input.session = &session;
-  glfwSetWindowUserPointer(window_, &input);
-
+// The window's callbacks: keys, buttons, cursor and wheel to the session of the Input
+// that the window's user pointer holds (none: the events are dropped).
+void Viewer::install_callbacks() {
   glfwSetKeyCallback(window_, [](GLFWwindow* w, int key, int, int action, int) {
     auto* in = static_cast<Input*>(glfwGetWindowUserPointer(w));
     if (!in) return;
@@ -176,6 +170,34 @@ ViewerReport Viewer::run(const Scene& scene, const WideBvh& bvh) {
   glfwSetScrollCallback(window_, [](GLFWwindow* w, double, double dy) {
     if (auto* in = static_cast<Input*>(glfwGetWindowUserPointer(w))) in->session->controller().scroll(dy);
   });
+}
+
+namespace {
+
+// The title bar: samples, ms, rays/s, the share culled, the culling (and the one being
+// built), the heatmap and the downscale.
+std::string window_title(const std::string& name, const FrameStats& frame, double seconds, const ViewSession& session) {
+  const std::string building = frame.building.empty() ? "" : " (building " + frame.building + ")";
+  const std::string scale = session.downscale() == 1 ? "" : " | 1/" + std::to_string(session.downscale()) + " res";
+  char title[640];
+  std::snprintf(title, sizeof title, "%s | %u spp%s | %.0f ms | %.2f M rays/s | %.1f%% culled | culling %s%s%s%s",
+                name.c_str(), frame.samples, frame.converged ? " (converged)" : "", seconds * 1e3,
+                seconds > 0.0 ? double(frame.counters.rays) / seconds * 1e-6 : 0.0, 100.0 * frame.culled_share(),
+                frame.culling.c_str(), building.c_str(), session.heatmap() ? " | heatmap" : "", scale.c_str());
+  return title;
+}
+
+}  // namespace
+
+ViewerReport Viewer::run(const Scene& scene, const WideBvh& bvh) {
+  auto session_ptr = std::make_unique<ViewSession>(*ctx_, scene, bvh, options_.session);
+  auto presenter_ptr = std::make_unique<Presenter>(*ctx_);
+  ViewSession& session = *session_ptr;
+  Presenter& presenter = *presenter_ptr;
+  Input input;
+  input.session = &session;
+  glfwSetWindowUserPointer(window_, &input);
+  install_callbacks();
 
   ViewerReport report;
   double measured_seconds = 0.0, first_seconds = 0.0, measured_render = 0.0, first_render = 0.0;
@@ -231,14 +253,7 @@ ViewerReport Viewer::run(const Scene& scene, const WideBvh& bvh) {
       measured_culled += frame.counters.children_culled;
       measured_hits += frame.counters.box_hits;
 
-      const std::string building = frame.building.empty() ? "" : " (building " + frame.building + ")";
-      const std::string scale = session.downscale() == 1 ? "" : " | 1/" + std::to_string(session.downscale()) + " res";
-      char title[640];
-      std::snprintf(title, sizeof title, "%s | %u spp%s | %.0f ms | %.2f M rays/s | %.1f%% culled | culling %s%s%s%s",
-                    options_.title.c_str(), frame.samples, frame.converged ? " (converged)" : "", seconds * 1e3,
-                    seconds > 0.0 ? double(frame.counters.rays) / seconds * 1e-6 : 0.0, 100.0 * frame.culled_share(),
-                    frame.culling.c_str(), building.c_str(), session.heatmap() ? " | heatmap" : "", scale.c_str());
-      glfwSetWindowTitle(window_, title);
+      glfwSetWindowTitle(window_, window_title(options_.title, frame, seconds, session).c_str());
 
       const std::uint32_t sw = presenter.extent().width, sh = presenter.extent().height;
       if (input.screenshot) {

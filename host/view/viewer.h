@@ -69,6 +69,7 @@ class Viewer {
   // X: writes subcull-view-ray-N.obj, the culling of the ray under the cursor (N from
   // `number` on, the first free name), and says so on stderr; or why not.
   void write_ray_culling(ViewSession& session, std::uint32_t& number);
+  void install_callbacks();
 
   ViewerOptions options_;
   bool glfw_ = false;
