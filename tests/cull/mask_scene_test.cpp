@@ -52,9 +52,11 @@ int popcount_outside(const VoxelMask& stored, const VoxelMask& own) {
 TEST(MaskScene, ACubePerVoxelOfEachMaskAtItsPlaceAroundTheSubtreesTriangles) {
   const Scene hair = make_hair_scene(HairStyle::curly);
   const WideBvh bvh = build_wide_bvh(hair);
-  for (CodebookKind kind : {CodebookKind::frequency, CodebookKind::optimized}) {
+  for (const auto& [kind, res] : {std::pair{CodebookKind::frequency, 4}, std::pair{CodebookKind::optimized, 4},
+                                  std::pair{CodebookKind::optimized, 6}}) {
     CullConfig config;
     config.codebook = kind;
+    config.res = res;
     const CullData cull = build_cull_data(bvh, config, 2);
     for (std::uint32_t level : {0u, 2u}) {
       SCOPED_TRACE(config.name() + ", level " + std::to_string(level));
