@@ -250,6 +250,7 @@ SceneBench bench_scene(const Scene& scene, const std::string& name, const BenchS
       std::string storage = short_label(configs[i]);  // "R4 raw lut", "R4 cb-opt lut +tri"
       storage.erase(storage.find(" lut"), 4);
       log(storage + ": masks " + std::to_string(cull.mask_seconds + cull.codebook_seconds) + " s" +
+          (twin ? " (its twin's, kept)" : "") +
           (cull.config.triangle_masks ? ", triangle masks " + std::to_string(cull.triangle_seconds) + " s" : ""));
       for (RayMaskMode ray : {RayMaskMode::lut, RayMaskMode::dda}) {
         // The DDA row shares the LUT row's masks and codebook (the build does not
