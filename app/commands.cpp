@@ -115,7 +115,7 @@ int run_trace(const std::vector<std::string>& argv) {
       kDeviceOptionSpec,
       {"validation", "", "enable the Vulkan validation layers", ""},
       {"cull", "MODE", "none|lut: subspace culling (never changes a hit; default none)", ""},
-      {"res", "R", "mask resolution for --cull lut: 4 or 6 (default 4)", ""},
+      {"res", "R", "mask resolution for --cull lut: 2..6 (default 4; the paper measures 4 and 6)", ""},
       kCullOptionSpecs[2],  // --codebook
       kCullOptionSpecs[3],  // --masks
       kTriangleMasksOptionSpec,

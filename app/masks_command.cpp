@@ -103,7 +103,7 @@ int run_masks(const std::vector<std::string>& argv) {
   const auto specs = with_common({
       {"output", "FILE", "the OBJ to write (and its .mtl beside it)", "o"},
       {"level", "L", "the child boxes of the nodes L steps below the root (0: the root's children; default 2)", ""},
-      {"res", "R", "mask resolution R: 4 or 6 (default 4)", ""},
+      {"res", "R", "mask resolution R: 2..6 (default 4; the paper measures 4 and 6)", ""},
       kCullOptionSpecs[2],  // --codebook
       kCullOptionSpecs[3],  // --masks
       {"gap", "F", "shrink each cube by this share of its voxel on every side, 0..0.45 (default 0.1)", ""},

@@ -56,7 +56,7 @@ std::string scene_argument(const Args& args, bool required) {
 
 const std::vector<OptionSpec> kCullOptionSpecs = {
     {"cull", "MODE", "none|lut: subspace culling (never changes the image; default lut)", ""},
-    {"res", "R", "mask resolution R for --cull lut: 4 or 6 (default 4)", ""},
+    {"res", "R", "mask resolution R for --cull lut: 2..6 (default 4; the paper measures 4 and 6)", ""},
     {"codebook", "KIND", "freq|opt|none: the paper's frequency codebook, the optimized one, or none (raw R^3-bit masks; default opt)", ""},
     {"masks", "BUILD",
      "exact|approx1..approx9: object masks from the triangles, or the paper's hierarchical build from the masks N "

@@ -114,7 +114,7 @@ TEST_P(GpuTraceCulling, DefaultSceneMatchesCpu) {
   }
   // The mask and table bytes that stats and render report are what the device holds:
   // R^3 bits in whole 64-bit words per pattern, mask or row (8 bytes at R = 4, 32 at 6).
-  const std::size_t row = res == 4 ? 8 : 32;
+  const std::size_t row = std::size_t(res * res * res + 63) / 64 * 8;
   const std::size_t patterns = compressed ? std::size_t(kMaskContexts) * kCodebookSize : ts.bvh.children.size();
   const gpu::DeviceBvh device(ctx(), ts.bvh, &cull);
   EXPECT_EQ(device.mask_bytes(), patterns * row);
@@ -130,7 +130,8 @@ TEST_P(GpuTraceCulling, DefaultSceneMatchesCpu) {
   EXPECT_EQ(counters, cpu.counters);
 }
 
-INSTANTIATE_TEST_SUITE_P(Res, GpuTraceCulling, ::testing::Combine(::testing::Values(4, 6), ::testing::Bool()),
+// The paper's R = 4 and 6, and every other resolution the options take (2..6).
+INSTANTIATE_TEST_SUITE_P(Res, GpuTraceCulling, ::testing::Combine(::testing::Values(2, 3, 4, 5, 6), ::testing::Bool()),
                          [](const ::testing::TestParamInfo<std::tuple<int, bool>>& p) {
                            return "R" + std::to_string(std::get<0>(p.param)) + (std::get<1>(p.param) ? "Codebook" : "Raw");
                          });
