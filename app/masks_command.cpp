@@ -1,6 +1,7 @@
 // masks_command.cpp: `subcull masks SCENE -o FILE.obj`: the object masks of one BVH
-// level as voxel cubes (host/cull/mask_scene.h), to look at in any 3D tool or to render
-// with `subcull render FILE.obj`.
+// level, or of the boxes that culled one ray, as voxel cubes (host/cull/mask_scene.h),
+// to look at in any 3D tool or to render with `subcull render FILE.obj`; or with
+// --levels, every level's voxel counts as a table.
 #include <cmath>
 #include <cstdio>
 #include <optional>
@@ -21,6 +22,7 @@ namespace subcull::app {
 namespace {
 
 constexpr const char* kUsage = R"(usage: subcull masks [SCENE] -o FILE.obj [options]
+       subcull masks [SCENE] --levels [options]
 
 Writes the object masks of the child boxes at one level of SCENE's BVH as geometry:
 a cube per voxel that culling treats as occupied, blue (material m0) where the child's
@@ -33,7 +35,10 @@ With --ray PX,PY instead: the culling of the camera ray through that pixel (of a
 of --size, seen by --camera). Every child box the ray's mask test culled, with its
 stored mask in blue (m0) and the ray's mask in green (m3), the voxels the table's row
 sets for the ray's segment through the box: the two share no voxel, which is why the
-box was skipped. The ray itself is a thin yellow prism (m4) to its hit.)";
+box was skipped. The ray itself is a thin yellow prism (m4) to its hit.
+
+With --levels instead: no file, a table of every level's voxel counts (own masks and
+stored patterns), what the codebook adds level by level.)";
 
 // "PX,PY": a pixel of a WxH image.
 std::pair<std::uint32_t, std::uint32_t> parse_pixel(const std::string& text, std::uint32_t w, std::uint32_t h) {
@@ -79,6 +84,23 @@ void write_level(const Scene& scene, const WideBvh& bvh, const CullData& cull, c
               format_camera(scene_camera(scene, 640.0f / 360.0f)).c_str());
 }
 
+void print_levels(const Scene& scene, const WideBvh& bvh, const CullData& cull) {
+  const int bits = cull.config.res * cull.config.res * cull.config.res;
+  std::printf("masks: %s, %s, by level below the root (voxels set, summed over the level's child boxes):\n\n"
+              "| level | child boxes | leaves | own masks: voxels (fill) | stored patterns | added |\n"
+              "|---|---|---|---|---|---|\n",
+              scene.source.c_str(), cull.config.name().c_str());
+  const std::vector<MaskSceneSummary> levels = mask_levels(bvh, cull);
+  for (std::size_t l = 0; l < levels.size(); ++l) {
+    const MaskSceneSummary& s = levels[l];
+    const double fill = s.maskable ? 100.0 * double(s.voxels) / double(s.maskable * std::uint64_t(bits)) : 0.0;
+    const double added = s.voxels ? 100.0 * double(s.stored_voxels - s.voxels) / double(s.voxels) : 0.0;
+    std::printf("| %zu | %llu | %llu | %llu (%.0f%%) | %llu | +%.1f%% |\n", l, (unsigned long long)s.children,
+                (unsigned long long)s.leaves, (unsigned long long)s.voxels, fill,
+                (unsigned long long)s.stored_voxels, added);
+  }
+}
+
 void write_ray(const Scene& scene, const WideBvh& bvh, const CullData& cull, const MaskSceneOptions& options,
                const Camera& camera, std::uint32_t width, std::uint32_t height, std::uint32_t px, std::uint32_t py,
                const std::string& output) {
@@ -111,10 +133,14 @@ int run_masks(const std::vector<std::string>& argv) {
       {"ray", "PX,PY", "instead of a level: the boxes that culled the camera ray through this pixel", ""},
       {"size", "WxH", "with --ray: the image the pixel is of (default 640x360)", ""},
       {"camera", "P,T,FOV", "with --ray: the camera (default: the scene's)", ""},
+      {"levels", "", "instead of a file: every level's voxel counts as a table", ""},
   });
   Args args(argv, specs);
   if (print_help(args, kUsage, specs)) return 0;
-  if (!args.has("output")) throw UsageError("needs -o FILE.obj");
+  const bool levels = args.has("levels");
+  if (levels && (args.has("output") || args.has("ray") || args.has("level")))
+    throw UsageError("--levels writes no file and takes no --ray or --level");
+  if (!levels && !args.has("output")) throw UsageError("needs -o FILE.obj (or --levels)");
   check_output_folders(args, {"output"});
   MaskSceneOptions options;
   options.level = args.get_uint("level", options.level, 0, kMaxTreeDepth);
@@ -134,7 +160,9 @@ int run_masks(const std::vector<std::string>& argv) {
   const BvhBuildOptions bo = bvh_options(args);
   const WideBvh bvh = build_wide_bvh(scene, bo);
   const CullData cull = build_cull_data(bvh, config, bo.threads);
-  if (one_ray) {
+  if (levels) {
+    print_levels(scene, bvh, cull);
+  } else if (one_ray) {
     const Camera camera = chosen ? *chosen : scene_camera(scene, float(width) / float(height));
     write_ray(scene, bvh, cull, options, camera, width, height, pixel.first, pixel.second, args.get("output"));
   } else {

@@ -77,6 +77,12 @@ std::uint64_t add_subtree_triangles(Scene& scene, const WideBvh& bvh, std::uint3
   return range.count;
 }
 
+// mask_scene() and mask_levels() draw the own masks beside the stored patterns.
+void require_raw_masks(const WideBvh& bvh, const CullData& cull) {
+  if (cull.masks.size() != bvh.children.size())
+    throw RuntimeError("masks: the raw masks were released (CullData::release_encoded_masks())");
+}
+
 void check_inputs(const CullData& cull, const MaskSceneOptions& options) {
   if (cull.config.ray_mask == RayMaskMode::none) throw InputError("masks: culling is off, so there are no masks");
   if (!(options.gap >= 0.0f && options.gap <= kMaxMaskSceneGap))
@@ -104,8 +110,7 @@ struct RecordingCuller {
 Scene mask_scene(const WideBvh& bvh, const CullData& cull, const MaskSceneOptions& options,
                  MaskSceneSummary* summary) {
   check_inputs(cull, options);
-  if (cull.masks.size() != bvh.children.size())  // the own masks, beside the stored patterns
-    throw RuntimeError("masks: the raw masks were released (CullData::release_encoded_masks())");
+  require_raw_masks(bvh, cull);
   const std::vector<std::vector<std::uint32_t>> levels = records_by_level(bvh);
   if (options.level >= levels.size())
     throw InputError((bvh.source.empty() ? std::string("masks") : bvh.source) + ": no child boxes at level " +
@@ -134,6 +139,7 @@ Scene mask_scene(const WideBvh& bvh, const CullData& cull, const MaskSceneOption
   s.children = records.size();
   for (std::uint32_t record : records) {
     const gpu::BvhChild& child = bvh.children[record];
+    s.leaves += gpu::is_leaf(child.ref);
     const Aabb grid = mask_grid_box(child);
     if (!maskable(grid)) continue;
     ++s.maskable;
@@ -146,6 +152,26 @@ Scene mask_scene(const WideBvh& bvh, const CullData& cull, const MaskSceneOption
   for (std::uint32_t t = 0; t < scene.triangles.size(); ++t) scene.source_index.push_back(t);
   if (summary) *summary = s;
   return scene;
+}
+
+std::vector<MaskSceneSummary> mask_levels(const WideBvh& bvh, const CullData& cull) {
+  check_inputs(cull, MaskSceneOptions{});
+  require_raw_masks(bvh, cull);
+  std::vector<MaskSceneSummary> out;
+  for (const std::vector<std::uint32_t>& records : records_by_level(bvh)) {
+    MaskSceneSummary& s = out.emplace_back();
+    s.depth = bvh.stats.depth;
+    s.children = records.size();
+    for (std::uint32_t record : records) {
+      const gpu::BvhChild& child = bvh.children[record];
+      s.leaves += gpu::is_leaf(child.ref);
+      if (!maskable(mask_grid_box(child))) continue;
+      ++s.maskable;
+      s.voxels += std::uint64_t(cull.masks[record].count());
+      s.stored_voxels += std::uint64_t(cull.child_mask(record, child).count());
+    }
+  }
+  return out;
 }
 
 Scene ray_cull_scene(const WideBvh& bvh, const CullData& cull, const gpu::Ray& ray, const MaskSceneOptions& options,

@@ -7,6 +7,7 @@
 // and rendered like any other (`subcull render masks.obj`).
 #pragma once
 #include <cstdint>
+#include <vector>
 
 #include "bvh/bvh.h"
 #include "cull/culling.h"
@@ -38,11 +39,16 @@ enum MaskSceneMaterial : std::uint32_t {
 struct MaskSceneSummary {
   std::uint32_t depth = 0;      // inner-node levels of the tree (BvhStats::depth): levels 0 .. depth - 1
   std::uint64_t children = 0;   // child boxes at the level
+  std::uint64_t leaves = 0;     // of those, leaves
   std::uint64_t maskable = 0;   // of those, with a mask grid (maskable())
   std::uint64_t voxels = 0;     // set in their own masks
   std::uint64_t stored_voxels = 0;  // set in the stored patterns (a superset: >= voxels)
   std::uint64_t triangles = 0;  // subtree triangles added (options.triangles)
 };
+
+// The counts of mask_scene()'s summary for every level, without the geometry (`subcull
+// masks --levels`); .triangles stays 0. Needs what mask_scene() needs.
+std::vector<MaskSceneSummary> mask_levels(const WideBvh& bvh, const CullData& cull);
 
 // Needs the raw masks (cull.masks: not released) and culling on (config.ray_mask not
 // none). A child without a mask grid is skipped (culling never tests it). The scene

@@ -82,6 +82,26 @@ TEST(AppMasks, ARayShowsTheBoxesThatCulledIt) {
   EXPECT_EQ(load_scene(obj).triangle_count(), 12 * (s.voxels + s.ray_voxels) + 12);  // the cubes and the ray
 }
 
+// --levels: a Markdown table with a row per level, each as mask_levels() counts it.
+TEST(AppMasks, LevelsPrintsEveryLevelsCounts) {
+  const auto dir = test::temp_dir("app_masks_levels");
+  const AppRun run = run_app({"masks", "hair-curly", "--levels", "--threads", "2"}, dir);
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  const Scene hair = load_scene("hair-curly");
+  const WideBvh bvh = build_wide_bvh(hair);
+  const std::vector<MaskSceneSummary> levels = mask_levels(bvh, build_cull_data(bvh, CullConfig{}, 2));
+  for (std::size_t l = 0; l < levels.size(); ++l) {
+    const std::string row = "| " + std::to_string(l) + " | " + std::to_string(levels[l].children) + " | " +
+                            std::to_string(levels[l].leaves) + " | " + std::to_string(levels[l].voxels) + " (";
+    EXPECT_NE(run.out.find(row), std::string::npos) << row << "\n" << run.out;
+    EXPECT_NE(run.out.find(") | " + std::to_string(levels[l].stored_voxels) + " | +"), std::string::npos) << l;
+  }
+  const std::regex row("(^|\n)\\| \\d+ \\|");
+  EXPECT_EQ(std::size_t(std::distance(std::sregex_iterator(run.out.begin(), run.out.end(), row), std::sregex_iterator())),
+            levels.size())
+      << run.out;
+}
+
 TEST(AppMasks, BadRequestsAreOneLineAndExitCode2) {
   const auto dir = test::temp_dir("app_masks_bad");
   const std::string obj = (dir / "m.obj").string();
@@ -90,7 +110,9 @@ TEST(AppMasks, BadRequestsAreOneLineAndExitCode2) {
     std::string says;
   };
   const Case cases[] = {
-      {{"masks"}, "needs -o FILE.obj"},
+      {{"masks"}, "needs -o FILE.obj (or --levels)"},
+      {{"masks", "--levels", "-o", obj}, "--levels writes no file and takes no --ray or --level"},
+      {{"masks", "--levels", "--level", "2"}, "--levels writes no file"},
       {{"masks", "--level", "40", "-o", obj}, "default: no child boxes at level 40 (the tree has levels 0.."},
       {{"masks", "--level", "99", "-o", obj}, "--level wants an integer in [0, 67]"},
       {{"masks", "--gap", "0.6", "-o", obj}, "--gap must be in 0..0.45"},

@@ -112,6 +112,32 @@ TEST(MaskScene, ACubePerVoxelOfEachMaskAtItsPlaceAroundTheSubtreesTriangles) {
   }
 }
 
+// --levels: every level's counts, as mask_scene() gives them level by level.
+TEST(MaskScene, LevelCountsAreThoseOfEachLevelsScene) {
+  const Scene hair = make_hair_scene(HairStyle::curly);
+  const WideBvh bvh = build_wide_bvh(hair);
+  CullConfig config;
+  config.codebook = CodebookKind::frequency;
+  const CullData cull = build_cull_data(bvh, config, 2);
+  const std::vector<MaskSceneSummary> levels = mask_levels(bvh, cull);
+  ASSERT_EQ(levels.size(), bvh.stats.depth);
+  std::uint64_t children = 0, leaves = 0;
+  for (std::uint32_t l = 0; l < levels.size(); ++l) {
+    MaskSceneSummary s;
+    mask_scene(bvh, cull, {.level = l, .gap = 0.1f}, &s);
+    EXPECT_EQ(levels[l].children, s.children) << l;
+    EXPECT_EQ(levels[l].leaves, s.leaves) << l;
+    EXPECT_EQ(levels[l].maskable, s.maskable) << l;
+    EXPECT_EQ(levels[l].voxels, s.voxels) << l;
+    EXPECT_EQ(levels[l].stored_voxels, s.stored_voxels) << l;
+    EXPECT_GE(levels[l].stored_voxels, levels[l].voxels) << l;
+    children += levels[l].children;
+    leaves += levels[l].leaves;
+  }
+  EXPECT_EQ(children, bvh.children.size());
+  EXPECT_EQ(leaves, bvh.stats.leaves);
+}
+
 TEST(MaskScene, RawMasksAddNothingAndBadRequestsAreRefused) {
   const Scene hair = make_hair_scene(HairStyle::straight);
   const WideBvh bvh = build_wide_bvh(hair);
