@@ -89,6 +89,22 @@ void check_inputs(const CullData& cull, const MaskSceneOptions& options) {
     throw InputError("masks: the gap must be in 0.." + std::to_string(kMaxMaskSceneGap).substr(0, 4));
 }
 
+// The counts of one level's child records (no subtree triangles).
+MaskSceneSummary count_level(const WideBvh& bvh, const CullData& cull, const std::vector<std::uint32_t>& records) {
+  MaskSceneSummary s;
+  s.depth = bvh.stats.depth;
+  s.children = records.size();
+  for (std::uint32_t record : records) {
+    const gpu::BvhChild& child = bvh.children[record];
+    s.leaves += gpu::is_leaf(child.ref);
+    if (!maskable(mask_grid_box(child))) continue;
+    ++s.maskable;
+    s.voxels += std::uint64_t(cull.masks[record].count());
+    s.stored_voxels += std::uint64_t(cull.child_mask(record, child).count());
+  }
+  return s;
+}
+
 // RayCuller, noting the records it culls.
 struct RecordingCuller {
   RayCuller culler;
@@ -120,33 +136,26 @@ Scene mask_scene(const WideBvh& bvh, const CullData& cull, const MaskSceneOption
 
   // The cubes first counted, so that a level too large for the host memory is refused
   // before the work (8 positions, 12 triangles and their materials per cube).
-  std::uint64_t cubes = 0, subtree_triangles_total = 0;
-  for (std::uint32_t record : records) {
-    const gpu::BvhChild& child = bvh.children[record];
-    if (!maskable(mask_grid_box(child))) continue;
-    cubes += std::uint64_t(cull.child_mask(record, child).count());
-    if (options.triangles) subtree_triangles_total += subtree_triangles(bvh, child.ref).count;
-  }
+  MaskSceneSummary s = count_level(bvh, cull, records);
+  std::uint64_t subtree_triangles_total = 0;
+  if (options.triangles)
+    for (std::uint32_t record : records)
+      if (maskable(mask_grid_box(bvh.children[record])))
+        subtree_triangles_total += subtree_triangles(bvh, bvh.children[record].ref).count;
   const std::uint64_t triangle_bytes = sizeof(glm::uvec3) + 2 * sizeof(std::uint32_t);  // + material, source index
   check_host_memory(bvh.source, "the mask cubes of level " + std::to_string(options.level) + " (" +
-                                    std::to_string(cubes) + " cubes)",
-                    cubes * (8 * sizeof(glm::vec3) + 12 * triangle_bytes) +
+                                    std::to_string(s.stored_voxels) + " cubes)",
+                    s.stored_voxels * (8 * sizeof(glm::vec3) + 12 * triangle_bytes) +
                         subtree_triangles_total * (3 * sizeof(glm::vec3) + triangle_bytes));
 
   Scene scene = empty_mask_scene("masks of " + bvh.source);
-  MaskSceneSummary s;
-  s.depth = bvh.stats.depth;
-  s.children = records.size();
   for (std::uint32_t record : records) {
     const gpu::BvhChild& child = bvh.children[record];
-    s.leaves += gpu::is_leaf(child.ref);
     const Aabb grid = mask_grid_box(child);
     if (!maskable(grid)) continue;
-    ++s.maskable;
-    s.voxels += std::uint64_t(cull.masks[record].count());
     const VoxelMask& own = cull.masks[record];
-    s.stored_voxels += add_voxels(scene, grid, cull.config.res, options.gap, cull.child_mask(record, child),
-                                  [&](int v) { return own.test(v) ? kMaskVoxelMaterial : kStoredVoxelMaterial; });
+    add_voxels(scene, grid, cull.config.res, options.gap, cull.child_mask(record, child),
+               [&](int v) { return own.test(v) ? kMaskVoxelMaterial : kStoredVoxelMaterial; });
     if (options.triangles) s.triangles += add_subtree_triangles(scene, bvh, child.ref);
   }
   for (std::uint32_t t = 0; t < scene.triangles.size(); ++t) scene.source_index.push_back(t);
@@ -158,19 +167,7 @@ std::vector<MaskSceneSummary> mask_levels(const WideBvh& bvh, const CullData& cu
   check_inputs(cull, MaskSceneOptions{});
   require_raw_masks(bvh, cull);
   std::vector<MaskSceneSummary> out;
-  for (const std::vector<std::uint32_t>& records : records_by_level(bvh)) {
-    MaskSceneSummary& s = out.emplace_back();
-    s.depth = bvh.stats.depth;
-    s.children = records.size();
-    for (std::uint32_t record : records) {
-      const gpu::BvhChild& child = bvh.children[record];
-      s.leaves += gpu::is_leaf(child.ref);
-      if (!maskable(mask_grid_box(child))) continue;
-      ++s.maskable;
-      s.voxels += std::uint64_t(cull.masks[record].count());
-      s.stored_voxels += std::uint64_t(cull.child_mask(record, child).count());
-    }
-  }
+  for (const std::vector<std::uint32_t>& records : records_by_level(bvh)) out.push_back(count_level(bvh, cull, records));
   return out;
 }
 
