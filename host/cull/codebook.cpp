@@ -150,9 +150,15 @@ std::vector<VoxelMask> finalize(std::vector<VoxelMask> patterns, int res, Before
 }
 
 std::vector<VoxelMask> frequency_table(std::vector<Item> items, int res) {
-  std::sort(items.begin(), items.end(), [](const Item& a, const Item& b) {
+  // Only the leaders' order matters: at most one item is all set (the items are
+  // distinct), so the first 256 of the sort hold the 255 patterns. The order is total,
+  // so they are the full sort's first 256 (sorting all items took most of this builder's
+  // time).
+  const auto leaders = items.begin() + std::ptrdiff_t(std::min<std::size_t>(items.size(), kCodebookSize));
+  std::partial_sort(items.begin(), leaders, items.end(), [](const Item& a, const Item& b) {
     return a.count != b.count ? a.count > b.count : a.mask.words < b.mask.words;
   });
+  items.erase(leaders, items.end());
   const VoxelMask full = VoxelMask::all_set(res);
   std::vector<VoxelMask> patterns;
   for (const Item& it : items) {

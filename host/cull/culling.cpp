@@ -50,11 +50,15 @@ std::vector<float> child_weights(const WideBvh& bvh) {
 
 }  // namespace
 
-CodebookData codebook_data(const WideBvh& bvh, int res, int face_res) {
+CodebookData codebook_data(const WideBvh& bvh, int res, int face_res, CodebookKind kind) {
   CodebookData data;
-  data.weights = child_weights(bvh);
   data.context.resize(bvh.children.size());
   for (std::size_t i = 0; i < bvh.children.size(); ++i) data.context[i] = std::uint8_t(mask_context(bvh.children[i]));
+  if (kind == CodebookKind::frequency) {
+    data.weights.assign(bvh.children.size(), 0.0f);
+    return data;
+  }
+  data.weights = child_weights(bvh);
   // The optimized codebook weighs patterns by the rays they cull: the table's rows
   // (also for the DDA, whose ray masks are subsets of them).
   data.rows = sample_row_weights(*cached_lut(res, face_res));
@@ -154,7 +158,7 @@ CullData build(const WideBvh& bvh, const CullConfig& config, std::uint32_t threa
   }
   if (config.compressed) {
     start = std::chrono::steady_clock::now();
-    const CodebookData data = codebook_data(bvh, config.res, config.face_res);
+    const CodebookData data = codebook_data(bvh, config.res, config.face_res, config.codebook);
     const CodebookInput input = data.input(cull.masks);
     cull.codebook = build_codebook(input, config.res, config.codebook, threads, cancel);
     cull.codes = encode_masks(cull.codebook, input, threads, cancel);

@@ -102,7 +102,9 @@ CullData add_triangle_masks(CullData cull, const WideBvh& bvh, std::uint32_t thr
 // What a codebook builder takes besides the masks (codebook.h): per child record its
 // weight (the work culling it saves: its subtree's tests, times its surface area) and
 // its mask context, and the ray-mask table's rows with how often random rays look each
-// up. build_cull_data() builds it; the mask bench times the codebook on it.
+// up. build_cull_data() builds it; the mask bench times the codebook on it. The
+// frequency builder counts masks and needs neither weights nor rows: for it the
+// weights are 0 and there are no rows.
 struct CodebookData {
   std::vector<float> weights;
   std::vector<std::uint8_t> context;
@@ -112,7 +114,8 @@ struct CodebookData {
     return {masks, weights, context, rows.rows, rows.counts, rows.samples};
   }
 };
-CodebookData codebook_data(const WideBvh& bvh, int res, int face_res = 0);
+CodebookData codebook_data(const WideBvh& bvh, int res, int face_res = 0,
+                           CodebookKind kind = CodebookKind::optimized);
 
 // Float error bound, in box-normalized units, of the segment ends and triangle hits
 // on this child; a ray mask is used only while it is below the object masks'
