@@ -171,6 +171,9 @@ CullData build(const WideBvh& bvh, const CullConfig& config, std::uint32_t threa
   return cull;
 }
 
+// What the memory errors name: the scene, or "culling".
+std::string error_name(const WideBvh& bvh) { return bvh.source.empty() ? "culling" : bvh.source; }
+
 }  // namespace
 
 CullData build_cull_data(const WideBvh& bvh, const CullConfig& config, std::uint32_t threads,
@@ -179,7 +182,7 @@ CullData build_cull_data(const WideBvh& bvh, const CullConfig& config, std::uint
   // Every child's raw mask, kept beside its code, and as much again while they are
   // built and encoded (measured: 75 bytes per child at R = 4 on ponytail-7m, 115 at
   // R = 6 on the mansion). Triangle masks likewise, per triangle.
-  const std::string name = bvh.source.empty() ? "culling" : bvh.source;
+  const std::string name = error_name(bvh);
   const std::size_t masks = bvh.children.size() + (config.triangle_masks ? bvh.triangles.size() : 0);
   check_host_memory(name, "building the object masks of " + std::to_string(bvh.children.size()) + " child boxes" +
                               (config.triangle_masks ? " and " + std::to_string(bvh.triangles.size()) + " triangles" : ""),
@@ -192,7 +195,7 @@ CullData add_triangle_masks(CullData cull, const WideBvh& bvh, std::uint32_t thr
   if (cull.config.ray_mask == RayMaskMode::none || cull.config.triangle_masks)
     throw RuntimeError("add_triangle_masks: needs culling data without triangle masks");
   cull.config.triangle_masks = true;
-  const std::string name = bvh.source.empty() ? "culling" : bvh.source;
+  const std::string name = error_name(bvh);
   check_host_memory(name, "building the masks of " + std::to_string(bvh.triangles.size()) + " triangles",
                     bvh.triangles.size() * 2 * sizeof(VoxelMask));
   naming_out_of_memory(name, "while building the triangle masks", [&] {

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <numeric>
 
 #include "common/error.h"
 #include "common/host_memory.h"
@@ -83,8 +84,11 @@ void require_raw_masks(const WideBvh& bvh, const CullData& cull) {
     throw RuntimeError("masks: the raw masks were released (CullData::release_encoded_masks())");
 }
 
-void check_inputs(const CullData& cull, const MaskSceneOptions& options) {
+void require_culling(const CullData& cull) {
   if (cull.config.ray_mask == RayMaskMode::none) throw InputError("masks: culling is off, so there are no masks");
+}
+
+void check_gap(const MaskSceneOptions& options) {
   if (!(options.gap >= 0.0f && options.gap <= kMaxMaskSceneGap))
     throw InputError("masks: the gap must be in 0.." + std::to_string(kMaxMaskSceneGap).substr(0, 4));
 }
@@ -107,7 +111,7 @@ MaskSceneSummary count_level(const WideBvh& bvh, const CullData& cull, const std
 
 // RayCuller, noting the records it culls.
 struct RecordingCuller {
-  RayCuller culler;
+  const RayCuller& culler;
   std::vector<std::uint32_t>* culled;
   std::uint64_t* offered;
   bool operator()(std::uint32_t record, float t_entry, float t_exit) const {
@@ -125,7 +129,8 @@ struct RecordingCuller {
 
 Scene mask_scene(const WideBvh& bvh, const CullData& cull, const MaskSceneOptions& options,
                  MaskSceneSummary* summary) {
-  check_inputs(cull, options);
+  require_culling(cull);
+  check_gap(options);
   require_raw_masks(bvh, cull);
   const std::vector<std::vector<std::uint32_t>> levels = records_by_level(bvh);
   if (options.level >= levels.size())
@@ -158,13 +163,14 @@ Scene mask_scene(const WideBvh& bvh, const CullData& cull, const MaskSceneOption
                [&](int v) { return own.test(v) ? kMaskVoxelMaterial : kStoredVoxelMaterial; });
     if (options.triangles) s.triangles += add_subtree_triangles(scene, bvh, child.ref);
   }
-  for (std::uint32_t t = 0; t < scene.triangles.size(); ++t) scene.source_index.push_back(t);
+  scene.source_index.resize(scene.triangles.size());
+  std::iota(scene.source_index.begin(), scene.source_index.end(), 0u);
   if (summary) *summary = s;
   return scene;
 }
 
 std::vector<MaskSceneSummary> mask_levels(const WideBvh& bvh, const CullData& cull) {
-  check_inputs(cull, MaskSceneOptions{});
+  require_culling(cull);
   require_raw_masks(bvh, cull);
   std::vector<MaskSceneSummary> out;
   for (const std::vector<std::uint32_t>& records : records_by_level(bvh)) out.push_back(count_level(bvh, cull, records));
@@ -173,15 +179,16 @@ std::vector<MaskSceneSummary> mask_levels(const WideBvh& bvh, const CullData& cu
 
 Scene ray_cull_scene(const WideBvh& bvh, const CullData& cull, const gpu::Ray& ray, const MaskSceneOptions& options,
                      RayCullSummary* summary) {
-  check_inputs(cull, options);
+  require_culling(cull);
+  check_gap(options);
   RayCullSummary s;
   std::vector<std::uint32_t> culled;
   TraceCounters counters;
-  s.hit = closest_hit_filtered(bvh, ray, counters, RecordingCuller{RayCuller(bvh, cull, ray), &culled, &s.offered});
+  const RayCuller culler(bvh, cull, ray);
+  s.hit = closest_hit_filtered(bvh, ray, counters, RecordingCuller{culler, &culled, &s.offered});
   s.culled = culled.size();
 
   Scene scene = empty_mask_scene("culling of one ray in " + bvh.source);
-  const RayCuller culler(bvh, cull, ray);
   for (std::uint32_t record : culled) {
     const gpu::BvhChild& child = bvh.children[record];
     VoxelMask row;
@@ -223,7 +230,8 @@ Scene ray_cull_scene(const WideBvh& bvh, const CullData& cull, const gpu::Ray& r
   scene.triangles.push_back({base + 4, base + 5, base + 6});
   scene.triangles.push_back({base + 4, base + 6, base + 7});
   scene.material_ids.resize(scene.triangles.size(), kRayMaterial);
-  for (std::uint32_t t = 0; t < scene.triangles.size(); ++t) scene.source_index.push_back(t);
+  scene.source_index.resize(scene.triangles.size());
+  std::iota(scene.source_index.begin(), scene.source_index.end(), 0u);
   if (summary) *summary = s;
   return scene;
 }

@@ -11,6 +11,11 @@ namespace subcull::view {
 namespace {
 constexpr std::size_t kKeptRenderers = 2;
 constexpr std::size_t kKeptCullData = 4;
+
+// The rendered size of a window side: divided by the downscale, rounded up, at least 1.
+std::uint32_t rendered_size(std::uint32_t window, std::uint32_t downscale) {
+  return std::max(1u, (window + downscale - 1) / downscale);
+}
 }
 
 ViewSession::ViewSession(gpu::VulkanContext& ctx, const Scene& scene, const WideBvh& bvh,
@@ -22,8 +27,8 @@ ViewSession::ViewSession(gpu::VulkanContext& ctx, const Scene& scene, const Wide
       window_width_(settings.width),
       window_height_(settings.height),
       downscale_(std::clamp(settings.downscale, 1u, kMaxDownscale)),
-      width_((settings.width + downscale_ - 1) / downscale_),
-      height_((settings.height + downscale_ - 1) / downscale_),
+      width_(rendered_size(settings.width, downscale_)),
+      height_(rendered_size(settings.height, downscale_)),
       controller_(settings.camera ? *settings.camera : scene_camera(scene, float(settings.width) / float(settings.height)),
                   scene.bounds()) {
   controller_.set_viewport(window_width_, window_height_);
@@ -41,8 +46,8 @@ ViewSession::~ViewSession() {
 void ViewSession::resize(std::uint32_t width, std::uint32_t height) {
   window_width_ = width;
   window_height_ = height;
-  width_ = std::max(1u, (width + downscale_ - 1) / downscale_);
-  height_ = std::max(1u, (height + downscale_ - 1) / downscale_);
+  width_ = rendered_size(width, downscale_);
+  height_ = rendered_size(height, downscale_);
   controller_.set_viewport(width, height);  // the mouse moves in window pixels
 }
 

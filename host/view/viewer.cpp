@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
+#include <initializer_list>
 
 #include <vulkan/vulkan.h>
 #define GLFW_INCLUDE_VULKAN
@@ -28,6 +29,18 @@ double now_seconds() {
 }
 
 const char* const kXvfbHint = "run it under Xvfb: xvfb-run -a subcull view ...";
+
+// The first PREFIX + N after `last` (which it advances to N) for which no file with any
+// of the extensions exists in the current folder: P and X never overwrite a file.
+std::string next_free_stem(const std::string& prefix, std::uint32_t& last,
+                           std::initializer_list<const char*> extensions) {
+  for (;;) {
+    const std::string stem = prefix + std::to_string(++last);
+    bool taken = false;
+    for (const char* ext : extensions) taken = taken || std::filesystem::exists(stem + ext);
+    if (!taken) return stem;
+  }
+}
 
 }  // namespace
 
@@ -109,9 +122,7 @@ void Viewer::write_ray_culling(ViewSession& session, std::uint32_t& number) {
   try {
     RayCullSummary s;
     const Scene cubes = session.ray_culling(px, py, &s);
-    std::string name;
-    do name = "subcull-view-ray-" + std::to_string(number++) + ".obj";
-    while (std::filesystem::exists(name));
+    const std::string name = next_free_stem("subcull-view-ray-", number, {".obj"}) + ".obj";
     write_obj(cubes, name);
     std::fprintf(stderr, "view: saved %s: the ray through pixel %u,%u, %llu boxes at the culling point, %llu culled\n",
                  name.c_str(), px, py, (unsigned long long)s.offered, (unsigned long long)s.culled);
@@ -258,15 +269,13 @@ ViewerReport Viewer::run(const Scene& scene, const WideBvh& bvh) {
       const std::uint32_t sw = presenter.extent().width, sh = presenter.extent().height;
       if (input.screenshot) {
         input.screenshot = false;
-        std::string stem;
-        do stem = "subcull-view-" + std::to_string(++screenshots);
-        while (std::filesystem::exists(stem + ".exr") || std::filesystem::exists(stem + ".png"));
+        const std::string stem = next_free_stem("subcull-view-", screenshots, {".exr", ".png"});
         save_screenshot(stem, shown, presenter.shown_rgba(), sw, sh);
         std::fprintf(stderr, "view: saved %s.exr and %s.png\n", stem.c_str(), stem.c_str());
       }
       if (input.inspect) {
         input.inspect = false;
-        write_ray_culling(session, ++ray_files);
+        write_ray_culling(session, ray_files);
       }
       if (last) {
         if (!options_.screenshot.empty()) save_screenshot(options_.screenshot, shown, presenter.shown_rgba(), sw, sh);

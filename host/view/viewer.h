@@ -66,8 +66,8 @@ class Viewer {
   struct Input;
   void save_screenshot(const std::string& stem, const Image& image, const std::vector<std::uint8_t>& rgba,
                        std::uint32_t width, std::uint32_t height);
-  // X: writes subcull-view-ray-N.obj, the culling of the ray under the cursor (N from
-  // `number` on, the first free name), and says so on stderr; or why not.
+  // X: writes subcull-view-ray-N.obj, the culling of the ray under the cursor (N the
+  // first free number after `number`, which it advances), and says so on stderr; or why not.
   void write_ray_culling(ViewSession& session, std::uint32_t& number);
   void install_callbacks();
 
