@@ -23,16 +23,22 @@ struct Item {
 
 // The distinct masks of each context, in order of first appearance (the children are
 // sorted by context once, then the contexts run in parallel, each over its children in
-// order).
-std::array<std::vector<Item>, kMaskContexts> distinct_masks(const CodebookInput& in, std::uint32_t threads) {
+// order), and for each child the index of its mask among its context's.
+struct DistinctMasks {
+  std::array<std::vector<Item>, kMaskContexts> items;
+  std::vector<std::uint32_t> item_of_child;
+};
+DistinctMasks distinct_masks(const CodebookInput& in, std::uint32_t threads) {
   std::array<std::vector<std::uint32_t>, kMaskContexts> children;
   for (std::size_t i = 0; i < in.masks.size(); ++i) {
     if (in.context[i] >= kMaskContexts) throw InputError("codebook: a mask context is out of range");
     children[in.context[i]].push_back(std::uint32_t(i));
   }
-  std::array<std::vector<Item>, kMaskContexts> items;
+  DistinctMasks distinct;
+  distinct.item_of_child.resize(in.masks.size());
   parallel_for(kMaskContexts, 1, threads, [&](std::size_t b, std::size_t e, std::uint32_t) {
     for (std::size_t c = b; c < e; ++c) {
+      std::vector<Item>& items = distinct.items[c];
       // Open addressing with linear probing over the items' indices: no allocation per
       // mask (a node-based map's allocations were most of this step's time).
       constexpr std::uint32_t kEmpty = ~0u;
@@ -41,18 +47,19 @@ std::array<std::vector<Item>, kMaskContexts> distinct_masks(const CodebookInput&
       for (const std::uint32_t i : children[c]) {
         const VoxelMask& mask = in.masks[i];
         std::size_t s = VoxelMaskHash{}(mask) & wrap;
-        while (slots[s] != kEmpty && !(items[c][slots[s]].mask == mask)) s = (s + 1) & wrap;
+        while (slots[s] != kEmpty && !(items[slots[s]].mask == mask)) s = (s + 1) & wrap;
         if (slots[s] == kEmpty) {
-          slots[s] = std::uint32_t(items[c].size());
-          items[c].push_back({.mask = mask});
+          slots[s] = std::uint32_t(items.size());
+          items.push_back({.mask = mask});
         }
-        Item& item = items[c][slots[s]];
+        Item& item = items[slots[s]];
         item.weight += double(in.weights[i]);
         item.count += 1;
+        distinct.item_of_child[i] = slots[s];
       }
     }
   });
-  return items;
+  return distinct;
 }
 
 // The subset test on the words that can hold bits. The builders' hot loops run on
@@ -398,16 +405,21 @@ std::uint8_t Codebook::encode(const VoxelMask& mask, int context) const {
   return std::uint8_t(first_superset(std::span(table).first(table.size() - 1), mask, res));
 }
 
-Codebook build_codebook(const CodebookInput& input, int res, CodebookKind kind,
-                        std::uint32_t threads, const std::atomic<bool>* cancel) {
+namespace {
+
+void check_input(const CodebookInput& input, CodebookKind kind) {
   if (input.masks.size() != input.weights.size() || input.masks.size() != input.context.size())
     throw InputError("codebook: masks, weights and contexts differ in length");
   if (kind == CodebookKind::optimized &&
       (input.rays.empty() || input.rays.size() != input.ray_counts.size() || input.ray_samples == 0))
     throw InputError("codebook: the optimized builder needs ray masks with their sample counts");
+}
+
+// The tables from the distinct masks of each context.
+Codebook build_tables(std::array<std::vector<Item>, kMaskContexts> items, const CodebookInput& input, int res,
+                      CodebookKind kind, std::uint32_t threads, const std::atomic<bool>* cancel) {
   Codebook book;
   book.res = res;
-  std::array<std::vector<Item>, kMaskContexts> items = distinct_masks(input, threads);
   check_cancel(cancel);
   if (kind == CodebookKind::frequency) {
     for (int context = 0; context < kMaskContexts; ++context)
@@ -432,12 +444,55 @@ Codebook build_codebook(const CodebookInput& input, int res, CodebookKind kind,
   return book;
 }
 
-std::vector<std::uint8_t> encode_masks(const Codebook& codebook, const CodebookInput& input,
-                                       std::uint32_t threads, const std::atomic<bool>* cancel) {
-  // As Codebook::encode(): the last entry (all set) is the fallback.
+// One finder per table, without the all-set fallback at its end (as Codebook::encode()).
+std::vector<SupersetFinder> finders_of(const Codebook& codebook) {
   std::vector<SupersetFinder> finders;
   for (const std::vector<VoxelMask>& table : codebook.tables)
     finders.emplace_back(std::span(table).first(table.empty() ? 0 : table.size() - 1));
+  return finders;
+}
+
+}  // namespace
+
+Codebook build_codebook(const CodebookInput& input, int res, CodebookKind kind,
+                        std::uint32_t threads, const std::atomic<bool>* cancel) {
+  check_input(input, kind);
+  return build_tables(distinct_masks(input, threads).items, input, res, kind, threads, cancel);
+}
+
+CodedMasks build_coded_masks(const CodebookInput& input, int res, CodebookKind kind, std::uint32_t threads,
+                             const std::atomic<bool>* cancel) {
+  check_input(input, kind);
+  DistinctMasks distinct = distinct_masks(input, threads);
+  // The builders take the items; the codes are searched for the distinct masks, in
+  // their order of first appearance, and handed to their children.
+  std::array<std::vector<VoxelMask>, kMaskContexts> masks;
+  std::array<std::size_t, kMaskContexts + 1> first{};  // each context's offset among all distinct masks
+  for (int c = 0; c < kMaskContexts; ++c) {
+    for (const Item& it : distinct.items[c]) masks[c].push_back(it.mask);
+    first[c + 1] = first[c] + masks[c].size();
+  }
+  CodedMasks coded;
+  coded.codebook = build_tables(std::move(distinct.items), input, res, kind, threads, cancel);
+  const std::vector<SupersetFinder> finders = finders_of(coded.codebook);
+  std::vector<std::uint8_t> code_of_distinct(first.back());
+  parallel_for(first.back(), 1024, threads, [&](std::size_t b, std::size_t e, std::uint32_t) {
+    check_cancel(cancel);
+    int c = int(std::upper_bound(first.begin(), first.end(), b) - first.begin()) - 1;
+    for (std::size_t i = b; i < e; ++i) {
+      while (i >= first[std::size_t(c) + 1]) ++c;
+      code_of_distinct[i] = std::uint8_t(finders[std::size_t(c)].first(masks[std::size_t(c)][i - first[std::size_t(c)]]));
+    }
+  });
+  coded.codes.resize(input.masks.size());
+  for (std::size_t i = 0; i < coded.codes.size(); ++i)
+    coded.codes[i] = code_of_distinct[first[input.context[i]] + distinct.item_of_child[i]];
+  return coded;
+}
+
+std::vector<std::uint8_t> encode_masks(const Codebook& codebook, const CodebookInput& input,
+                                       std::uint32_t threads, const std::atomic<bool>* cancel) {
+  const std::vector<SupersetFinder> finders = finders_of(codebook);
   std::vector<std::uint8_t> codes(input.masks.size());
   parallel_for(codes.size(), 1024, threads, [&](std::size_t b, std::size_t e, std::uint32_t) {
     check_cancel(cancel);

@@ -77,6 +77,16 @@ Codebook build_codebook(const CodebookInput& input, int res, CodebookKind kind,
 std::vector<std::uint8_t> encode_masks(const Codebook& codebook, const CodebookInput& input,
                                        std::uint32_t threads = 0, const std::atomic<bool>* cancel = nullptr);
 
+// build_codebook() and encode_masks() in one: the same tables and codes, with each
+// distinct mask encoded once (children share masks: 110k child records of the
+// ponytail hold 38k distinct masks at R = 4) and found once, by the builder's own pass.
+struct CodedMasks {
+  Codebook codebook;
+  std::vector<std::uint8_t> codes;  // per child record
+};
+CodedMasks build_coded_masks(const CodebookInput& input, int res, CodebookKind kind, std::uint32_t threads = 0,
+                             const std::atomic<bool>* cancel = nullptr);
+
 // For every mask i, the indices j of the masks within it (masks[j] a subset of
 // masks[i], i itself included), ascending: the optimized builder's seeding walks these
 // lists. Found through the masks transposed (per voxel, the masks holding it), not by

@@ -134,8 +134,9 @@ void build_triangle_cull(CullData& cull, const WideBvh& bvh, std::uint32_t threa
   }
   const WeightedRows rows = sample_row_weights(*cached_lut(config.res, config.face_res));
   const CodebookInput input{cull.triangle_masks, weights, cull.triangle_context, rows.rows, rows.counts, rows.samples};
-  cull.triangle_codebook = build_codebook(input, config.res, config.codebook, threads, cancel);
-  cull.triangle_codes = encode_masks(cull.triangle_codebook, input, threads, cancel);
+  CodedMasks coded = build_coded_masks(input, config.res, config.codebook, threads, cancel);
+  cull.triangle_codebook = std::move(coded.codebook);
+  cull.triangle_codes = std::move(coded.codes);
   cull.triangle_seconds = seconds_since(start);
 }
 
@@ -160,8 +161,9 @@ CullData build(const WideBvh& bvh, const CullConfig& config, std::uint32_t threa
     start = std::chrono::steady_clock::now();
     const CodebookData data = codebook_data(bvh, config.res, config.face_res, config.codebook);
     const CodebookInput input = data.input(cull.masks);
-    cull.codebook = build_codebook(input, config.res, config.codebook, threads, cancel);
-    cull.codes = encode_masks(cull.codebook, input, threads, cancel);
+    CodedMasks coded = build_coded_masks(input, config.res, config.codebook, threads, cancel);
+    cull.codebook = std::move(coded.codebook);
+    cull.codes = std::move(coded.codes);
     cull.codebook_seconds = seconds_since(start);
   }
   if (config.triangle_masks) {

@@ -114,10 +114,43 @@ TEST(Codebook, ACancelFlagStopsTheBuildAndAClearOneChangesNothing) {
     EXPECT_THROW(build_codebook(input, random.res, kind, 2, &cancel), BuildCancelled);
     const Codebook book = build_codebook(input, random.res, kind, 2);
     EXPECT_THROW(encode_masks(book, input, 2, &cancel), BuildCancelled);
+    EXPECT_THROW(build_coded_masks(input, random.res, kind, 2, &cancel), BuildCancelled);
     cancel = false;
     const Codebook same = build_codebook(input, random.res, kind, 2, &cancel);
     for (int c = 0; c < kMaskContexts; ++c) EXPECT_EQ(same.tables[c], book.tables[c]) << "table " << c;
     EXPECT_EQ(encode_masks(same, input, 2, &cancel), encode_masks(book, input, 2));
+  }
+}
+
+// build_coded_masks() encodes each distinct mask once; it must give the tables of
+// build_codebook() and, for every child, the code encode_masks() searches for it alone.
+TEST(Codebook, CodingTheDistinctMasksOnceGivesTheSameTablesAndCodes) {
+  std::mt19937 rng(21);
+  for (int res : {4, 6}) {
+    const WeightedRows rows = sample_row_weights(build_ray_mask_lut({res, 0}), 5000);
+    std::vector<VoxelMask> masks;
+    std::vector<float> weights;
+    std::vector<std::uint8_t> context;
+    for (int i = 0; i < 8000; ++i) {
+      // Repeats within and across contexts: a mask repeated in another context is another
+      // distinct mask there.
+      masks.push_back(i % 3 ? random_mask(rng, res, 0.25 + 0.1 * (i % 6)) : masks.empty() ? VoxelMask{} : masks[rng() % masks.size()]);
+      weights.push_back(float(1 + rng() % 40));
+      context.push_back(std::uint8_t(rng() % kMaskContexts));
+    }
+    const CodebookInput input{masks, weights, context, rows.rows, rows.counts, rows.samples};
+    for (CodebookKind kind : {CodebookKind::frequency, CodebookKind::optimized})
+      for (std::uint32_t threads : {1u, 3u}) {
+        const Codebook book = build_codebook(input, res, kind, threads);
+        const std::vector<std::uint8_t> codes = encode_masks(book, input, threads);
+        const CodedMasks coded = build_coded_masks(input, res, kind, threads);
+        for (int c = 0; c < kMaskContexts; ++c) EXPECT_EQ(coded.codebook.tables[c], book.tables[c]) << "R=" << res << " table " << c;
+        EXPECT_EQ(coded.codebook.res, res);
+        ASSERT_EQ(coded.codes, codes) << "R=" << res << ", " << threads << " threads";
+        std::size_t culling = 0;  // the comparison is not between two all-set encodings
+        for (std::uint8_t code : codes) culling += code != kAllSetIndex;
+        EXPECT_GT(culling, masks.size() / 10) << "R=" << res;
+      }
   }
 }
 

@@ -74,19 +74,50 @@ int main(int argc, char** argv) {
       const ObjectMaskOptions approx{.res = res, .build = MaskBuild::approx, .approx_depth = depth, .threads = 1};
       builds.push_back({"approx" + std::to_string(depth), mask_build(depth, approx), {}});
     }
-    for (MaskBuild build : {MaskBuild::exact, MaskBuild::approx}) {
-      CullConfig config;  // the table, the optimized codebook
-      config.res = res;
-      config.build = build;
-      builds.push_back({build == MaskBuild::exact ? "exact+cb" : "approx1+cb",
-                        [&bvh, config] { (void)build_cull_data(bvh, config, 1); }, {}});
-    }
+    // The leaves' part of approx1: each leaf triangle voxelized in its leaf's grid.
+    builds.push_back({"leaf tris", [&] {
+                        VoxelMask sink;
+                        for (const gpu::BvhChild& child : bvh.children) {
+                          if (!gpu::is_leaf(child.ref)) continue;
+                          const Aabb g = mask_grid_box(child);
+                          const std::uint32_t first = gpu::leaf_first(child.ref);
+                          for (std::uint32_t t = first; t < first + gpu::leaf_count(child.ref); ++t) {
+                            const gpu::Triangle& tri = bvh.triangles[t];
+                            VoxelMask mask;
+                            add_triangle(mask, g.lo, g.hi, res, kMaskTolerance, tri.v0, tri.v1, tri.v2);
+                            sink |= mask;
+                          }
+                        }
+                        if (sink.count() < 0) throw RuntimeError("unreachable");
+                      }, {}});
+    for (MaskBuild build : {MaskBuild::exact, MaskBuild::approx})
+      for (CodebookKind kind : {CodebookKind::optimized, CodebookKind::frequency}) {
+        if (build == MaskBuild::exact && kind == CodebookKind::frequency) continue;
+        CullConfig config;  // the table
+        config.res = res;
+        config.build = build;
+        config.codebook = kind;
+        builds.push_back({std::string(build == MaskBuild::exact ? "exact" : "approx1") +
+                              (kind == CodebookKind::optimized ? "+cb" : "+freq"),
+                          [&bvh, config] { (void)build_cull_data(bvh, config, 1); }, {}});
+      }
     // After "exact" in every round, which gives it its masks.
     builds.push_back({"codebook", [&] {
                         const CodebookData data = codebook_data(bvh, res);
                         const CodebookInput input = data.input(first_masks[0]);
                         const Codebook book = build_codebook(input, res, CodebookKind::optimized, 1);
                         (void)encode_masks(book, input, 1);
+                      }, {}});
+    // After "approx1" in every round: the frequency codebook on its masks, its tables
+    // and its encoding apart.
+    const CodebookData freq_data = codebook_data(bvh, res, 0, CodebookKind::frequency);
+    Codebook freq_book;
+    builds.push_back({"freq table", [&] {
+                        freq_book = build_codebook(freq_data.input(first_masks[1]), res, CodebookKind::frequency, 1);
+                      }, {}});
+    builds.push_back({"freq codes", [&] { (void)encode_masks(freq_book, freq_data.input(first_masks[1]), 1); }, {}});
+    builds.push_back({"freq both", [&] {
+                        (void)build_coded_masks(freq_data.input(first_masks[1]), res, CodebookKind::frequency, 1);
                       }, {}});
     (void)build_cull_data(bvh, CullConfig{.res = res}, 1);  // builds the process's ray-mask table once
     for (int r = 0; r < repeats; ++r)
