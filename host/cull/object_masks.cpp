@@ -328,12 +328,215 @@ void voxelize_triangle(VoxelMask& mask, const GridFrame& grid, int res, double g
   });
 }
 
+// The voxelizer across triangles, for grids of one word (R <= 4): lane i holds
+// triangle i of a group, each in its own grid, and the rows of the grid are walked in
+// turn. It is voxelize_triangle_rows() lane by lane: the same operations on the same
+// values in the same order, with its branches made selects, so the masks are the same
+// (a test compares them). Leaves take a triangle or two that span their box, where
+// the per-triangle setup, scalar in the rows kernel, was most of the time.
+template <typename Lanes>
+[[gnu::always_inline]] inline typename Lanes::Real abs_lanes(const typename Lanes::Real& x) {
+  using Bits = typename Lanes::Bits;
+  return (typename Lanes::Real)((Bits)x & (Bits{} + 0x7fffffffffffffffull));
+}
+template <typename Real>
+[[gnu::always_inline]] inline Real min3_lanes(const Real& a, const Real& b, const Real& c) {
+  Real r = a;
+  r = b < r ? b : r;
+  return c < r ? c : r;
+}
+template <typename Real>
+[[gnu::always_inline]] inline Real max3_lanes(const Real& a, const Real& b, const Real& c) {
+  Real r = a;
+  r = r < b ? b : r;
+  return r < c ? c : r;
+}
+
+// AxisTest in lanes: built from the same values, narrowing with both of its branches
+// and a select.
+template <typename Lanes>
+struct AxisTestLanes {
+  using Real = typename Lanes::Real;
+  using Mask = typename Lanes::Mask;
+  Real inv, from_bound, to_bound, lo, hi;
+  Mask across;
+
+  // AxisTest(r, along_row, d0, d1, d2) in every lane where `use` is set; elsewhere the
+  // default test, which separates nothing.
+  [[gnu::always_inline]] AxisTestLanes(const Real& r, const Real& along_row, const Real& d0, const Real& d1,
+                                       const Real& d2, const Mask& use) {
+    const Mask real_axis = use & (r != 0.0);
+    lo = min3_lanes(d0, d1, d2) - r;
+    hi = max3_lanes(d0, d1, d2) + r;
+    across = real_axis & (along_row == 0.0);
+    const Mask plain = real_axis & ~across;
+    const Real inverse = 1.0 / along_row;
+    inv = plain ? inverse : Real{} + 1.0;
+    from_bound = plain ? (along_row > 0.0 ? lo : hi) : Real{} - kInfinity;
+    to_bound = plain ? (along_row > 0.0 ? hi : lo) : Real{} + kInfinity;
+  }
+  [[gnu::always_inline]] void narrow(const Real& rest, Real& from, Real& to) const {
+    const Real from_across = (rest < lo) | (rest > hi) ? Real{} + kInfinity : from;
+    const Real lower = (from_bound - rest) * inv - 0.5, upper = (to_bound - rest) * inv - 0.5;
+    const Real from_plain = from < lower ? lower : from;
+    const Real to_plain = upper < to ? upper : to;
+    from = across ? from_across : from_plain;
+    to = across ? to : to_plain;
+  }
+};
+
+// AxisTest::edge() in lanes.
+template <typename Lanes>
+[[gnu::always_inline]] inline AxisTestLanes<Lanes> edge_test(int k, int run_axis, int row_axis,
+                                                             const typename Lanes::Real (&p)[3][3],
+                                                             const typename Lanes::Real (&e)[3][3], double half,
+                                                             const typename Lanes::Mask& use) {
+  using Real = typename Lanes::Real;
+  const Real n_along = -e[k][row_axis], n_other = e[k][run_axis];
+  auto project = [&](int v) __attribute__((always_inline)) {
+    return n_along * p[v][run_axis] + n_other * p[v][row_axis];
+  };
+  const Real on_edge = project(k), opposite = project((k + 2) % 3);
+  return AxisTestLanes<Lanes>(half * (abs_lanes<Lanes>(n_along) + abs_lanes<Lanes>(n_other)), n_along, on_edge,
+                              on_edge, opposite, use);
+}
+
+template <int kLanes, int kRes>
+[[gnu::always_inline]] inline void voxelize_across_lanes(const GridTriangle* tris, std::size_t count, double grow,
+                                                         VoxelMask* out) {
+  using Lanes = RowLanes<kLanes>;
+  using Real = typename Lanes::Real;
+  using Mask = typename Lanes::Mask;
+  using Bits = typename Lanes::Bits;
+  static_assert(kRes * kRes * kRes <= 64, "one word per mask");
+  // p[k][a]: coordinate a of vertex k in its grid, as GridFrame computes it. Lanes past
+  // `count` repeat the last triangle.
+  Real p[3][3];
+  for (int a = 0; a < 3; ++a) {
+    Real lo{}, hi{}, v0{}, v1{}, v2{};
+    for (int i = 0; i < kLanes; ++i) {
+      const GridTriangle& t = tris[std::min<std::size_t>(std::size_t(i), count - 1)];
+      lo[i] = t.lo[a], hi[i] = t.hi[a], v0[i] = t.v0[a], v1[i] = t.v1[a], v2[i] = t.v2[a];
+    }
+    const Real scale = double(kRes) / (hi - lo);
+    p[0][a] = (v0 - lo) * scale;
+    p[1][a] = (v1 - lo) * scale;
+    p[2][a] = (v2 - lo) * scale;
+  }
+  const double half = 0.5 + grow;
+
+  Bits bound_cells[3];
+  Real first[3] = {}, last[3] = {};
+  Mask in_one_cell[3], empty{};
+  for (int a = 0; a < 3; ++a) {
+    const Real mn = min3_lanes(p[0][a], p[1][a], p[2][a]);
+    const Real mx = max3_lanes(p[0][a], p[1][a], p[2][a]);
+    bound_cells[a] = cells_in_rows<Lanes>(mn - grow - 1.0, mx + grow, kRes);
+    for (int i = 0; i < kLanes; ++i) {
+      const auto cells = std::uint32_t(bound_cells[a][i]);
+      empty[i] |= cells == 0 ? -1 : 0;
+      first[a][i] = cells ? std::countr_zero(cells) : 0;
+      last[a][i] = cells ? std::bit_width(cells) - 1 : 0;
+    }
+    in_one_cell[a] = (first[a] == last[a]) & (mn >= first[a] - grow) & (mx <= first[a] + 1.0 + grow);
+  }
+  const Mask none_inside = ~(in_one_cell[0] | in_one_cell[1] | in_one_cell[2]);
+  const Mask two_inside = (in_one_cell[0] & in_one_cell[1]) | (in_one_cell[0] & in_one_cell[2]) |
+                          (in_one_cell[1] & in_one_cell[2]);
+
+  Bits x_by_y[kRes], x_by_z[kRes], y_by_z[kRes];
+  Real e[3][3];
+  for (int a = 0; a < 3; ++a) {
+    e[0][a] = p[1][a] - p[0][a];
+    e[1][a] = p[2][a] - p[1][a];
+    e[2][a] = p[0][a] - p[2][a];
+  }
+  auto shadow_runs = [&](int run_axis, int row_axis, const Mask& need, Bits (&runs)[kRes])
+                         __attribute__((always_inline)) {
+    const AxisTestLanes<Lanes> tests[3] = {
+        edge_test<Lanes>(0, run_axis, row_axis, p, e, half, need), edge_test<Lanes>(1, run_axis, row_axis, p, e, half, need),
+        edge_test<Lanes>(2, run_axis, row_axis, p, e, half, need)};
+    for (int row = 0; row < kRes; ++row) {
+      Real from = Real{} - kInfinity, to = Real{} + kInfinity;
+      for (int k = 0; k < 3; ++k) tests[k].narrow(e[k][run_axis] * (row + 0.5), from, to);
+      runs[row] = need ? cells_in_rows<Lanes>(from, to, kRes) & bound_cells[run_axis] : bound_cells[run_axis];
+    }
+  };
+  shadow_runs(0, 1, ~two_inside & (none_inside | in_one_cell[2]), x_by_y);  // along z
+  shadow_runs(0, 2, ~two_inside & (none_inside | in_one_cell[1]), x_by_z);  // along y
+  shadow_runs(1, 2, ~two_inside & (none_inside | in_one_cell[0]), y_by_z);  // along x
+
+  // The normal, as glm::cross() and glm::dot() compute it.
+  const Real n[3] = {e[0][1] * e[1][2] - e[1][1] * e[0][2], e[0][2] * e[1][0] - e[1][2] * e[0][0],
+                     e[0][0] * e[1][1] - e[1][0] * e[0][1]};
+  auto dot_n = [&](int k) __attribute__((always_inline)) { return n[0] * p[k][0] + n[1] * p[k][1] + n[2] * p[k][2]; };
+  const AxisTestLanes<Lanes> plane(half * (abs_lanes<Lanes>(n[0]) + abs_lanes<Lanes>(n[1]) + abs_lanes<Lanes>(n[2])),
+                                   n[0], dot_n(0), dot_n(1), dot_n(2), none_inside);
+  Bits word{};
+  for (int z = 0; z < kRes; ++z) {
+    const Mask z_rows = (first[2] <= double(z)) & (double(z) <= last[2]);
+    for (int y = 0; y < kRes; ++y) {
+      const Mask rows = z_rows & (first[1] <= double(y)) & (double(y) <= last[1]) & (((y_by_z[z] >> y) & 1u) != 0);
+      Real from = Real{} - kInfinity, to = Real{} + kInfinity;
+      plane.narrow(n[1] * (y + 0.5) + n[2] * (z + 0.5), from, to);
+      const Bits cells = x_by_y[y] & x_by_z[z] & cells_in_rows<Lanes>(from, to, kRes) & Bits(rows);
+      word |= cells << (kRes * y + kRes * kRes * z);
+    }
+  }
+  word &= ~Bits(empty);
+  for (std::size_t i = 0; i < std::min<std::size_t>(count, kLanes); ++i) {
+    out[i] = VoxelMask{};
+    out[i].words[0] = word[i];
+  }
+}
+
+template <int kLanes, int kRes>
+[[gnu::always_inline]] inline void voxelize_groups(std::span<const GridTriangle> triangles, double grow,
+                                                   std::span<VoxelMask> out) {
+  for (std::size_t b = 0; b < triangles.size(); b += kLanes)
+    voxelize_across_lanes<kLanes, kRes>(&triangles[b], triangles.size() - b, grow, &out[b]);
+}
+template <int kLanes>
+[[gnu::always_inline]] inline void voxelize_groups(std::span<const GridTriangle> triangles, int res, double grow,
+                                                   std::span<VoxelMask> out) {
+  switch (res) {
+    case 2: return voxelize_groups<kLanes, 2>(triangles, grow, out);
+    case 3: return voxelize_groups<kLanes, 3>(triangles, grow, out);
+    default: return voxelize_groups<kLanes, 4>(triangles, grow, out);
+  }
+}
+#if defined(__x86_64__)
+[[gnu::target("avx2")]] void voxelize_groups_avx2(std::span<const GridTriangle> triangles, int res, double grow,
+                                                  std::span<VoxelMask> out) {
+  voxelize_groups<4>(triangles, res, grow, out);
+}
+#endif
+
 }  // namespace
 
 void add_triangle(VoxelMask& mask, const glm::vec3& lo, const glm::vec3& hi, int res,
                   double tolerance, const glm::vec3& v0, const glm::vec3& v1,
                   const glm::vec3& v2, MaskCode code) {
   voxelize_triangle(mask, GridFrame(lo, hi, res), res, tolerance + kRounding, v0, v1, v2, code);
+}
+
+void voxelize_triangles(std::span<const GridTriangle> triangles, int res, double tolerance, std::span<VoxelMask> out,
+                        MaskCode code) {
+  if (out.size() < triangles.size()) throw InputError("voxelize_triangles: fewer masks than triangles");
+  if (res > kMaxLaneGridRes) {
+    for (std::size_t i = 0; i < triangles.size(); ++i) {
+      const GridTriangle& t = triangles[i];
+      out[i] = VoxelMask{};
+      add_triangle(out[i], t.lo, t.hi, res, tolerance, t.v0, t.v1, t.v2, code);
+    }
+    return;
+  }
+  const double grow = tolerance + kRounding;
+#if defined(__x86_64__)
+  static const bool avx2 = __builtin_cpu_supports("avx2");
+  if (avx2 && code == MaskCode::fastest) return voxelize_groups_avx2(triangles, res, grow, out);
+#endif
+  voxelize_groups<2>(triangles, res, grow, out);
 }
 
 namespace {
@@ -446,7 +649,45 @@ VoxelMask exact_mask(const WideBvh& bvh, const gpu::BvhChild& child, int res, do
   return mask;
 }
 
-// Post-order over the tree: a record's descendants are final before it is.
+// The exact masks of the leaf records among records [begin, end), the others left as
+// they are. Up to R = 4 every triangle of these leaves is voxelized side by side
+// (voxelize_triangles()): the same masks as exact_mask(), which stops at a leaf's
+// first all-set mask, itself the union of its triangles' masks.
+void build_leaf_masks(const WideBvh& bvh, int res, double tolerance, std::size_t begin, std::size_t end,
+                      std::vector<VoxelMask>& masks) {
+  if (res > kMaxLaneGridRes) {
+    for (std::size_t i = begin; i < end; ++i)
+      if (gpu::is_leaf(bvh.children[i].ref)) masks[i] = exact_mask(bvh, bvh.children[i], res, tolerance);
+    return;
+  }
+  thread_local std::vector<GridTriangle> triangles;
+  thread_local std::vector<std::uint32_t> owner;  // the record of each triangle's leaf
+  thread_local std::vector<VoxelMask> triangle_masks;
+  triangles.clear();
+  owner.clear();
+  for (std::size_t i = begin; i < end; ++i) {
+    const gpu::BvhChild& child = bvh.children[i];
+    if (!gpu::is_leaf(child.ref)) continue;
+    const Aabb g = mask_grid_box(child);
+    if (!maskable(g)) {
+      masks[i] = VoxelMask::all_set(res);
+      continue;
+    }
+    masks[i] = VoxelMask{};
+    const std::uint32_t first = gpu::leaf_first(child.ref);
+    for (std::uint32_t t = first; t < first + gpu::leaf_count(child.ref); ++t) {
+      const gpu::Triangle& tri = bvh.triangles[t];
+      triangles.push_back({g.lo, g.hi, tri.v0, tri.v1, tri.v2});
+      owner.push_back(std::uint32_t(i));
+    }
+  }
+  triangle_masks.resize(triangles.size());
+  voxelize_triangles(triangles, res, tolerance, triangle_masks);
+  for (std::size_t k = 0; k < triangles.size(); ++k) masks[owner[k]] |= triangle_masks[k];
+}
+
+// Post-order over the tree: a record's descendants are final before it is. The
+// leaves' masks are built before (build_leaf_masks()).
 struct ApproxBuilder {
   const WideBvh& bvh;
   int res, depth;
@@ -469,10 +710,7 @@ struct ApproxBuilder {
 
   void build(std::uint32_t record) {
     const gpu::BvhChild& child = bvh.children[record];
-    if (gpu::is_leaf(child.ref)) {
-      masks[record] = exact_mask(bvh, child, res, tolerance);
-      return;
-    }
+    if (gpu::is_leaf(child.ref)) return;
     const std::uint32_t first = gpu::inner_first(child.ref), n = gpu::inner_count(child.ref);
     for (std::uint32_t c = first; c < first + n; ++c) build(c);
     build_inner(record);
@@ -505,8 +743,11 @@ std::vector<VoxelMask> build_triangle_masks(const WideBvh& bvh, const ObjectMask
   std::vector<VoxelMask> masks(bvh.triangles.size(), VoxelMask::all_set(options.res));
   if (leaf_record) leaf_record->assign(bvh.triangles.size(), kNoRecord);
   // A leaf reference names one contiguous run of triangles, and every triangle is in one leaf.
+  // The chunk's triangles are voxelized side by side (voxelize_triangles()).
   parallel_for(bvh.children.size(), 256, options.threads, [&](std::size_t b, std::size_t e, std::uint32_t) {
     check_cancel(options.cancel);
+    std::vector<GridTriangle> triangles;
+    std::vector<std::uint32_t> index;  // of each in bvh.triangles
     for (std::size_t i = b; i < e; ++i) {
       const gpu::BvhChild& child = bvh.children[i];
       if (!gpu::is_leaf(child.ref)) continue;
@@ -516,11 +757,13 @@ std::vector<VoxelMask> build_triangle_masks(const WideBvh& bvh, const ObjectMask
         if (leaf_record) (*leaf_record)[t] = std::uint32_t(i);
         if (!maskable(g)) continue;
         const gpu::Triangle& tri = bvh.triangles[t];
-        VoxelMask mask;
-        add_triangle(mask, g.lo, g.hi, options.res, options.tolerance, tri.v0, tri.v1, tri.v2);
-        masks[t] = mask;
+        triangles.push_back({g.lo, g.hi, tri.v0, tri.v1, tri.v2});
+        index.push_back(t);
       }
     }
+    std::vector<VoxelMask> triangle_masks(triangles.size());
+    voxelize_triangles(triangles, options.res, options.tolerance, triangle_masks);
+    for (std::size_t k = 0; k < triangles.size(); ++k) masks[index[k]] = triangle_masks[k];
   });
   return masks;
 }
@@ -533,11 +776,16 @@ std::vector<VoxelMask> build_object_masks(const WideBvh& bvh, const ObjectMaskOp
   if (options.build == MaskBuild::exact) {
     parallel_for(masks.size(), 256, options.threads, [&](std::size_t b, std::size_t e, std::uint32_t) {
       check_cancel(options.cancel);
+      build_leaf_masks(bvh, options.res, options.tolerance, b, e, masks);
       for (std::size_t i = b; i < e; ++i)
-        masks[i] = exact_mask(bvh, bvh.children[i], options.res, options.tolerance);
+        if (!gpu::is_leaf(bvh.children[i].ref)) masks[i] = exact_mask(bvh, bvh.children[i], options.res, options.tolerance);
     });
     return masks;
   }
+  parallel_for(masks.size(), 1024, options.threads, [&](std::size_t b, std::size_t e, std::uint32_t) {
+    check_cancel(options.cancel);
+    build_leaf_masks(bvh, options.res, options.tolerance, b, e, masks);
+  });
   // Approximated: each root child's subtree is independent; build them in parallel.
   const std::uint32_t first = gpu::inner_first(bvh.root), n = gpu::inner_count(bvh.root);
   ApproxBuilder builder{bvh, options.res, options.approx_depth, options.tolerance, masks};

@@ -10,6 +10,7 @@
 #include <algorithm>
 #include <atomic>
 #include <cstdint>
+#include <span>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -103,6 +104,21 @@ enum class MaskCode { fastest, portable };
 void add_triangle(VoxelMask& mask, const glm::vec3& lo, const glm::vec3& hi, int res,
                   double tolerance, const glm::vec3& v0, const glm::vec3& v1,
                   const glm::vec3& v2, MaskCode code = MaskCode::fastest);
+
+// A triangle with the box of its mask grid: the input of voxelize_triangles().
+struct GridTriangle {
+  glm::vec3 lo, hi;  // the grid's box
+  glm::vec3 v0, v1, v2;
+};
+// Above this R a mask takes more than one 64-bit word, and voxelize_triangles() runs
+// add_triangle() on each triangle.
+inline constexpr int kMaxLaneGridRes = 4;
+// out[i] = the mask add_triangle() gives triangles[i] alone in its grid, the same
+// voxels. Up to R = 4 the triangles are voxelized side by side, one per vector lane:
+// the leaves' masks, a triangle or two spanning each box, are built this way about
+// twice as fast as one by one. `out` holds at least as many masks.
+void voxelize_triangles(std::span<const GridTriangle> triangles, int res, double tolerance, std::span<VoxelMask> out,
+                        MaskCode code = MaskCode::fastest);
 
 // ORs into `mask` (grid over [lo, hi]) every voxel that, grown by `tolerance` voxels,
 // touches a set voxel of `inner` (grid over [inner_lo, inner_hi], same res).

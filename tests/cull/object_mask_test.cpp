@@ -101,6 +101,47 @@ TEST(ObjectMask, SeparableTestEqualsThePerVoxelSeparatingAxisTest) {
   EXPECT_LE(differing, trials / 10000) << differing << " of " << trials << " masks differ";
 }
 
+// voxelize_triangles() runs the triangles side by side, each in its own grid: every
+// lane must give the mask the rows kernel gives that triangle alone, whatever its
+// neighbours, for every kind of triangle the rows kernel special-cases and for
+// non-finite vertices; groups that do not fill the lanes too.
+TEST(ObjectMask, TrianglesSideBySideEqualEachVoxelizedAlone) {
+  std::mt19937 rng(17);
+  constexpr float kNaN = std::numeric_limits<float>::quiet_NaN(), kInf = std::numeric_limits<float>::infinity();
+  for (int res = 2; res <= kMaxGridRes; ++res)
+    for (int group = 0; group < 2500; ++group) {
+      std::vector<GridTriangle> tris;
+      const std::size_t n = 1 + rng() % 11;
+      for (std::size_t i = 0; i < n; ++i) {
+        const TriangleCase t = random_case(rng, int(rng() % 4));
+        GridTriangle g{t.lo, t.hi, t.a, t.b, t.c};
+        switch (rng() % 40) {
+          case 0: g.v1.y = kNaN; break;
+          case 1: g.v2.x = kInf; break;
+          case 2: g.hi = g.lo; break;                         // no extent: a division by zero
+          case 3: g.v0 = g.v1 = g.v2 = t.lo; break;           // a point, at a corner
+          case 4: g.v0 = g.v1 = g.v2 = t.lo - 1.0f; break;    // outside the grid
+          default: break;
+        }
+        tris.push_back(g);
+      }
+      for (MaskCode code : {MaskCode::fastest, MaskCode::portable}) {
+        std::vector<VoxelMask> side_by_side(n + 1);
+        side_by_side[n].set(0);  // past the triangles: must stay as it is
+        voxelize_triangles(tris, res, 1.0 / 64.0, side_by_side, code);
+        for (std::size_t i = 0; i < n; ++i) {
+          VoxelMask alone;
+          add_triangle(alone, tris[i].lo, tris[i].hi, res, 1.0 / 64.0, tris[i].v0, tris[i].v1, tris[i].v2, code);
+          ASSERT_EQ(side_by_side[i], alone) << "R=" << res << " group " << group << " triangle " << i << " of " << n
+                                            << (code == MaskCode::portable ? " (SSE2)" : "");
+        }
+        VoxelMask untouched;
+        untouched.set(0);
+        ASSERT_EQ(side_by_side[n], untouched);
+      }
+    }
+}
+
 TEST(ObjectMask, EveryPointOfTheTriangleIsInASetVoxel) {
   std::mt19937 rng(9);
   std::uniform_real_distribution<float> u(0.0f, 1.0f);

@@ -90,6 +90,19 @@ int main(int argc, char** argv) {
                         }
                         if (sink.count() < 0) throw RuntimeError("unreachable");
                       }, {}});
+    // The same side by side (voxelize_triangles()).
+    std::vector<GridTriangle> leaf_triangles;
+    for (const gpu::BvhChild& child : bvh.children) {
+      if (!gpu::is_leaf(child.ref)) continue;
+      const Aabb g = mask_grid_box(child);
+      const std::uint32_t first = gpu::leaf_first(child.ref);
+      for (std::uint32_t t = first; t < first + gpu::leaf_count(child.ref); ++t)
+        leaf_triangles.push_back({g.lo, g.hi, bvh.triangles[t].v0, bvh.triangles[t].v1, bvh.triangles[t].v2});
+    }
+    std::vector<VoxelMask> leaf_triangle_masks(leaf_triangles.size());
+    builds.push_back({"leaf lanes", [&] {
+                        voxelize_triangles(leaf_triangles, res, kMaskTolerance, leaf_triangle_masks);
+                      }, {}});
     for (MaskBuild build : {MaskBuild::exact, MaskBuild::approx})
       for (CodebookKind kind : {CodebookKind::optimized, CodebookKind::frequency}) {
         if (build == MaskBuild::exact && kind == CodebookKind::frequency) continue;
