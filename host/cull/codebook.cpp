@@ -422,8 +422,10 @@ Codebook build_tables(std::array<std::vector<Item>, kMaskContexts> items, const 
   book.res = res;
   check_cancel(cancel);
   if (kind == CodebookKind::frequency) {
-    for (int context = 0; context < kMaskContexts; ++context)
-      book.tables[context] = frequency_table(std::move(items[context]), res);
+    parallel_for(kMaskContexts, 1, threads, [&](std::size_t b, std::size_t e, std::uint32_t) {
+      for (std::size_t context = b; context < e; ++context)
+        book.tables[context] = frequency_table(std::move(items[context]), res);
+    });
     return book;
   }
   const RowSets rows(input.rays, input.ray_counts, input.ray_samples);  // only the optimized builder weighs patterns

@@ -563,10 +563,28 @@ template <int kLanes, int kGroups>
       for (int i = 0; i < kLanes; ++i) span[a][g * kLanes + i] = std::uint32_t(cells[i]);
     }
   }
-  // A z plane of the grid (R^2 <= 64 bits: bit x + R * y) is one word. Spreading a row
-  // (or a column) onto a set of rows (columns) is one multiplication: the copies do not
-  // overlap, so nothing carries.
+  // Spreading a row (or a column, or a plane) onto a set of rows (columns, planes) is
+  // one multiplication: the copies do not overlap, so nothing carries.
   const int plane_bits = res * res;
+  if (plane_bits * res <= 64) {
+    // The whole grid is one word (R <= 4): each axis in one pass over all of it.
+    std::uint64_t row_starts = 0, plane_rows = 0;  // bit 0 of every row; row 0 of every plane
+    for (int r = 0; r < res * res; ++r) row_starts |= 1ull << (res * r);
+    for (int z = 0; z < res; ++z) plane_rows |= ((1ull << res) - 1) << (plane_bits * z);
+    auto spread = [res](std::uint32_t cells, int stride) __attribute__((always_inline)) {
+      std::uint64_t onto = 0;  // a fixed count: a walk over the set bits mispredicted
+      for (int o = 0; o < res; ++o) onto |= std::uint64_t(cells >> o & 1u) << (stride * o);
+      return onto;
+    };
+    const std::uint64_t m = inner.words[0];
+    std::uint64_t by_x = 0, by_y = 0, by_z = 0;
+    for (int x = 0; x < res; ++x) by_x |= (m >> x & row_starts) * span[0][x];
+    for (int y = 0; y < res; ++y) by_y |= (by_x >> (res * y) & plane_rows) * spread(span[1][y], res);
+    const std::uint64_t plane = plane_bits == 64 ? ~0ull : (1ull << plane_bits) - 1;
+    for (int z = 0; z < res; ++z) by_z |= (by_y >> (plane_bits * z) & plane) * spread(span[2][z], plane_bits);
+    mask.words[0] |= by_z;
+    return;
+  }
   const std::uint64_t row = (1ull << res) - 1;
   std::uint64_t column = 0;  // bit 0 of every row
   std::uint64_t onto_rows[kMaxGridRes];  // bit R * oy for each outer row oy of span y

@@ -2,7 +2,7 @@
 // thread, for A/B comparisons of the mask builder. A benchmark: it prints, and checks
 // only that every repeat of a build gives the same masks.
 //
-//   subcull_mask_bench SCENE [RES] [REPEATS]
+//   subcull_mask_bench SCENE [RES] [REPEATS] [BUILD,BUILD...]
 //
 // Defaults: R = 4, 7 repeats. The BVH build, the exact, approx1 and approx2 mask builds,
 // the exact and approx1 masks with the optimized codebook (1 byte per child, as the
@@ -44,7 +44,7 @@ double median(std::vector<double> v) {
 
 int main(int argc, char** argv) {
   if (argc < 2) {
-    std::fprintf(stderr, "usage: subcull_mask_bench SCENE [RES] [REPEATS]\n");
+    std::fprintf(stderr, "usage: subcull_mask_bench SCENE [RES] [REPEATS] [BUILD,BUILD...]\n");
     return 2;
   }
   try {
@@ -133,6 +133,11 @@ int main(int argc, char** argv) {
                         (void)build_coded_masks(freq_data.input(first_masks[1]), res, CodebookKind::frequency, 1);
                       }, {}});
     (void)build_cull_data(bvh, CullConfig{.res = res}, 1);  // builds the process's ray-mask table once
+    // A fourth argument keeps the builds whose names it lists (comma separated), e.g. for perf.
+    if (argc > 4) {
+      const std::string keep = std::string(",") + argv[4] + ",";
+      std::erase_if(builds, [&](const Build& b) { return b.name != "bvh" && keep.find("," + b.name + ",") == std::string::npos; });
+    }
     for (int r = 0; r < repeats; ++r)
       for (Build& b : builds) {
         const double start = thread_cpu_seconds();
