@@ -4,12 +4,16 @@
 // triangulates (an out-of-range index reads out of bounds), so a first pass here checks
 // every `v` and `f` line; it also notes non-finite coordinates, which tinyobjloader
 // would silently read as 0, so that sanitize() can drop their triangles.
+#include <algorithm>
+#include <cctype>
 #include <cerrno>
 #include <cmath>
 #include <cstdlib>
 #include <fstream>
 #include <set>
 #include <limits>
+#include <map>
+#include <optional>
 #include <sstream>
 #include <string_view>
 
@@ -140,10 +144,54 @@ ObjSurvey survey_obj(const fs::path& path, const std::string& text) {
   return survey;
 }
 
-Material convert(const tinyobj::material_t& m) {
+// The MTL's PBR keys, Pr (roughness) and Pm (metalness), per material name. They are
+// read here: tinyobjloader gives 0 for an absent key, which for roughness would make
+// every classic material a mirror, and 0 for "nan".
+struct PbrFactors {
+  std::optional<float> roughness, metallic;
+};
+std::map<std::string, PbrFactors> survey_pbr_factors(const std::string& mtl_text) {
+  std::map<std::string, PbrFactors> factors;
+  std::istringstream lines(mtl_text);
+  std::string line, material;
+  while (std::getline(lines, line)) {
+    std::istringstream words(line);
+    std::string key, value;
+    if (!(words >> key)) continue;
+    if (key == "newmtl") {
+      std::getline(words >> std::ws, material);
+      while (!material.empty() && std::isspace(static_cast<unsigned char>(material.back()))) material.pop_back();
+      continue;
+    }
+    if (key != "Pr" && key != "Pm") continue;
+    words >> value;
+    char* end = nullptr;
+    float f = std::strtof(value.c_str(), &end);
+    if (value.empty() || end != value.c_str() + value.size()) f = std::numeric_limits<float>::quiet_NaN();
+    (key == "Pr" ? factors[material].roughness : factors[material].metallic) = f;
+  }
+  return factors;
+}
+
+// A factor in [0, 1]: clamped, NaN (or no number) the default; `clamped` notes a change.
+float unit_factor(float value, float fallback, bool& clamped) {
+  if (std::isnan(value)) {
+    clamped = true;
+    return fallback;
+  }
+  const float unit = std::clamp(value, 0.0f, 1.0f);
+  clamped |= unit != value;
+  return unit;
+}
+
+Material convert(const tinyobj::material_t& m, const std::map<std::string, PbrFactors>& pbr, bool& clamped) {
   Material out;
   out.base_color = glm::vec3(m.diffuse[0], m.diffuse[1], m.diffuse[2]);
   out.emission = glm::vec3(m.emission[0], m.emission[1], m.emission[2]);
+  if (const auto it = pbr.find(m.name); it != pbr.end()) {
+    if (it->second.roughness) out.roughness = unit_factor(*it->second.roughness, out.roughness, clamped);
+    if (it->second.metallic) out.metallic = unit_factor(*it->second.metallic, out.metallic, clamped);
+  }
   return out;
 }
 
@@ -206,11 +254,19 @@ Scene load_obj(const fs::path& path, const LoadOptions& options) {
     }
   }
 
-  std::size_t textured = 0;
+  std::size_t textured = 0, clamped_factors = 0;
+  const std::map<std::string, PbrFactors> pbr = survey_pbr_factors(mtl_text);
   for (const tinyobj::material_t& m : reader.GetMaterials()) {
-    scene.materials.push_back(convert(m));
+    bool clamped = false;
+    scene.materials.push_back(convert(m, pbr, clamped));
+    clamped_factors += clamped;
     textured += !m.diffuse_texname.empty() || !m.emissive_texname.empty() || !m.specular_texname.empty() ||
                 !m.bump_texname.empty() || !m.alpha_texname.empty();
+  }
+  if (clamped_factors > 0) {
+    warn(options, path,
+         "clamped the roughness (Pr) or metalness (Pm) of " + std::to_string(clamped_factors) +
+             " materials to [0, 1] (the default where not a number)");
   }
   if (textured > 0) {
     warn(options, path,

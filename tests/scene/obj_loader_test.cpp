@@ -88,6 +88,38 @@ Scene load_square_of_materials(const fs::path& dir, const std::string& mtl, Warn
   return load_scene(dir / "s.obj", log.options());
 }
 
+// The MTL's PBR keys: Pr (roughness) and Pm (metalness) where a material names them;
+// a material without them keeps the defaults (rough, not metal), though tinyobjloader
+// reads an absent Pr as 0.
+TEST(ObjLoader, PrAndPmFromMtlWhereGivenAndTheDefaultsElsewhere) {
+  WarningLog log;
+  const std::string mtl = "newmtl a\nKd 0.9 0.6 0.2\nPm 1\nPr 0.25\nnewmtl b\nKd 0 1 0\nNs 250\nKs 0.5 0.5 0.5\n";
+  const Scene scene = load_square_of_materials(temp_dir("obj_pbr"), mtl, log);
+  EXPECT_TRUE(log.lines.empty()) << log.lines[0];
+  const Material& metal = scene.materials[scene.material_ids[0]];
+  EXPECT_EQ(metal.metallic, 1.0f);
+  EXPECT_EQ(metal.roughness, 0.25f);
+  const Material& plain = scene.materials[scene.material_ids[1]];
+  EXPECT_EQ(plain.metallic, Material{}.metallic);
+  EXPECT_EQ(plain.roughness, Material{}.roughness);
+  EXPECT_EQ(plain.base_color, glm::vec3(0, 1, 0));
+}
+
+// Out of [0, 1] (a corrupt or foreign file) they are clamped, NaN is the default, with
+// one warning for all.
+TEST(ObjLoader, PrAndPmOutsideTheUnitRangeAreClampedWithOneWarning) {
+  WarningLog log;
+  const std::string mtl = "newmtl a\nPr 7\nPm -2\nnewmtl b\nPr nan\nPm 0.5\nnewmtl c\nPm shiny\n";
+  const Scene scene = load_square_of_materials(temp_dir("obj_pbr_range"), mtl, log);
+  ASSERT_EQ(log.lines.size(), 1u);
+  EXPECT_EQ(log.count("s.obj: clamped the roughness (Pr) or metalness (Pm) of 3 materials to [0, 1] (the default where not a number)"), 1u)
+      << log.lines[0];
+  EXPECT_EQ(scene.materials[scene.material_ids[0]].roughness, 1.0f);
+  EXPECT_EQ(scene.materials[scene.material_ids[0]].metallic, 0.0f);
+  EXPECT_EQ(scene.materials[scene.material_ids[1]].roughness, Material{}.roughness);
+  EXPECT_EQ(scene.materials[scene.material_ids[1]].metallic, 0.5f);
+}
+
 TEST(ObjLoader, TexturedMaterialsAreNamedInOneWarning) {
   WarningLog log;
   const std::string mtl = "newmtl a\nKd 1 0 0\nmap_Kd a.png\nnewmtl b\nKd 0 1 0\nnewmtl c\nmap_Ke glow.png\n";
