@@ -124,14 +124,17 @@ template <typename Lanes>
 // std::min({a, b, c}) and std::max({a, b, c}), the same comparisons in the same order,
 // but inlined: the kernels below run in AVX2 code, and a call out of it into the SSE2
 // library code costs more than the comparisons (the exact build was 1.4x slower with
-// these and AxisTest::edge's projection as calls; perf, ponytail, R = 4).
-[[gnu::always_inline]] inline double min3(double a, double b, double c) {
-  double r = a;
+// these and AxisTest::edge's projection as calls; perf, ponytail, R = 4). For doubles
+// and for vectors of them, lane by lane.
+template <typename Real>
+[[gnu::always_inline]] inline Real min3(const Real& a, const Real& b, const Real& c) {
+  Real r = a;
   r = b < r ? b : r;
   return c < r ? c : r;
 }
-[[gnu::always_inline]] inline double max3(double a, double b, double c) {
-  double r = a;
+template <typename Real>
+[[gnu::always_inline]] inline Real max3(const Real& a, const Real& b, const Real& c) {
+  Real r = a;
   r = r < b ? b : r;
   return r < c ? c : r;
 }
@@ -328,28 +331,11 @@ void voxelize_triangle(VoxelMask& mask, const GridFrame& grid, int res, double g
   });
 }
 
-// The voxelizer across triangles, for grids of one word (R <= 4): lane i holds
-// triangle i of a group, each in its own grid, and the rows of the grid are walked in
-// turn. It is voxelize_triangle_rows() lane by lane: the same operations on the same
-// values in the same order, with its branches made selects, so the masks are the same
-// (a test compares them). Leaves take a triangle or two that span their box, where
-// the per-triangle setup, scalar in the rows kernel, was most of the time.
+// std::abs in every lane (clears the sign bit, as std::abs does).
 template <typename Lanes>
 [[gnu::always_inline]] inline typename Lanes::Real abs_lanes(const typename Lanes::Real& x) {
   using Bits = typename Lanes::Bits;
   return (typename Lanes::Real)((Bits)x & (Bits{} + 0x7fffffffffffffffull));
-}
-template <typename Real>
-[[gnu::always_inline]] inline Real min3_lanes(const Real& a, const Real& b, const Real& c) {
-  Real r = a;
-  r = b < r ? b : r;
-  return c < r ? c : r;
-}
-template <typename Real>
-[[gnu::always_inline]] inline Real max3_lanes(const Real& a, const Real& b, const Real& c) {
-  Real r = a;
-  r = r < b ? b : r;
-  return r < c ? c : r;
 }
 
 // AxisTest in lanes: built from the same values, narrowing with both of its branches
@@ -366,8 +352,8 @@ struct AxisTestLanes {
   [[gnu::always_inline]] AxisTestLanes(const Real& r, const Real& along_row, const Real& d0, const Real& d1,
                                        const Real& d2, const Mask& use) {
     const Mask real_axis = use & (r != 0.0);
-    lo = min3_lanes(d0, d1, d2) - r;
-    hi = max3_lanes(d0, d1, d2) + r;
+    lo = min3(d0, d1, d2) - r;
+    hi = max3(d0, d1, d2) + r;
     across = real_axis & (along_row == 0.0);
     const Mask plain = real_axis & ~across;
     const Real inverse = 1.0 / along_row;
@@ -401,6 +387,12 @@ template <typename Lanes>
                               on_edge, opposite, use);
 }
 
+// The voxelizer across triangles, for grids of one word (R <= 4): lane i holds
+// triangle i of a group, each in its own grid, and the rows of the grid are walked in
+// turn. It is voxelize_triangle_rows() lane by lane: the same operations on the same
+// values in the same order, with its branches made selects, so the masks are the same
+// (a test compares them). Leaves take a triangle or two that span their box, where
+// the per-triangle setup, scalar in the rows kernel, was most of the time.
 template <int kLanes, int kRes>
 [[gnu::always_inline]] inline void voxelize_across_lanes(const GridTriangle* tris, std::size_t count, double grow,
                                                          VoxelMask* out) {
@@ -429,8 +421,8 @@ template <int kLanes, int kRes>
   Real first[3] = {}, last[3] = {};
   Mask in_one_cell[3], empty{};
   for (int a = 0; a < 3; ++a) {
-    const Real mn = min3_lanes(p[0][a], p[1][a], p[2][a]);
-    const Real mx = max3_lanes(p[0][a], p[1][a], p[2][a]);
+    const Real mn = min3(p[0][a], p[1][a], p[2][a]);
+    const Real mx = max3(p[0][a], p[1][a], p[2][a]);
     bound_cells[a] = cells_in_rows<Lanes>(mn - grow - 1.0, mx + grow, kRes);
     for (int i = 0; i < kLanes; ++i) {
       const auto cells = std::uint32_t(bound_cells[a][i]);
