@@ -6,6 +6,10 @@
 #include <type_traits>
 #include <unordered_map>
 
+#if defined(__x86_64__)
+#include <immintrin.h>
+#endif
+
 #include "common/error.h"
 #include "common/parallel.h"
 
@@ -107,11 +111,35 @@ std::vector<std::uint64_t> masks_by_voxel(std::span<const VoxelMask> masks, std:
 // table transposed: per voxel, the set of patterns that hold it. The patterns holding a
 // mask are the intersection of its voxels' sets, and the first of them its lowest bit:
 // one 256-bit AND per set voxel of the mask instead of a subset test per pattern.
+#if defined(__x86_64__)
+// first_holding_word() four patterns at a time, the rest one by one.
+[[gnu::target("avx2")]] int first_holding_avx2(std::span<const std::uint64_t> patterns, std::uint64_t mask) {
+  const __m256i m = _mm256_set1_epi64x(std::int64_t(mask));
+  std::size_t k = 0;
+  for (; k + 4 <= patterns.size(); k += 4) {
+    const __m256i p = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(patterns.data() + k));
+    const __m256i outside = _mm256_andnot_si256(p, m);  // mask & ~pattern
+    const int held = _mm256_movemask_pd(_mm256_castsi256_pd(_mm256_cmpeq_epi64(outside, _mm256_setzero_si256())));
+    if (held) return int(k) + std::countr_zero(unsigned(held));
+  }
+  for (; k < patterns.size(); ++k)
+    if (!(mask & ~patterns[k])) return int(k);
+  return int(patterns.size());
+}
+#endif
+
 class SupersetFinder {
  public:
   explicit SupersetFinder(std::span<const VoxelMask> table)
       : size_(table.size()), holding_(std::size_t(kMaskWords) * 64) {
     assert(table.size() <= std::size_t(kCodebookSize));
+    one_word_ = std::all_of(table.begin(), table.end(), [](const VoxelMask& p) {
+      return (p.words[1] | p.words[2] | p.words[3]) == 0;
+    });
+    if (one_word_) {
+      for (const VoxelMask& p : table) words_.push_back(p.words[0]);
+      return;
+    }
     for (std::size_t k = 0; k < table.size(); ++k) every_[k / 64] |= 1ull << (k % 64);
     // Fixed 256-bit sets, so that the search's loops have a constant length.
     const std::size_t words = (table.size() + 63) / 64;
@@ -121,6 +149,11 @@ class SupersetFinder {
   }
   // first_superset(table, mask): the index, or the table's size when none holds it.
   int first(const VoxelMask& mask) const {
+    if (one_word_) {
+      // R <= 4: a scan of the patterns in order beats intersecting the voxels' sets.
+      if (mask.words[1] | mask.words[2] | mask.words[3]) return int(size_);
+      return first_holding_word(words_, mask.words[0]);
+    }
     Set candidates = every_;
     for (int w = 0; w < kMaskWords; ++w)
       for (std::uint64_t bits = mask.words[std::size_t(w)]; bits; bits &= bits - 1) {
@@ -137,6 +170,8 @@ class SupersetFinder {
  private:
   using Set = std::array<std::uint64_t, kCodebookSize / 64>;
   std::size_t size_;
+  bool one_word_ = false;
+  std::vector<std::uint64_t> words_;  // one-word tables: the patterns
   Set every_{};               // the whole table
   std::vector<Set> holding_;  // [voxel]
 };
@@ -318,6 +353,16 @@ std::vector<VoxelMask> optimized_table(std::vector<Item> items, int res, const R
 }
 
 }  // namespace
+
+int first_holding_word(std::span<const std::uint64_t> patterns, std::uint64_t mask, bool portable) {
+#if defined(__x86_64__)
+  static const bool avx2 = __builtin_cpu_supports("avx2");
+  if (avx2 && !portable) return first_holding_avx2(patterns, mask);
+#endif
+  for (std::size_t k = 0; k < patterns.size(); ++k)
+    if (!(mask & ~patterns[k])) return int(k);
+  return int(patterns.size());
+}
 
 std::vector<std::vector<std::uint32_t>> masks_within(std::span<const VoxelMask> masks, std::uint32_t threads) {
   // Transposed, as in SupersetFinder: per voxel, the set of masks that hold it. The

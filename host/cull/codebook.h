@@ -87,6 +87,12 @@ struct CodedMasks {
 CodedMasks build_coded_masks(const CodebookInput& input, int res, CodebookKind kind, std::uint32_t threads = 0,
                              const std::atomic<bool>* cancel = nullptr);
 
+// The index of the first of `patterns` (one-word masks: R <= 4) that holds `mask`
+// (mask & ~pattern == 0), patterns.size() if none: the encoding's search in tables of
+// such masks, four patterns at a time in AVX2 where the CPU has it. `portable` runs
+// the plain loop instead (the tests compare the two).
+int first_holding_word(std::span<const std::uint64_t> patterns, std::uint64_t mask, bool portable = false);
+
 // For every mask i, the indices j of the masks within it (masks[j] a subset of
 // masks[i], i itself included), ascending: the optimized builder's seeding walks these
 // lists. Found through the masks transposed (per voxel, the masks holding it), not by

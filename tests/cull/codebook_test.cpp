@@ -154,6 +154,27 @@ TEST(Codebook, CodingTheDistinctMasksOnceGivesTheSameTablesAndCodes) {
   }
 }
 
+// The one-word search, in AVX2 and in the plain loop, against a scan of the subset test:
+// tables of every length around the vector width, masks with and without a holder.
+TEST(Codebook, TheOneWordSearchFindsTheFirstPatternThatHoldsTheMask) {
+  std::mt19937_64 rng(3);
+  for (std::size_t size : {0u, 1u, 3u, 4u, 5u, 8u, 9u, 255u})
+    for (int trial = 0; trial < 400; ++trial) {
+      std::vector<std::uint64_t> patterns(size);
+      for (std::uint64_t& p : patterns) p = rng() | rng();  // about 3 in 4 bits set
+      std::uint64_t mask = rng() & rng() & rng();          // about 1 in 8
+      if (size && trial % 3 == 0) mask = patterns[rng() % size] & rng();  // held by at least one
+      int expected = int(size);
+      for (std::size_t k = 0; k < size; ++k)
+        if ((mask & patterns[k]) == mask) {
+          expected = int(k);
+          break;
+        }
+      ASSERT_EQ(first_holding_word(patterns, mask), expected) << "size " << size << " trial " << trial;
+      ASSERT_EQ(first_holding_word(patterns, mask, true), expected) << "size " << size << " trial " << trial;
+    }
+}
+
 TEST(Codebook, SampledRowCountsAddUpToTheSamples) {
   for (int res : {4, 6}) {
     const WeightedRows rows = sample_row_weights(build_ray_mask_lut({res, 0}), 1000);

@@ -114,17 +114,19 @@ int main(int argc, char** argv) {
                               (kind == CodebookKind::optimized ? "+cb" : "+freq"),
                           [&bvh, config] { (void)build_cull_data(bvh, config, 1); }, {}});
       }
-    // After "exact" in every round, which gives it its masks.
+    // The codebooks alone, on the masks of "exact" and "approx1" (built once here, so
+    // that a list of builds can leave those out).
+    builds[1].run();
+    builds[2].run();
     builds.push_back({"codebook", [&] {
                         const CodebookData data = codebook_data(bvh, res);
                         const CodebookInput input = data.input(first_masks[0]);
                         const Codebook book = build_codebook(input, res, CodebookKind::optimized, 1);
                         (void)encode_masks(book, input, 1);
                       }, {}});
-    // After "approx1" in every round: the frequency codebook on its masks, its tables
-    // and its encoding apart.
+    // The frequency codebook on approx1's masks, its tables and its encoding apart.
     const CodebookData freq_data = codebook_data(bvh, res, 0, CodebookKind::frequency);
-    Codebook freq_book;
+    Codebook freq_book = build_codebook(freq_data.input(first_masks[1]), res, CodebookKind::frequency, 1);
     builds.push_back({"freq table", [&] {
                         freq_book = build_codebook(freq_data.input(first_masks[1]), res, CodebookKind::frequency, 1);
                       }, {}});
