@@ -48,7 +48,12 @@ DistinctMasks distinct_masks(const CodebookInput& in, std::uint32_t threads) {
       constexpr std::uint32_t kEmpty = ~0u;
       std::vector<std::uint32_t> slots(std::bit_ceil(2 * children[c].size() + 1), kEmpty);
       const std::size_t wrap = slots.size() - 1;
-      for (const std::uint32_t i : children[c]) {
+      const std::vector<std::uint32_t>& list = children[c];
+      for (std::size_t k = 0; k < list.size(); ++k) {
+        // Each context's children are spread over all the masks: ask for the mask a
+        // few children ahead (the loads of the masks were most of this loop's time).
+        if (k + 8 < list.size()) __builtin_prefetch(&in.masks[list[k + 8]]);
+        const std::uint32_t i = list[k];
         const VoxelMask& mask = in.masks[i];
         std::size_t s = VoxelMaskHash{}(mask) & wrap;
         while (slots[s] != kEmpty && !(items[slots[s]].mask == mask)) s = (s + 1) & wrap;
