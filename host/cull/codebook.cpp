@@ -62,7 +62,7 @@ DistinctMasks distinct_masks(const CodebookInput& in, std::uint32_t threads) {
           items.push_back({.mask = mask});
         }
         Item& item = items[slots[s]];
-        item.weight += double(in.weights[i]);
+        if (!in.weights.empty()) item.weight += double(in.weights[i]);
         item.count += 1;
         distinct.item_of_child[i] = slots[s];
       }
@@ -196,22 +196,22 @@ std::vector<VoxelMask> finalize(std::vector<VoxelMask> patterns, int res, Before
   return patterns;
 }
 
-std::vector<VoxelMask> frequency_table(std::vector<Item> items, int res) {
+std::vector<VoxelMask> frequency_table(const std::vector<Item>& items, int res) {
   // Only the leaders' order matters: at most one item is all set (the items are
   // distinct), so the first 256 of the sort hold the 255 patterns. The order is total,
-  // so they are the full sort's first 256 (sorting all items took most of this builder's
-  // time).
-  const auto leaders = items.begin() + std::ptrdiff_t(std::min<std::size_t>(items.size(), kCodebookSize));
-  std::partial_sort(items.begin(), leaders, items.end(), [](const Item& a, const Item& b) {
-    return a.count != b.count ? a.count > b.count : a.mask.words < b.mask.words;
+  // so they are the full sort's first 256. Sorted as indices: moving the items was
+  // most of this builder's time, and sorting all of them more.
+  std::vector<std::uint32_t> order(items.size());
+  for (std::size_t k = 0; k < order.size(); ++k) order[k] = std::uint32_t(k);
+  const auto leaders = order.begin() + std::ptrdiff_t(std::min<std::size_t>(order.size(), kCodebookSize));
+  std::partial_sort(order.begin(), leaders, order.end(), [&](std::uint32_t a, std::uint32_t b) {
+    const Item &x = items[a], &y = items[b];
+    return x.count != y.count ? x.count > y.count : x.mask.words < y.mask.words;
   });
-  items.erase(leaders, items.end());
   const VoxelMask full = VoxelMask::all_set(res);
   std::vector<VoxelMask> patterns;
-  for (const Item& it : items) {
-    if (patterns.size() == kCodebookSize - 1) break;
-    if (!(it.mask == full)) patterns.push_back(it.mask);
-  }
+  for (auto k = order.begin(); k != leaders && patterns.size() < kCodebookSize - 1; ++k)
+    if (!(items[*k].mask == full)) patterns.push_back(items[*k].mask);
   return finalize(std::move(patterns), res, [](const VoxelMask& a, const VoxelMask& b) {
     return a.count() < b.count();
   });
@@ -458,15 +458,19 @@ std::uint8_t Codebook::encode(const VoxelMask& mask, int context) const {
 namespace {
 
 void check_input(const CodebookInput& input, CodebookKind kind) {
-  if (input.masks.size() != input.weights.size() || input.masks.size() != input.context.size())
+  // The frequency builder counts masks: it may have no weights.
+  const bool weights_fit = input.weights.size() == input.masks.size() ||
+                           (kind == CodebookKind::frequency && input.weights.empty());
+  if (!weights_fit || input.masks.size() != input.context.size())
     throw InputError("codebook: masks, weights and contexts differ in length");
   if (kind == CodebookKind::optimized &&
       (input.rays.empty() || input.rays.size() != input.ray_counts.size() || input.ray_samples == 0))
     throw InputError("codebook: the optimized builder needs ray masks with their sample counts");
 }
 
-// The tables from the distinct masks of each context.
-Codebook build_tables(std::array<std::vector<Item>, kMaskContexts> items, const CodebookInput& input, int res,
+// The tables from the distinct masks of each context, which stay as they are (the
+// optimized builder works on a copy).
+Codebook build_tables(const std::array<std::vector<Item>, kMaskContexts>& items, const CodebookInput& input, int res,
                       CodebookKind kind, std::uint32_t threads, const std::atomic<bool>* cancel) {
   Codebook book;
   book.res = res;
@@ -474,7 +478,7 @@ Codebook build_tables(std::array<std::vector<Item>, kMaskContexts> items, const 
   if (kind == CodebookKind::frequency) {
     parallel_for(kMaskContexts, 1, threads, [&](std::size_t b, std::size_t e, std::uint32_t) {
       for (std::size_t context = b; context < e; ++context)
-        book.tables[context] = frequency_table(std::move(items[context]), res);
+        book.tables[context] = frequency_table(items[context], res);
     });
     return book;
   }
@@ -490,7 +494,7 @@ Codebook build_tables(std::array<std::vector<Item>, kMaskContexts> items, const 
   parallel_for(kMaskContexts, 1, threads, [&](std::size_t b, std::size_t e, std::uint32_t) {
     for (std::size_t k = b; k < e; ++k) {
       const int context = order[k];
-      book.tables[context] = optimized_table(std::move(items[context]), res, rows, per_table, cancel);
+      book.tables[context] = optimized_table(items[context], res, rows, per_table, cancel);
     }
   });
   return book;
@@ -515,17 +519,13 @@ Codebook build_codebook(const CodebookInput& input, int res, CodebookKind kind,
 CodedMasks build_coded_masks(const CodebookInput& input, int res, CodebookKind kind, std::uint32_t threads,
                              const std::atomic<bool>* cancel) {
   check_input(input, kind);
-  DistinctMasks distinct = distinct_masks(input, threads);
-  // The builders take the items; the codes are searched for the distinct masks, in
-  // their order of first appearance, and handed to their children.
-  std::array<std::vector<VoxelMask>, kMaskContexts> masks;
+  const DistinctMasks distinct = distinct_masks(input, threads);
+  // The codes are searched for the distinct masks, in their order of first appearance,
+  // and handed to their children.
   std::array<std::size_t, kMaskContexts + 1> first{};  // each context's offset among all distinct masks
-  for (int c = 0; c < kMaskContexts; ++c) {
-    for (const Item& it : distinct.items[c]) masks[c].push_back(it.mask);
-    first[c + 1] = first[c] + masks[c].size();
-  }
+  for (int c = 0; c < kMaskContexts; ++c) first[c + 1] = first[c] + distinct.items[c].size();
   CodedMasks coded;
-  coded.codebook = build_tables(std::move(distinct.items), input, res, kind, threads, cancel);
+  coded.codebook = build_tables(distinct.items, input, res, kind, threads, cancel);
   const std::vector<SupersetFinder> finders = finders_of(coded.codebook);
   std::vector<std::uint8_t> code_of_distinct(first.back());
   parallel_for(first.back(), 1024, threads, [&](std::size_t b, std::size_t e, std::uint32_t) {
@@ -533,7 +533,7 @@ CodedMasks build_coded_masks(const CodebookInput& input, int res, CodebookKind k
     int c = int(std::upper_bound(first.begin(), first.end(), b) - first.begin()) - 1;
     for (std::size_t i = b; i < e; ++i) {
       while (i >= first[std::size_t(c) + 1]) ++c;
-      code_of_distinct[i] = std::uint8_t(finders[std::size_t(c)].first(masks[std::size_t(c)][i - first[std::size_t(c)]]));
+      code_of_distinct[i] = std::uint8_t(finders[std::size_t(c)].first(distinct.items[std::size_t(c)][i - first[std::size_t(c)]].mask));
     }
   });
   coded.codes.resize(input.masks.size());

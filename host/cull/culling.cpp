@@ -54,10 +54,7 @@ CodebookData codebook_data(const WideBvh& bvh, int res, int face_res, CodebookKi
   CodebookData data;
   data.context.resize(bvh.children.size());
   for (std::size_t i = 0; i < bvh.children.size(); ++i) data.context[i] = std::uint8_t(mask_context(bvh.children[i]));
-  if (kind == CodebookKind::frequency) {
-    data.weights.assign(bvh.children.size(), 0.0f);
-    return data;
-  }
+  if (kind == CodebookKind::frequency) return data;
   data.weights = child_weights(bvh);
   // The optimized codebook weighs patterns by the rays they cull: the table's rows
   // (also for the DDA, whose ray masks are subsets of them).

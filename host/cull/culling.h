@@ -103,8 +103,8 @@ CullData add_triangle_masks(CullData cull, const WideBvh& bvh, std::uint32_t thr
 // weight (the work culling it saves: its subtree's tests, times its surface area) and
 // its mask context, and the ray-mask table's rows with how often random rays look each
 // up. build_cull_data() builds it; the mask bench times the codebook on it. The
-// frequency builder counts masks and needs neither weights nor rows: for it the
-// weights are 0 and there are no rows.
+// frequency builder counts masks and needs neither weights nor rows: for it there
+// are none.
 struct CodebookData {
   std::vector<float> weights;
   std::vector<std::uint8_t> context;

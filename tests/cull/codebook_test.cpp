@@ -150,6 +150,14 @@ TEST(Codebook, CodingTheDistinctMasksOnceGivesTheSameTablesAndCodes) {
         std::size_t culling = 0;  // the comparison is not between two all-set encodings
         for (std::uint8_t code : codes) culling += code != kAllSetIndex;
         EXPECT_GT(culling, masks.size() / 10) << "R=" << res;
+        if (kind != CodebookKind::frequency) continue;
+        // The frequency builder counts masks: without weights it gives the same.
+        CodebookInput unweighted = input;
+        unweighted.weights = {};
+        const CodedMasks counted = build_coded_masks(unweighted, res, kind, threads);
+        for (int c = 0; c < kMaskContexts; ++c) EXPECT_EQ(counted.codebook.tables[c], book.tables[c]) << "R=" << res;
+        EXPECT_EQ(counted.codes, codes) << "R=" << res;
+        EXPECT_THROW(build_coded_masks(unweighted, res, CodebookKind::optimized, threads), InputError);  // it weighs
       }
   }
 }
