@@ -50,9 +50,10 @@ DistinctMasks distinct_masks(const CodebookInput& in, std::uint32_t threads) {
       const std::size_t wrap = slots.size() - 1;
       const std::vector<std::uint32_t>& list = children[c];
       for (std::size_t k = 0; k < list.size(); ++k) {
-        // Each context's children are spread over all the masks: ask for the mask a
-        // few children ahead (the loads of the masks were most of this loop's time).
-        if (k + 8 < list.size()) __builtin_prefetch(&in.masks[list[k + 8]]);
+        // Each context's children are spread over all the masks: ask for the mask 32
+        // children ahead (the loads of the masks were most of this loop's time; 8
+        // ahead gained less).
+        if (k + 32 < list.size()) __builtin_prefetch(&in.masks[list[k + 32]]);
         const std::uint32_t i = list[k];
         const VoxelMask& mask = in.masks[i];
         std::size_t s = VoxelMaskHash{}(mask) & wrap;
