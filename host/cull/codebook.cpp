@@ -113,10 +113,6 @@ std::vector<std::uint64_t> masks_by_voxel(std::span<const VoxelMask> masks, std:
   return sets;
 }
 
-// The first pattern of a table (of at most 256) that holds a mask, found through the
-// table transposed: per voxel, the set of patterns that hold it. The patterns holding a
-// mask are the intersection of its voxels' sets, and the first of them its lowest bit:
-// one 256-bit AND per set voxel of the mask instead of a subset test per pattern.
 #if defined(__x86_64__)
 // first_holding_word() four patterns at a time, the rest one by one.
 [[gnu::target("avx2")]] int first_holding_avx2(std::span<const std::uint64_t> patterns, std::uint64_t mask) {
@@ -134,6 +130,12 @@ std::vector<std::uint64_t> masks_by_voxel(std::span<const VoxelMask> masks, std:
 }
 #endif
 
+// The first pattern of a table (of at most 256) that holds a mask. Tables of one-word
+// masks (R <= 4) are scanned in order (first_holding_word()). Others are searched
+// through the table transposed: per voxel, the set of patterns that hold it. The
+// patterns holding a mask are the intersection of its voxels' sets, and the first of
+// them its lowest bit: one 256-bit AND per set voxel of the mask instead of a subset
+// test per pattern.
 class SupersetFinder {
  public:
   explicit SupersetFinder(std::span<const VoxelMask> table)
