@@ -113,6 +113,13 @@ std::vector<std::uint64_t> masks_by_voxel(std::span<const VoxelMask> masks, std:
   return sets;
 }
 
+// first_holding_word() one pattern at a time from `from` on.
+int first_holding_from(std::span<const std::uint64_t> patterns, std::uint64_t mask, std::size_t from) {
+  for (std::size_t k = from; k < patterns.size(); ++k)
+    if (!(mask & ~patterns[k])) return int(k);
+  return int(patterns.size());
+}
+
 #if defined(__x86_64__)
 // first_holding_word() four patterns at a time, the rest one by one.
 [[gnu::target("avx2")]] int first_holding_avx2(std::span<const std::uint64_t> patterns, std::uint64_t mask) {
@@ -124,9 +131,7 @@ std::vector<std::uint64_t> masks_by_voxel(std::span<const VoxelMask> masks, std:
     const int held = _mm256_movemask_pd(_mm256_castsi256_pd(_mm256_cmpeq_epi64(outside, _mm256_setzero_si256())));
     if (held) return int(k) + std::countr_zero(unsigned(held));
   }
-  for (; k < patterns.size(); ++k)
-    if (!(mask & ~patterns[k])) return int(k);
-  return int(patterns.size());
+  return first_holding_from(patterns, mask, k);
 }
 #endif
 
@@ -138,8 +143,7 @@ std::vector<std::uint64_t> masks_by_voxel(std::span<const VoxelMask> masks, std:
 // test per pattern.
 class SupersetFinder {
  public:
-  explicit SupersetFinder(std::span<const VoxelMask> table)
-      : size_(table.size()), holding_(std::size_t(kMaskWords) * 64) {
+  explicit SupersetFinder(std::span<const VoxelMask> table) : size_(table.size()) {
     assert(table.size() <= std::size_t(kCodebookSize));
     one_word_ = std::all_of(table.begin(), table.end(), [](const VoxelMask& p) {
       return (p.words[1] | p.words[2] | p.words[3]) == 0;
@@ -148,6 +152,7 @@ class SupersetFinder {
       for (const VoxelMask& p : table) words_.push_back(p.words[0]);
       return;
     }
+    holding_.resize(std::size_t(kMaskWords) * 64);
     for (std::size_t k = 0; k < table.size(); ++k) every_[k / 64] |= 1ull << (k % 64);
     // Fixed 256-bit sets, so that the search's loops have a constant length.
     const std::size_t words = (table.size() + 63) / 64;
@@ -367,9 +372,7 @@ int first_holding_word(std::span<const std::uint64_t> patterns, std::uint64_t ma
   static const bool avx2 = __builtin_cpu_supports("avx2");
   if (avx2 && !portable) return first_holding_avx2(patterns, mask);
 #endif
-  for (std::size_t k = 0; k < patterns.size(); ++k)
-    if (!(mask & ~patterns[k])) return int(k);
-  return int(patterns.size());
+  return first_holding_from(patterns, mask, 0);
 }
 
 std::vector<std::vector<std::uint32_t>> masks_within(std::span<const VoxelMask> masks, std::uint32_t threads) {

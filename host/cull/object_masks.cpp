@@ -296,32 +296,35 @@ template <int kLanes, int kGroups>
   }
 }
 
-// Runs kernel.operator()<kLanes, kGroups>() in the widest lanes the CPU has, with
-// kGroups vectors of kLanes lanes enough for `res` rows: AVX2 code with 4 lanes where
-// it has AVX2 (and `code` allows), SSE2 code with 2 otherwise. The kernel must be
-// always inlined, so that it is compiled for the caller's target. Both versions do the
-// same arithmetic (AVX2 alone does not enable fused multiply-add), so results do not
-// depend on the CPU.
-template <int kLanes, typename Kernel>
-[[gnu::always_inline]] inline void run_in_row_groups(int res, const Kernel& kernel) {
-  static_assert(kMaxGridRes <= 3 * kLanes, "at most three groups of rows");
-  if (res <= kLanes) kernel.template operator()<kLanes, 1>();
-  else if (res <= 2 * kLanes) kernel.template operator()<kLanes, 2>();
-  else kernel.template operator()<kLanes, 3>();
-}
+// Runs kernel.operator()<kLanes>() in the widest lanes the CPU has: AVX2 code with 4
+// lanes where it has AVX2 (and `code` allows), SSE2 code with 2 otherwise. The kernel
+// must be always inlined, so that it is compiled for the caller's target. Both versions
+// do the same arithmetic (AVX2 alone does not enable fused multiply-add), so results
+// do not depend on the CPU.
 #if defined(__x86_64__)
 template <typename Kernel>
-[[gnu::target("avx2")]] void run_in_avx2_lanes(int res, const Kernel& kernel) {
-  run_in_row_groups<4>(res, kernel);
+[[gnu::target("avx2")]] void run_in_avx2_lanes(const Kernel& kernel) {
+  kernel.template operator()<4>();
 }
 #endif
 template <typename Kernel>
-[[gnu::always_inline]] inline void run_in_widest_lanes(MaskCode code, int res, const Kernel& kernel) {
+[[gnu::always_inline]] inline void run_in_widest_lanes(MaskCode code, const Kernel& kernel) {
 #if defined(__x86_64__)
   static const bool avx2 = __builtin_cpu_supports("avx2");
-  if (avx2 && code == MaskCode::fastest) return run_in_avx2_lanes(res, kernel);
+  if (avx2 && code == MaskCode::fastest) return run_in_avx2_lanes(kernel);
 #endif
-  run_in_row_groups<2>(res, kernel);
+  kernel.template operator()<2>();
+}
+// The same with kernel.operator()<kLanes, kGroups>(), kGroups vectors of kLanes lanes
+// enough for `res` rows.
+template <typename Kernel>
+[[gnu::always_inline]] inline void run_in_widest_lanes(MaskCode code, int res, const Kernel& kernel) {
+  run_in_widest_lanes(code, [&]<int kLanes>() __attribute__((always_inline)) {
+    static_assert(kMaxGridRes <= 3 * kLanes, "at most three groups of rows");
+    if (res <= kLanes) kernel.template operator()<kLanes, 1>();
+    else if (res <= 2 * kLanes) kernel.template operator()<kLanes, 2>();
+    else kernel.template operator()<kLanes, 3>();
+  });
 }
 
 void voxelize_triangle(VoxelMask& mask, const GridFrame& grid, int res, double grow, const glm::vec3& v0,
@@ -497,12 +500,6 @@ template <int kLanes>
     default: return voxelize_groups<kLanes, 4>(triangles, grow, out);
   }
 }
-#if defined(__x86_64__)
-[[gnu::target("avx2")]] void voxelize_groups_avx2(std::span<const GridTriangle> triangles, int res, double grow,
-                                                  std::span<VoxelMask> out) {
-  voxelize_groups<4>(triangles, res, grow, out);
-}
-#endif
 
 }  // namespace
 
@@ -524,11 +521,9 @@ void voxelize_triangles(std::span<const GridTriangle> triangles, int res, double
     return;
   }
   const double grow = tolerance + kRounding;
-#if defined(__x86_64__)
-  static const bool avx2 = __builtin_cpu_supports("avx2");
-  if (avx2 && code == MaskCode::fastest) return voxelize_groups_avx2(triangles, res, grow, out);
-#endif
-  voxelize_groups<2>(triangles, res, grow, out);
+  run_in_widest_lanes(code, [&]<int kLanes>() __attribute__((always_inline)) {
+    voxelize_groups<kLanes>(triangles, res, grow, out);
+  });
 }
 
 namespace {
@@ -659,6 +654,35 @@ VoxelMask exact_mask(const WideBvh& bvh, const gpu::BvhChild& child, int res, do
   return mask;
 }
 
+// The triangles of the leaf records among [begin, end) whose grids can carry a mask
+// (maskable()), each with its leaf's grid box, its index in bvh.triangles and its
+// leaf's record: what voxelize_triangles() takes for the leaves' masks and for the
+// triangles' own. on_leaf(record, maskable) is called for every leaf record.
+struct LeafTriangles {
+  std::vector<GridTriangle> triangles;
+  std::vector<std::uint32_t> index, record;
+
+  template <typename OnLeaf>
+  void gather(const WideBvh& bvh, std::size_t begin, std::size_t end, OnLeaf&& on_leaf) {
+    triangles.clear(), index.clear(), record.clear();
+    for (std::size_t i = begin; i < end; ++i) {
+      const gpu::BvhChild& child = bvh.children[i];
+      if (!gpu::is_leaf(child.ref)) continue;
+      const Aabb g = mask_grid_box(child);
+      const bool has_grid = maskable(g);
+      on_leaf(i, has_grid);
+      if (!has_grid) continue;
+      const std::uint32_t first = gpu::leaf_first(child.ref);
+      for (std::uint32_t t = first; t < first + gpu::leaf_count(child.ref); ++t) {
+        const gpu::Triangle& tri = bvh.triangles[t];
+        triangles.push_back({g.lo, g.hi, tri.v0, tri.v1, tri.v2});
+        index.push_back(t);
+        record.push_back(std::uint32_t(i));
+      }
+    }
+  }
+};
+
 // The exact masks of the leaf records among records [begin, end), the others left as
 // they are. Up to R = 4 every triangle of these leaves is voxelized side by side
 // (voxelize_triangles()): the same masks as exact_mask(), which stops at a leaf's
@@ -670,30 +694,14 @@ void build_leaf_masks(const WideBvh& bvh, int res, double tolerance, std::size_t
       if (gpu::is_leaf(bvh.children[i].ref)) masks[i] = exact_mask(bvh, bvh.children[i], res, tolerance);
     return;
   }
-  thread_local std::vector<GridTriangle> triangles;
-  thread_local std::vector<std::uint32_t> owner;  // the record of each triangle's leaf
+  thread_local LeafTriangles leaf;
   thread_local std::vector<VoxelMask> triangle_masks;
-  triangles.clear();
-  owner.clear();
-  for (std::size_t i = begin; i < end; ++i) {
-    const gpu::BvhChild& child = bvh.children[i];
-    if (!gpu::is_leaf(child.ref)) continue;
-    const Aabb g = mask_grid_box(child);
-    if (!maskable(g)) {
-      masks[i] = VoxelMask::all_set(res);
-      continue;
-    }
-    masks[i] = VoxelMask{};
-    const std::uint32_t first = gpu::leaf_first(child.ref);
-    for (std::uint32_t t = first; t < first + gpu::leaf_count(child.ref); ++t) {
-      const gpu::Triangle& tri = bvh.triangles[t];
-      triangles.push_back({g.lo, g.hi, tri.v0, tri.v1, tri.v2});
-      owner.push_back(std::uint32_t(i));
-    }
-  }
-  triangle_masks.resize(triangles.size());
-  voxelize_triangles(triangles, res, tolerance, triangle_masks);
-  for (std::size_t k = 0; k < triangles.size(); ++k) masks[owner[k]] |= triangle_masks[k];
+  leaf.gather(bvh, begin, end, [&](std::size_t i, bool has_grid) {
+    masks[i] = has_grid ? VoxelMask{} : VoxelMask::all_set(res);
+  });
+  triangle_masks.resize(leaf.triangles.size());
+  voxelize_triangles(leaf.triangles, res, tolerance, triangle_masks);
+  for (std::size_t k = 0; k < leaf.triangles.size(); ++k) masks[leaf.record[k]] |= triangle_masks[k];
 }
 
 // Post-order over the tree: a record's descendants are final before it is. The
@@ -756,24 +764,16 @@ std::vector<VoxelMask> build_triangle_masks(const WideBvh& bvh, const ObjectMask
   // The chunk's triangles are voxelized side by side (voxelize_triangles()).
   parallel_for(bvh.children.size(), 256, options.threads, [&](std::size_t b, std::size_t e, std::uint32_t) {
     check_cancel(options.cancel);
-    std::vector<GridTriangle> triangles;
-    std::vector<std::uint32_t> index;  // of each in bvh.triangles
-    for (std::size_t i = b; i < e; ++i) {
-      const gpu::BvhChild& child = bvh.children[i];
-      if (!gpu::is_leaf(child.ref)) continue;
-      const Aabb g = mask_grid_box(child);
-      const std::uint32_t first = gpu::leaf_first(child.ref), end = first + gpu::leaf_count(child.ref);
-      for (std::uint32_t t = first; t < end; ++t) {
-        if (leaf_record) (*leaf_record)[t] = std::uint32_t(i);
-        if (!maskable(g)) continue;
-        const gpu::Triangle& tri = bvh.triangles[t];
-        triangles.push_back({g.lo, g.hi, tri.v0, tri.v1, tri.v2});
-        index.push_back(t);
-      }
-    }
-    std::vector<VoxelMask> triangle_masks(triangles.size());
-    voxelize_triangles(triangles, options.res, options.tolerance, triangle_masks);
-    for (std::size_t k = 0; k < triangles.size(); ++k) masks[index[k]] = triangle_masks[k];
+    LeafTriangles leaf;
+    leaf.gather(bvh, b, e, [&](std::size_t i, bool) {
+      if (!leaf_record) return;
+      const std::uint32_t first = gpu::leaf_first(bvh.children[i].ref);
+      for (std::uint32_t t = first; t < first + gpu::leaf_count(bvh.children[i].ref); ++t)
+        (*leaf_record)[t] = std::uint32_t(i);
+    });
+    std::vector<VoxelMask> triangle_masks(leaf.triangles.size());
+    voxelize_triangles(leaf.triangles, options.res, options.tolerance, triangle_masks);
+    for (std::size_t k = 0; k < leaf.triangles.size(); ++k) masks[leaf.index[k]] = triangle_masks[k];
   });
   return masks;
 }

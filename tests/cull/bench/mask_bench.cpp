@@ -74,23 +74,8 @@ int main(int argc, char** argv) {
       const ObjectMaskOptions approx{.res = res, .build = MaskBuild::approx, .approx_depth = depth, .threads = 1};
       builds.push_back({"approx" + std::to_string(depth), mask_build(depth, approx), {}});
     }
-    // The leaves' part of approx1: each leaf triangle voxelized in its leaf's grid.
-    builds.push_back({"leaf tris", [&] {
-                        VoxelMask sink;
-                        for (const gpu::BvhChild& child : bvh.children) {
-                          if (!gpu::is_leaf(child.ref)) continue;
-                          const Aabb g = mask_grid_box(child);
-                          const std::uint32_t first = gpu::leaf_first(child.ref);
-                          for (std::uint32_t t = first; t < first + gpu::leaf_count(child.ref); ++t) {
-                            const gpu::Triangle& tri = bvh.triangles[t];
-                            VoxelMask mask;
-                            add_triangle(mask, g.lo, g.hi, res, kMaskTolerance, tri.v0, tri.v1, tri.v2);
-                            sink |= mask;
-                          }
-                        }
-                        if (sink.count() < 0) throw RuntimeError("unreachable");
-                      }, {}});
-    // The same side by side (voxelize_triangles()).
+    // The leaves' part of approx1: each leaf triangle in its leaf's grid, voxelized one
+    // by one and side by side (voxelize_triangles()).
     std::vector<GridTriangle> leaf_triangles;
     for (const gpu::BvhChild& child : bvh.children) {
       if (!gpu::is_leaf(child.ref)) continue;
@@ -100,6 +85,13 @@ int main(int argc, char** argv) {
         leaf_triangles.push_back({g.lo, g.hi, bvh.triangles[t].v0, bvh.triangles[t].v1, bvh.triangles[t].v2});
     }
     std::vector<VoxelMask> leaf_triangle_masks(leaf_triangles.size());
+    builds.push_back({"leaf tris", [&] {
+                        for (std::size_t k = 0; k < leaf_triangles.size(); ++k) {
+                          const GridTriangle& t = leaf_triangles[k];
+                          leaf_triangle_masks[k] = VoxelMask{};
+                          add_triangle(leaf_triangle_masks[k], t.lo, t.hi, res, kMaskTolerance, t.v0, t.v1, t.v2);
+                        }
+                      }, {}});
     builds.push_back({"leaf lanes", [&] {
                         voxelize_triangles(leaf_triangles, res, kMaskTolerance, leaf_triangle_masks);
                       }, {}});
