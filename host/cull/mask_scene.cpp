@@ -109,6 +109,33 @@ MaskSceneSummary count_level(const WideBvh& bvh, const CullData& cull, const std
   return s;
 }
 
+// Numbers the scene's triangles as its own source (no triangle of a file is behind them).
+void number_triangles(Scene& scene) {
+  scene.source_index.resize(scene.triangles.size());
+  std::iota(scene.source_index.begin(), scene.source_index.end(), 0u);
+}
+
+// The ray from tmin to t_end as a prism of square section `width` wide.
+void add_ray_prism(Scene& scene, const gpu::Ray& ray, float t_end, float width) {
+  const glm::vec3 d = glm::normalize(ray.dir);
+  const glm::vec3 side = glm::abs(d.x) < 0.9f ? glm::vec3(1, 0, 0) : glm::vec3(0, 1, 0);
+  const glm::vec3 u = glm::normalize(glm::cross(d, side)) * (0.5f * width), v = glm::cross(d, u);
+  const glm::vec3 a = ray.origin + ray.tmin * ray.dir, b = ray.origin + t_end * ray.dir;
+  const auto base = std::uint32_t(scene.positions.size());
+  for (const glm::vec3& end : {a, b})
+    for (const glm::vec3& corner : {u + v, u - v, -u - v, -u + v}) scene.positions.push_back(end + corner);
+  for (std::uint32_t k = 0; k < 4; ++k) {  // the four long sides, then the two ends
+    const std::uint32_t k1 = (k + 1) % 4;
+    scene.triangles.push_back({base + k, base + k1, base + 4 + k1});
+    scene.triangles.push_back({base + k, base + 4 + k1, base + 4 + k});
+  }
+  scene.triangles.push_back({base, base + 2, base + 1});
+  scene.triangles.push_back({base, base + 3, base + 2});
+  scene.triangles.push_back({base + 4, base + 5, base + 6});
+  scene.triangles.push_back({base + 4, base + 6, base + 7});
+  scene.material_ids.resize(scene.triangles.size(), kRayMaterial);
+}
+
 // RayCuller, noting the records it culls.
 struct RecordingCuller {
   const RayCuller& culler;
@@ -163,8 +190,7 @@ Scene mask_scene(const WideBvh& bvh, const CullData& cull, const MaskSceneOption
                [&](int v) { return own.test(v) ? kMaskVoxelMaterial : kStoredVoxelMaterial; });
     if (options.triangles) s.triangles += add_subtree_triangles(scene, bvh, child.ref);
   }
-  scene.source_index.resize(scene.triangles.size());
-  std::iota(scene.source_index.begin(), scene.source_index.end(), 0u);
+  number_triangles(scene);
   if (summary) *summary = s;
   return scene;
 }
@@ -213,25 +239,8 @@ Scene ray_cull_scene(const WideBvh& bvh, const CullData& cull, const gpu::Ray& r
     bounds.hi = bvh.bounds.hi;
     if (intersect_box(SlabRay(ray), bounds, ray.tmin, ray.tmax, t_entry, t_exit)) t_end = std::min(t_exit, ray.tmax);
   }
-  const glm::vec3 d = glm::normalize(ray.dir);
-  const glm::vec3 side = glm::abs(d.x) < 0.9f ? glm::vec3(1, 0, 0) : glm::vec3(0, 1, 0);
-  const glm::vec3 u = glm::normalize(glm::cross(d, side)) * (0.5f * width), v = glm::cross(d, u);
-  const glm::vec3 a = ray.origin + ray.tmin * ray.dir, b = ray.origin + t_end * ray.dir;
-  const auto base = std::uint32_t(scene.positions.size());
-  for (const glm::vec3& end : {a, b})
-    for (const glm::vec3& corner : {u + v, u - v, -u - v, -u + v}) scene.positions.push_back(end + corner);
-  for (std::uint32_t k = 0; k < 4; ++k) {  // the four long sides, then the two ends
-    const std::uint32_t k1 = (k + 1) % 4;
-    scene.triangles.push_back({base + k, base + k1, base + 4 + k1});
-    scene.triangles.push_back({base + k, base + 4 + k1, base + 4 + k});
-  }
-  scene.triangles.push_back({base, base + 2, base + 1});
-  scene.triangles.push_back({base, base + 3, base + 2});
-  scene.triangles.push_back({base + 4, base + 5, base + 6});
-  scene.triangles.push_back({base + 4, base + 6, base + 7});
-  scene.material_ids.resize(scene.triangles.size(), kRayMaterial);
-  scene.source_index.resize(scene.triangles.size());
-  std::iota(scene.source_index.begin(), scene.source_index.end(), 0u);
+  add_ray_prism(scene, ray, t_end, width);
+  number_triangles(scene);
   if (summary) *summary = s;
   return scene;
 }
