@@ -4,6 +4,7 @@
 #include <bit>
 #include <cmath>
 #include <limits>
+#include <type_traits>
 
 #include "common/error.h"
 #include "common/parallel.h"
@@ -97,6 +98,25 @@ struct RowLanes<4> {
   typedef std::int32_t Int __attribute__((vector_size(16)));
 };
 
+// Lanes of float, for the voxelizer across triangles (voxelize_across_lanes()): twice as
+// many per vector as of double. A grid of one word has at most 4 bits per row.
+template <int kLanes>
+struct FloatLanes;
+template <>
+struct FloatLanes<4> {
+  typedef float Real __attribute__((vector_size(16)));
+  typedef std::int32_t Mask __attribute__((vector_size(16)));
+  typedef std::uint32_t Bits __attribute__((vector_size(16)));
+  typedef std::int32_t Int __attribute__((vector_size(16)));
+};
+template <>
+struct FloatLanes<8> {
+  typedef float Real __attribute__((vector_size(32)));
+  typedef std::int32_t Mask __attribute__((vector_size(32)));
+  typedef std::uint32_t Bits __attribute__((vector_size(32)));
+  typedef std::int32_t Int __attribute__((vector_size(32)));
+};
+
 // cells_between() in every lane: the cells x of its row (0..res-1) with from <= x <= to,
 // as a bit set, with the same arithmetic. (The scalar one stays: taking one lane of
 // this instead made the exact build about 20% slower, as the subtree walk calls it for
@@ -106,12 +126,13 @@ template <typename Lanes>
                                                                  const typename Lanes::Real& to_bound, int res) {
   using Real = typename Lanes::Real;
   using Int = typename Lanes::Int;
-  constexpr double kOffset = 16.0;  // > kMaxGridRes + 2
-  const double top = res + 2.0;
-  Real from = from_bound > -2.0 ? from_bound : Real{} - 2.0;  // NaN -> -2
+  using T = std::remove_cvref_t<decltype(from_bound[0])>;
+  constexpr T kOffset = 16;  // > kMaxGridRes + 2
+  const T top = T(res) + 2, bottom = -2;
+  Real from = from_bound > bottom ? from_bound : Real{} + bottom;  // NaN -> -2
   from = from < top ? from : Real{} + top;
   Real to = to_bound < top ? to_bound : Real{} + top;  // NaN -> res + 2
-  to = to > -2.0 ? to : Real{} - 2.0;
+  to = to > bottom ? to : Real{} + bottom;
   Int first = int(kOffset) - __builtin_convertvector(kOffset - from, Int);  // ceil(from)
   first = first > 0 ? first : Int{};
   Int end = __builtin_convertvector(to + kOffset, Int) - (int(kOffset) - 1);  // floor(to) + 1
@@ -338,7 +359,8 @@ void voxelize_triangle(VoxelMask& mask, const GridFrame& grid, int res, double g
 template <typename Lanes>
 [[gnu::always_inline]] inline typename Lanes::Real abs_lanes(const typename Lanes::Real& x) {
   using Bits = typename Lanes::Bits;
-  return (typename Lanes::Real)((Bits)x & (Bits{} + 0x7fffffffffffffffull));
+  using Word = std::remove_cvref_t<decltype(Bits{}[0])>;
+  return (typename Lanes::Real)((Bits)x & (Bits{} + (~Word(0) >> 1)));
 }
 
 // AxisTest in lanes: built from the same values, narrowing with both of its branches
@@ -347,6 +369,8 @@ template <typename Lanes>
 struct AxisTestLanes {
   using Real = typename Lanes::Real;
   using Mask = typename Lanes::Mask;
+  using T = std::remove_cvref_t<decltype(Real{}[0])>;
+  static constexpr T kInf = std::numeric_limits<T>::infinity();
   Real inv, from_bound, to_bound, lo, hi;
   Mask across;
 
@@ -354,19 +378,19 @@ struct AxisTestLanes {
   // default test, which separates nothing.
   [[gnu::always_inline]] AxisTestLanes(const Real& r, const Real& along_row, const Real& d0, const Real& d1,
                                        const Real& d2, const Mask& use) {
-    const Mask real_axis = use & (r != 0.0);
+    const Mask real_axis = use & (r != T(0));
     lo = min3(d0, d1, d2) - r;
     hi = max3(d0, d1, d2) + r;
-    across = real_axis & (along_row == 0.0);
+    across = real_axis & (along_row == T(0));
     const Mask plain = real_axis & ~across;
-    const Real inverse = 1.0 / along_row;
-    inv = plain ? inverse : Real{} + 1.0;
-    from_bound = plain ? (along_row > 0.0 ? lo : hi) : Real{} - kInfinity;
-    to_bound = plain ? (along_row > 0.0 ? hi : lo) : Real{} + kInfinity;
+    const Real inverse = T(1) / along_row;
+    inv = plain ? inverse : Real{} + T(1);
+    from_bound = plain ? (along_row > T(0) ? lo : hi) : Real{} - kInf;
+    to_bound = plain ? (along_row > T(0) ? hi : lo) : Real{} + kInf;
   }
   [[gnu::always_inline]] void narrow(const Real& rest, Real& from, Real& to) const {
-    const Real from_across = (rest < lo) | (rest > hi) ? Real{} + kInfinity : from;
-    const Real lower = (from_bound - rest) * inv - 0.5, upper = (to_bound - rest) * inv - 0.5;
+    const Real from_across = (rest < lo) | (rest > hi) ? Real{} + kInf : from;
+    const Real lower = (from_bound - rest) * inv - T(0.5), upper = (to_bound - rest) * inv - T(0.5);
     const Real from_plain = from < lower ? lower : from;
     const Real to_plain = upper < to ? upper : to;
     from = across ? from_across : from_plain;
@@ -378,7 +402,8 @@ struct AxisTestLanes {
 template <typename Lanes>
 [[gnu::always_inline]] inline AxisTestLanes<Lanes> edge_test(int k, int run_axis, int row_axis,
                                                              const typename Lanes::Real (&p)[3][3],
-                                                             const typename Lanes::Real (&e)[3][3], double half,
+                                                             const typename Lanes::Real (&e)[3][3],
+                                                             std::remove_cvref_t<decltype(typename Lanes::Real{}[0])> half,
                                                              const typename Lanes::Mask& use) {
   using Real = typename Lanes::Real;
   const Real n_along = -e[k][row_axis], n_other = e[k][run_axis];
@@ -392,33 +417,45 @@ template <typename Lanes>
 
 // The voxelizer across triangles, for grids of one word (R <= 4): lane i holds
 // triangle i of a group, each in its own grid, and the rows of the grid are walked in
-// turn. It is voxelize_triangle_rows() lane by lane: the same operations on the same
-// values in the same order, with its branches made selects, so the masks are the same
-// (a test compares them). Leaves take a triangle or two that span their box, where
-// the per-triangle setup, scalar in the rows kernel, was most of the time.
+// turn. It is voxelize_triangle_rows() lane by lane, with its branches made selects,
+// and in float, twice as many lanes as double: the leaves take a triangle or two that
+// span their box, where the per-triangle setup, scalar in the rows kernel, was most of
+// the time.
+//
+// Float rounds where double did not, so every triangle is grown by kLaneMargin more.
+// Within kLaneReach voxels of the grid every rounded value here (a grid coordinate, a
+// projection, a bound of a run) is off by less than 300 float epsilons (2e-5) of a
+// voxel, relative to the axis: a voxel that double keeps, float keeps too. A triangle
+// reaching farther is returned in `far` for the rows kernel.
 template <int kLanes, int kRes>
-[[gnu::always_inline]] inline void voxelize_across_lanes(const GridTriangle* tris, std::size_t count, double grow,
-                                                         VoxelMask* out) {
-  using Lanes = RowLanes<kLanes>;
+[[gnu::always_inline]] inline void voxelize_across_lanes(const GridTriangle* tris, std::size_t count, double grow_double,
+                                                         VoxelMask* out, std::uint32_t& far) {
+  using Lanes = FloatLanes<kLanes>;
   using Real = typename Lanes::Real;
   using Mask = typename Lanes::Mask;
   using Bits = typename Lanes::Bits;
   static_assert(kRes * kRes * kRes <= 64, "one word per mask");
-  // p[k][a]: coordinate a of vertex k in its grid, as GridFrame computes it. Lanes past
-  // `count` repeat the last triangle.
+  constexpr float kInf = std::numeric_limits<float>::infinity();
+  // p[k][a]: coordinate a of vertex k in its grid, as GridFrame computes it, rounded
+  // to float (0 in a far lane). Lanes past `count` repeat the last triangle.
   Real p[3][3];
-  for (int a = 0; a < 3; ++a) {
-    Real lo{}, hi{}, v0{}, v1{}, v2{};
-    for (int i = 0; i < kLanes; ++i) {
-      const GridTriangle& t = tris[std::min<std::size_t>(std::size_t(i), count - 1)];
-      lo[i] = t.lo[a], hi[i] = t.hi[a], v0[i] = t.v0[a], v1[i] = t.v1[a], v2[i] = t.v2[a];
+  far = 0;
+  for (int i = 0; i < kLanes; ++i) {
+    const GridTriangle& t = tris[std::min<std::size_t>(std::size_t(i), count - 1)];
+    for (int a = 0; a < 3; ++a) {
+      const double lo = t.lo[a], scale = double(kRes) / (double(t.hi[a]) - lo);
+      const double q[3] = {(double(t.v0[a]) - lo) * scale, (double(t.v1[a]) - lo) * scale,
+                           (double(t.v2[a]) - lo) * scale};
+      for (int k = 0; k < 3; ++k) {
+        const bool near = std::abs(q[k]) <= kLaneReach;  // false for NaN
+        far |= std::uint32_t(!near) << i;
+        p[k][a][i] = near ? float(q[k]) : 0.0f;
+      }
     }
-    const Real scale = double(kRes) / (hi - lo);
-    p[0][a] = (v0 - lo) * scale;
-    p[1][a] = (v1 - lo) * scale;
-    p[2][a] = (v2 - lo) * scale;
   }
-  const double half = 0.5 + grow;
+  if (count < kLanes) far &= (1u << count) - 1u;
+  const float grow = float(grow_double + kLaneMargin);
+  const float half = 0.5f + grow;
 
   Bits bound_cells[3];
   Real first[3] = {}, last[3] = {};
@@ -426,14 +463,14 @@ template <int kLanes, int kRes>
   for (int a = 0; a < 3; ++a) {
     const Real mn = min3(p[0][a], p[1][a], p[2][a]);
     const Real mx = max3(p[0][a], p[1][a], p[2][a]);
-    bound_cells[a] = cells_in_rows<Lanes>(mn - grow - 1.0, mx + grow, kRes);
+    bound_cells[a] = cells_in_rows<Lanes>(mn - grow - 1.0f, mx + grow, kRes);
     for (int i = 0; i < kLanes; ++i) {
       const auto cells = std::uint32_t(bound_cells[a][i]);
       empty[i] |= cells == 0 ? -1 : 0;
-      first[a][i] = cells ? std::countr_zero(cells) : 0;
-      last[a][i] = cells ? std::bit_width(cells) - 1 : 0;
+      first[a][i] = cells ? float(std::countr_zero(cells)) : 0.0f;
+      last[a][i] = cells ? float(std::bit_width(cells) - 1) : 0.0f;
     }
-    in_one_cell[a] = (first[a] == last[a]) & (mn >= first[a] - grow) & (mx <= first[a] + 1.0 + grow);
+    in_one_cell[a] = (first[a] == last[a]) & (mn >= first[a] - grow) & (mx <= first[a] + 1.0f + grow);
   }
   const Mask none_inside = ~(in_one_cell[0] | in_one_cell[1] | in_one_cell[2]);
   const Mask two_inside = (in_one_cell[0] & in_one_cell[1]) | (in_one_cell[0] & in_one_cell[2]) |
@@ -452,8 +489,8 @@ template <int kLanes, int kRes>
         edge_test<Lanes>(0, run_axis, row_axis, p, e, half, need), edge_test<Lanes>(1, run_axis, row_axis, p, e, half, need),
         edge_test<Lanes>(2, run_axis, row_axis, p, e, half, need)};
     for (int row = 0; row < kRes; ++row) {
-      Real from = Real{} - kInfinity, to = Real{} + kInfinity;
-      for (int k = 0; k < 3; ++k) tests[k].narrow(e[k][run_axis] * (row + 0.5), from, to);
+      Real from = Real{} - kInf, to = Real{} + kInf;
+      for (int k = 0; k < 3; ++k) tests[k].narrow(e[k][run_axis] * (float(row) + 0.5f), from, to);
       runs[row] = need ? cells_in_rows<Lanes>(from, to, kRes) & bound_cells[run_axis] : bound_cells[run_axis];
     }
   };
@@ -461,43 +498,56 @@ template <int kLanes, int kRes>
   shadow_runs(0, 2, ~two_inside & (none_inside | in_one_cell[1]), x_by_z);  // along y
   shadow_runs(1, 2, ~two_inside & (none_inside | in_one_cell[0]), y_by_z);  // along x
 
-  // The normal, as glm::cross() and glm::dot() compute it.
   const Real n[3] = {e[0][1] * e[1][2] - e[1][1] * e[0][2], e[0][2] * e[1][0] - e[1][2] * e[0][0],
                      e[0][0] * e[1][1] - e[1][0] * e[0][1]};
   auto dot_n = [&](int k) __attribute__((always_inline)) { return n[0] * p[k][0] + n[1] * p[k][1] + n[2] * p[k][2]; };
   const AxisTestLanes<Lanes> plane(half * (abs_lanes<Lanes>(n[0]) + abs_lanes<Lanes>(n[1]) + abs_lanes<Lanes>(n[2])),
                                    n[0], dot_n(0), dot_n(1), dot_n(2), none_inside);
-  Bits word{};
+  // Bits 0..31 of the mask in `low`, 32..63 in `high`: a row of R <= 4 cells at bit
+  // R * y + R^2 * z never straddles the two.
+  Bits low{}, high{};
   for (int z = 0; z < kRes; ++z) {
-    const Mask z_rows = (first[2] <= double(z)) & (double(z) <= last[2]);
+    const Mask z_rows = (first[2] <= float(z)) & (float(z) <= last[2]);
     for (int y = 0; y < kRes; ++y) {
-      const Mask rows = z_rows & (first[1] <= double(y)) & (double(y) <= last[1]) & (((y_by_z[z] >> y) & 1u) != 0);
-      Real from = Real{} - kInfinity, to = Real{} + kInfinity;
-      plane.narrow(n[1] * (y + 0.5) + n[2] * (z + 0.5), from, to);
+      const Mask rows = z_rows & (first[1] <= float(y)) & (float(y) <= last[1]) & (((y_by_z[z] >> y) & 1u) != 0);
+      Real from = Real{} - kInf, to = Real{} + kInf;
+      plane.narrow(n[1] * (float(y) + 0.5f) + n[2] * (float(z) + 0.5f), from, to);
       const Bits cells = x_by_y[y] & x_by_z[z] & cells_in_rows<Lanes>(from, to, kRes) & Bits(rows);
-      word |= cells << (kRes * y + kRes * kRes * z);
+      const int bit = kRes * y + kRes * kRes * z;
+      if (bit < 32) low |= cells << bit;
+      else high |= cells << (bit - 32);
     }
   }
-  word &= ~Bits(empty);
+  low &= ~Bits(empty);
+  high &= ~Bits(empty);
   for (std::size_t i = 0; i < std::min<std::size_t>(count, kLanes); ++i) {
     out[i] = VoxelMask{};
-    out[i].words[0] = word[i];
+    out[i].words[0] = std::uint64_t(low[i]) | std::uint64_t(high[i]) << 32;
   }
 }
 
+// The groups of triangles in float lanes; the far ones again in double, one by one.
 template <int kLanes, int kRes>
 [[gnu::always_inline]] inline void voxelize_groups(std::span<const GridTriangle> triangles, double grow,
-                                                   std::span<VoxelMask> out) {
-  for (std::size_t b = 0; b < triangles.size(); b += kLanes)
-    voxelize_across_lanes<kLanes, kRes>(&triangles[b], triangles.size() - b, grow, &out[b]);
+                                                   std::span<VoxelMask> out, MaskCode code) {
+  for (std::size_t b = 0; b < triangles.size(); b += kLanes) {
+    std::uint32_t far = 0;
+    voxelize_across_lanes<kLanes, kRes>(&triangles[b], triangles.size() - b, grow, &out[b], far);
+    for (; far; far &= far - 1) {
+      const GridTriangle& t = triangles[b + std::size_t(std::countr_zero(far))];
+      VoxelMask& mask = out[b + std::size_t(std::countr_zero(far))];
+      mask = VoxelMask{};
+      voxelize_triangle(mask, GridFrame(t.lo, t.hi, kRes), kRes, grow, t.v0, t.v1, t.v2, code);
+    }
+  }
 }
 template <int kLanes>
 [[gnu::always_inline]] inline void voxelize_groups(std::span<const GridTriangle> triangles, int res, double grow,
-                                                   std::span<VoxelMask> out) {
+                                                   std::span<VoxelMask> out, MaskCode code) {
   switch (res) {
-    case 2: return voxelize_groups<kLanes, 2>(triangles, grow, out);
-    case 3: return voxelize_groups<kLanes, 3>(triangles, grow, out);
-    default: return voxelize_groups<kLanes, 4>(triangles, grow, out);
+    case 2: return voxelize_groups<kLanes, 2>(triangles, grow, out, code);
+    case 3: return voxelize_groups<kLanes, 3>(triangles, grow, out, code);
+    default: return voxelize_groups<kLanes, 4>(triangles, grow, out, code);
   }
 }
 
@@ -522,7 +572,7 @@ void voxelize_triangles(std::span<const GridTriangle> triangles, int res, double
   }
   const double grow = tolerance + kRounding;
   run_in_widest_lanes(code, [&]<int kLanes>() __attribute__((always_inline)) {
-    voxelize_groups<kLanes>(triangles, res, grow, out);
+    voxelize_groups<2 * kLanes>(triangles, res, grow, out, code);  // twice the lanes in float
   });
 }
 

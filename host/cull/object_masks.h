@@ -113,10 +113,17 @@ struct GridTriangle {
 // Above this R a mask takes more than one 64-bit word, and voxelize_triangles() runs
 // add_triangle() on each triangle.
 inline constexpr int kMaxLaneGridRes = 4;
-// out[i] = the mask add_triangle() gives triangles[i] alone in its grid, the same
-// voxels. Up to R = 4 the triangles are voxelized side by side, one per vector lane:
-// the leaves' masks, a triangle or two spanning each box, are built this way about
-// twice as fast as one by one. `out` holds at least as many masks.
+// Up to kMaxLaneGridRes voxelize_triangles() works in float, and grows each triangle by
+// this many voxels beyond the tolerance, which holds float's rounding within
+// kLaneReach voxels of the grid. A triangle with a vertex farther (never a leaf's own
+// triangle) goes to add_triangle().
+inline constexpr double kLaneMargin = 1e-4;
+inline constexpr double kLaneReach = 64.0;
+// out[i] = triangles[i] alone in its grid: the mask add_triangle() gives it, and up to
+// R = 4 perhaps voxels within kLaneMargin more. Up to R = 4 the triangles are
+// voxelized side by side, one per float lane (8 in AVX2): the leaves' masks, a
+// triangle or two spanning each box, are built this way nearly 3x as fast as one by one.
+// `out` holds at least as many masks.
 void voxelize_triangles(std::span<const GridTriangle> triangles, int res, double tolerance, std::span<VoxelMask> out,
                         MaskCode code = MaskCode::fastest);
 

@@ -3,6 +3,7 @@
 #include <cmath>
 #include <limits>
 #include <random>
+#include <string>
 
 #include <gtest/gtest.h>
 
@@ -101,17 +102,46 @@ TEST(ObjectMask, SeparableTestEqualsThePerVoxelSeparatingAxisTest) {
   EXPECT_LE(differing, trials / 10000) << differing << " of " << trials << " masks differ";
 }
 
+// Whether a triangle has a vertex beyond kLaneReach voxels of its grid (or one not a
+// number): voxelize_triangles() then gives it add_triangle()'s mask itself.
+bool reaches_far(const GridTriangle& t, int res) {
+  for (const glm::vec3& v : {t.v0, t.v1, t.v2})
+    for (int a = 0; a < 3; ++a)
+      if (!(std::abs((double(v[a]) - t.lo[a]) * res / (double(t.hi[a]) - t.lo[a])) <= kLaneReach)) return true;
+  return false;
+}
+
+// What voxelize_triangles() gives a triangle against add_triangle(): up to R = 4 it
+// works in float with the margin kLaneMargin, so it may set voxels within that margin
+// more (within the mask of the triangle grown by twice the margin), never fewer.
+// Returns whether the two differ.
+bool expect_within_lane_margin(const VoxelMask& lanes, const GridTriangle& t, int res, double tolerance,
+                               const std::string& where, MaskCode code = MaskCode::fastest) {
+  VoxelMask alone, wider;
+  add_triangle(alone, t.lo, t.hi, res, tolerance, t.v0, t.v1, t.v2, code);
+  if (res > kMaxLaneGridRes || reaches_far(t, res)) {
+    EXPECT_EQ(lanes, alone) << where << " (in double)";
+    return false;
+  }
+  add_triangle(wider, t.lo, t.hi, res, tolerance + 2 * kLaneMargin, t.v0, t.v1, t.v2, code);
+  EXPECT_TRUE(alone.subset_of(lanes)) << where << ": float dropped a voxel";
+  EXPECT_TRUE(lanes.subset_of(wider)) << where << ": a voxel beyond the margin";
+  return !(lanes == alone);
+}
+
 // voxelize_triangles() runs the triangles side by side, each in its own grid: every
-// lane must give the mask the rows kernel gives that triangle alone, whatever its
-// neighbours, for every kind of triangle the rows kernel special-cases and for
-// non-finite vertices; groups that do not fill the lanes too.
-TEST(ObjectMask, TrianglesSideBySideEqualEachVoxelizedAlone) {
+// lane must give the mask the rows kernel gives that triangle alone, within the float
+// margin, whatever its neighbours, for every kind of triangle the rows kernel
+// special-cases and for non-finite vertices; groups that do not fill the lanes too.
+// The margin's voxels are rare; far triangles take the rows kernel's own mask.
+TEST(ObjectMask, TrianglesSideBySideEqualEachVoxelizedAloneWithinTheFloatMargin) {
   std::mt19937 rng(17);
   constexpr float kNaN = std::numeric_limits<float>::quiet_NaN(), kInf = std::numeric_limits<float>::infinity();
+  std::size_t lane_masks = 0, differing = 0, far = 0;
   for (int res = 2; res <= kMaxGridRes; ++res)
     for (int group = 0; group < 2500; ++group) {
       std::vector<GridTriangle> tris;
-      const std::size_t n = 1 + rng() % 11;
+      const std::size_t n = 1 + rng() % 19;
       for (std::size_t i = 0; i < n; ++i) {
         const TriangleCase t = random_case(rng, int(rng() % 4));
         GridTriangle g{t.lo, t.hi, t.a, t.b, t.c};
@@ -121,6 +151,9 @@ TEST(ObjectMask, TrianglesSideBySideEqualEachVoxelizedAlone) {
           case 2: g.hi = g.lo; break;                         // no extent: a division by zero
           case 3: g.v0 = g.v1 = g.v2 = t.lo; break;           // a point, at a corner
           case 4: g.v0 = g.v1 = g.v2 = t.lo - 1.0f; break;    // outside the grid
+          case 5:                                             // across the grid, far beyond it
+            for (glm::vec3* v : {&g.v0, &g.v1, &g.v2}) *v = (t.lo + t.hi) * 0.5f + (*v - t.lo) * 1000.0f;
+            break;
           default: break;
         }
         tris.push_back(g);
@@ -130,16 +163,20 @@ TEST(ObjectMask, TrianglesSideBySideEqualEachVoxelizedAlone) {
         side_by_side[n].set(0);  // past the triangles: must stay as it is
         voxelize_triangles(tris, res, 1.0 / 64.0, side_by_side, code);
         for (std::size_t i = 0; i < n; ++i) {
-          VoxelMask alone;
-          add_triangle(alone, tris[i].lo, tris[i].hi, res, 1.0 / 64.0, tris[i].v0, tris[i].v1, tris[i].v2, code);
-          ASSERT_EQ(side_by_side[i], alone) << "R=" << res << " group " << group << " triangle " << i << " of " << n
-                                            << (code == MaskCode::portable ? " (SSE2)" : "");
+          const std::string where = "R=" + std::to_string(res) + " group " + std::to_string(group) + " triangle " +
+                                    std::to_string(i) + " of " + std::to_string(n) +
+                                    (code == MaskCode::portable ? " (SSE2)" : "");
+          differing += expect_within_lane_margin(side_by_side[i], tris[i], res, 1.0 / 64.0, where, code);
+          if (res <= kMaxLaneGridRes) ++lane_masks, far += reaches_far(tris[i], res);
+          if (::testing::Test::HasFailure()) return;
         }
         VoxelMask untouched;
         untouched.set(0);
         ASSERT_EQ(side_by_side[n], untouched);
       }
     }
+  EXPECT_GT(far, lane_masks / 100) << "far triangles";
+  EXPECT_LE(differing, lane_masks / 1000) << differing << " of " << lane_masks << " masks differ";
 }
 
 TEST(ObjectMask, EveryPointOfTheTriangleIsInASetVoxel) {
@@ -207,7 +244,8 @@ TEST(MaskGridBox, GrowsOnlyThinAxesAndHoldsTheBox) {
 }
 
 // The tree build prunes descendants inside one voxel; the result must equal every
-// triangle of the subtree voxelized on its own in the child's mask grid. The flat grid
+// triangle of the subtree voxelized on its own in the child's mask grid (the leaves'
+// masks, voxelized side by side in float, within the float margin). The flat grid
 // has boxes of no depth (every one grown into a mask grid), the hair of every shape.
 TEST(ObjectMask, TreeMasksEqualTheirTrianglesVoxelizedOneByOne) {
   for (const Scene& scene : {make_hair_scene(HairStyle::curly), test::flat_grid(40, 5)}) {
@@ -223,23 +261,34 @@ TEST(ObjectMask, TreeMasksEqualTheirTrianglesVoxelizedOneByOne) {
     for (int res : {4, 6}) {
       const std::vector<VoxelMask> masks = build_object_masks(bvh, {.res = res});
       ASSERT_EQ(masks.size(), bvh.children.size());
-      std::size_t sparse = 0;
+      std::size_t sparse = 0, differing = 0;
       for (std::size_t i = 0; i < masks.size(); ++i) {
         const gpu::BvhChild& child = bvh.children[i];
         const Aabb g = mask_grid_box(child);
-        VoxelMask direct;
+        VoxelMask direct, wider;
         const TriangleRange range = subtree_triangles(bvh, child.ref);
         for (std::uint32_t t = range.first; t < range.first + range.count; ++t) {
           const gpu::Triangle& tri = bvh.triangles[t];
           add_triangle(direct, g.lo, g.hi, res, kMaskTolerance, tri.v0, tri.v1, tri.v2);
+          add_triangle(wider, g.lo, g.hi, res, kMaskTolerance + 2 * kLaneMargin, tri.v0, tri.v1, tri.v2);
         }
-        ASSERT_EQ(masks[i], direct) << scene.source << " R=" << res << " record " << i;
+        const std::string where = scene.source + " R=" + std::to_string(res) + " record " + std::to_string(i);
+        if (gpu::is_leaf(child.ref) && res <= kMaxLaneGridRes) {  // voxelize_triangles(), in float
+          ASSERT_TRUE(direct.subset_of(masks[i])) << where;
+          ASSERT_TRUE(masks[i].subset_of(wider)) << where;
+          differing += !(masks[i] == direct);
+        } else {
+          ASSERT_EQ(masks[i], direct) << where;
+        }
         sparse += masks[i].count() <= res * res * 2;
       }
       // In its grown grid a plane takes the middle layers: at most 2 of R.
       if (scene.source == "grid") {
         EXPECT_EQ(sparse, masks.size()) << "R=" << res;
       }
+      // The margin is 1/156 of the tolerance: it widens few masks (0.4% of the curly
+      // hair's at R = 4, by a voxel or two).
+      EXPECT_LE(differing, masks.size() / 100) << scene.source << " R=" << res << ": leaves the float margin widened";
     }
   }
 }
@@ -265,9 +314,9 @@ TEST(TriangleMasks, EachIsItsTriangleInItsLeafsGridAndTogetherTheLeafsMask) {
         for (std::uint32_t t = gpu::leaf_first(child.ref); t < gpu::leaf_first(child.ref) + gpu::leaf_count(child.ref); ++t) {
           ASSERT_EQ(leaf_of[t], i) << "triangle " << t;
           const gpu::Triangle& tri = bvh.triangles[t];
-          VoxelMask alone;
-          add_triangle(alone, g.lo, g.hi, res, kMaskTolerance, tri.v0, tri.v1, tri.v2);
-          ASSERT_EQ(masks[t], alone) << scene.source << " R=" << res << " triangle " << t;
+          expect_within_lane_margin(masks[t], {g.lo, g.hi, tri.v0, tri.v1, tri.v2}, res, kMaskTolerance,
+                                    scene.source + " R=" + std::to_string(res) + " triangle " + std::to_string(t));
+          ASSERT_FALSE(::testing::Test::HasFailure());
           together |= masks[t];
           partial += !(masks[t] == leaf_masks[i]);
         }

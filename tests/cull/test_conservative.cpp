@@ -8,6 +8,7 @@
 #include <gtest/gtest.h>
 
 #include "cull/culling.h"
+#include "cull/object_masks.h"
 #include "trace/traversal.h"
 #include "trace/triangle_test.h"
 
@@ -146,6 +147,13 @@ void run_trials(int res, std::uint64_t trials, Tally& tally) {
     VoxelMask object;
     add_triangle(object, grid.lo, grid.hi, res, tol, t.v[0], t.v[1], t.v[2]);
     ASSERT_TRUE(object.any()) << "triangle set no voxel, trial " << n;
+    // A leaf's triangles are voxelized side by side, in float up to R = 4: that mask
+    // must hold every voxel of this one, so the checks below hold for it too.
+    const GridTriangle side_by_side{grid.lo, grid.hi, t.v[0], t.v[1], t.v[2]};
+    VoxelMask leaf;
+    voxelize_triangles(std::span(&side_by_side, 1), res, tol, std::span(&leaf, 1));
+    ASSERT_TRUE(object.subset_of(leaf)) << "float voxelizer dropped a voxel, R=" << res << " trial " << n
+                                        << describe(t, th);
 
     // The ray mask is the segment's from the grid's entry (or tmin) to its exit: it
     // does not depend on a closer bound found before (tmax), which a float hit
