@@ -43,6 +43,9 @@ DistinctMasks distinct_masks(const CodebookInput& in, std::uint32_t threads) {
   parallel_for(kMaskContexts, 1, threads, [&](std::size_t b, std::size_t e, std::uint32_t) {
     for (std::size_t c = b; c < e; ++c) {
       std::vector<Item>& items = distinct.items[c];
+      // Room for every child's mask: only the pages of the items made are touched, and
+      // no growth copies them (the copies and their new pages were a sixth of this step).
+      items.reserve(children[c].size());
       // Open addressing with linear probing over the items' indices: no allocation per
       // mask (a node-based map's allocations were most of this step's time).
       constexpr std::uint32_t kEmpty = ~0u;

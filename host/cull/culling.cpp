@@ -50,10 +50,12 @@ std::vector<float> child_weights(const WideBvh& bvh) {
 
 }  // namespace
 
-CodebookData codebook_data(const WideBvh& bvh, int res, int face_res, CodebookKind kind) {
+CodebookData codebook_data(const WideBvh& bvh, int res, int face_res, CodebookKind kind, std::uint32_t threads) {
   CodebookData data;
   data.context.resize(bvh.children.size());
-  for (std::size_t i = 0; i < bvh.children.size(); ++i) data.context[i] = std::uint8_t(mask_context(bvh.children[i]));
+  parallel_for(bvh.children.size(), 16384, threads, [&](std::size_t b, std::size_t e, std::uint32_t) {
+    for (std::size_t i = b; i < e; ++i) data.context[i] = std::uint8_t(mask_context(bvh.children[i]));
+  });
   if (kind == CodebookKind::frequency) return data;
   data.weights = child_weights(bvh);
   // The optimized codebook weighs patterns by the rays they cull: the table's rows
@@ -156,7 +158,7 @@ CullData build(const WideBvh& bvh, const CullConfig& config, std::uint32_t threa
   }
   if (config.compressed) {
     start = std::chrono::steady_clock::now();
-    const CodebookData data = codebook_data(bvh, config.res, config.face_res, config.codebook);
+    const CodebookData data = codebook_data(bvh, config.res, config.face_res, config.codebook, threads);
     const CodebookInput input = data.input(cull.masks);
     CodedMasks coded = build_coded_masks(input, config.res, config.codebook, threads, cancel);
     cull.codebook = std::move(coded.codebook);

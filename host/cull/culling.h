@@ -115,7 +115,7 @@ struct CodebookData {
   }
 };
 CodebookData codebook_data(const WideBvh& bvh, int res, int face_res = 0,
-                           CodebookKind kind = CodebookKind::optimized);
+                           CodebookKind kind = CodebookKind::optimized, std::uint32_t threads = 1);
 
 // Float error bound, in box-normalized units, of the segment ends and triangle hits
 // on this child; a ray mask is used only while it is below the object masks'
