@@ -1,6 +1,7 @@
 #include "cull/object_masks.h"
 
 #include <algorithm>
+#include <array>
 #include <bit>
 #include <cmath>
 #include <limits>
@@ -578,6 +579,32 @@ void voxelize_triangles(std::span<const GridTriangle> triangles, int res, double
 
 namespace {
 
+// The mapping of a grid of one word (R <= 4) from the outer cells each inner cell
+// touches, per axis (`x`, `y`, `z`: at most R bits each), each axis in one pass over
+// the whole word.
+template <int kRes>
+[[gnu::always_inline]] inline std::uint64_t map_one_word(std::uint64_t inner, const std::uint32_t* x,
+                                                         const std::uint32_t* y, const std::uint32_t* z) {
+  constexpr int kPlane = kRes * kRes;
+  // For a set of outer rows (planes), bit 0 of each of them: a row (plane) times it is
+  // copied onto all of them, and the copies do not overlap, so nothing carries.
+  constexpr auto starts_of = [](int stride) {
+    std::array<std::uint64_t, 16> starts{};
+    for (unsigned cells = 0; cells < 16; ++cells)
+      for (int o = 0; o < kRes; ++o) starts[cells] |= std::uint64_t(cells >> o & 1u) << (stride * o);
+    return starts;
+  };
+  static constexpr std::array<std::uint64_t, 16> kOntoRows = starts_of(kRes), kOntoPlanes = starts_of(kPlane);
+  constexpr std::uint64_t kRowStarts = kOntoRows[(1u << kRes) - 1] * kOntoPlanes[(1u << kRes) - 1];  // bit 0 of every row
+  constexpr std::uint64_t kPlaneRows = kOntoPlanes[(1u << kRes) - 1] * ((1u << kRes) - 1);  // row 0 of every plane
+  constexpr std::uint64_t kFirstPlane = (1ull << kPlane) - 1;
+  std::uint64_t by_x = 0, by_y = 0, by_z = 0;
+  for (int i = 0; i < kRes; ++i) by_x |= (inner >> i & kRowStarts) * x[i];
+  for (int i = 0; i < kRes; ++i) by_y |= (by_x >> (kRes * i) & kPlaneRows) * kOntoRows[y[i]];
+  for (int i = 0; i < kRes; ++i) by_z |= (by_y >> (kPlane * i) & kFirstPlane) * kOntoPlanes[z[i]];
+  return by_z;
+}
+
 // add_mapped_mask in a given grid, `grow` the tolerance plus the rounding margin, with
 // the inner cells of an axis in kGroups vectors of kLanes lanes.
 template <int kLanes, int kGroups>
@@ -605,21 +632,10 @@ template <int kLanes, int kGroups>
   const int plane_bits = res * res;
   if (plane_bits * res <= 64) {
     // The whole grid is one word (R <= 4): each axis in one pass over all of it.
-    std::uint64_t row_starts = 0, plane_rows = 0;  // bit 0 of every row; row 0 of every plane
-    for (int r = 0; r < res * res; ++r) row_starts |= 1ull << (res * r);
-    for (int z = 0; z < res; ++z) plane_rows |= ((1ull << res) - 1) << (plane_bits * z);
-    auto spread = [res](std::uint32_t cells, int stride) __attribute__((always_inline)) {
-      std::uint64_t onto = 0;  // a fixed count: a walk over the set bits mispredicted
-      for (int o = 0; o < res; ++o) onto |= std::uint64_t(cells >> o & 1u) << (stride * o);
-      return onto;
-    };
+    const std::uint32_t *x = span[0], *y = span[1], *z = span[2];
     const std::uint64_t m = inner.words[0];
-    std::uint64_t by_x = 0, by_y = 0, by_z = 0;
-    for (int x = 0; x < res; ++x) by_x |= (m >> x & row_starts) * span[0][x];
-    for (int y = 0; y < res; ++y) by_y |= (by_x >> (res * y) & plane_rows) * spread(span[1][y], res);
-    const std::uint64_t plane = plane_bits == 64 ? ~0ull : (1ull << plane_bits) - 1;
-    for (int z = 0; z < res; ++z) by_z |= (by_y >> (plane_bits * z) & plane) * spread(span[2][z], plane_bits);
-    mask.words[0] |= by_z;
+    mask.words[0] |= res == 2 ? map_one_word<2>(m, x, y, z) : res == 3 ? map_one_word<3>(m, x, y, z)
+                                                                : map_one_word<4>(m, x, y, z);
     return;
   }
   const std::uint64_t row = (1ull << res) - 1;
