@@ -153,6 +153,14 @@ class SupersetFinder {
     });
     if (one_word_) {
       for (const VoxelMask& p : table) words_.push_back(p.words[0]);
+      // A pattern holds a mask only with at least as many voxels: the scan for a mask
+      // of n voxels starts at the first pattern of n or more (the tables are ordered
+      // by voxel count; the start is right in any order).
+      std::size_t k = 0;
+      for (int n = 0; n <= 64; ++n) {
+        while (k < words_.size() && std::popcount(words_[k]) < n) ++k;
+        start_[std::size_t(n)] = std::uint16_t(k);
+      }
       return;
     }
     holding_.resize(std::size_t(kMaskWords) * 64);
@@ -168,7 +176,8 @@ class SupersetFinder {
     if (one_word_) {
       // R <= 4: a scan of the patterns in order beats intersecting the voxels' sets.
       if (mask.words[1] | mask.words[2] | mask.words[3]) return int(size_);
-      return first_holding_word(words_, mask.words[0]);
+      const std::size_t start = start_[std::size_t(std::popcount(mask.words[0]))];
+      return int(start) + first_holding_word(std::span(words_).subspan(start), mask.words[0]);
     }
     Set candidates = every_;
     for (int w = 0; w < kMaskWords; ++w)
@@ -188,6 +197,7 @@ class SupersetFinder {
   std::size_t size_;
   bool one_word_ = false;
   std::vector<std::uint64_t> words_;  // one-word tables: the patterns
+  std::array<std::uint16_t, 65> start_{};  // one-word tables: where the scan for n voxels starts
   Set every_{};               // the whole table
   std::vector<Set> holding_;  // [voxel]
 };

@@ -1,6 +1,7 @@
 // The codebook: the transposed row sets against the plain per-row cull probability,
 // and the encoding's contract (the first superset of the mask in its table, all-set at
 // 255) for both builders on random masks.
+#include <algorithm>
 #include <atomic>
 #include <random>
 
@@ -229,6 +230,13 @@ TEST(Codebook, EveryCodeHoldsItsMaskAndAllSetIsLast) {
         culling += !(pattern == VoxelMask::all_set(res));
       }
       EXPECT_GT(culling, masks.size() / 10) << "R=" << res;  // the tables are not all-set only
+      // The search may skip the patterns of fewer voxels than the mask's: right in any
+      // order of the table, not only the builders' (by voxel count).
+      Codebook shuffled = book;
+      for (std::vector<VoxelMask>& table : shuffled.tables) std::shuffle(table.begin(), table.end() - 1, rng);
+      const std::vector<std::uint8_t> shuffled_codes = encode_masks(shuffled, input, 2);
+      for (std::size_t i = 0; i < masks.size(); ++i)
+        ASSERT_EQ(shuffled_codes[i], shuffled.encode(masks[i], context[i])) << "R=" << res << " child " << i;
     }
   }
 }
