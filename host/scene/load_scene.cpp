@@ -146,11 +146,8 @@ void sanitize(Scene& scene, const std::filesystem::path& file, const LoadOptions
       ++non_finite;
       continue;
     }
-    // Zero area as the tracer sees it, in float: also catches edges that overflow, and
-    // a cross product below the smallest normal float, which a GPU flushes to zero
-    // (triangle_normal() would divide 0 by 0 there).
-    const glm::vec3 n = glm::abs(glm::cross(b - a, c - a));
-    if (!finite(n) || std::max({n.x, n.y, n.z}) < std::numeric_limits<float>::min()) {
+    // Also catches edges that overflow (triangle_normal() would divide 0 by 0 there).
+    if (zero_area(a, b, c)) {
       ++degenerate;
       continue;
     }
@@ -242,6 +239,12 @@ Scene load_scene_file(const std::filesystem::path& path, const LoadOptions& opti
 Scene load_scene(const std::filesystem::path& path, const LoadOptions& options) {
   return naming_out_of_memory(path.string(), "while loading the scene",
                               [&] { return load_scene_file(path, options); });
+}
+
+bool zero_area(const glm::vec3& a, const glm::vec3& b, const glm::vec3& c) {
+  const glm::vec3 n = glm::abs(glm::cross(b - a, c - a));
+  const bool finite = std::isfinite(n.x) && std::isfinite(n.y) && std::isfinite(n.z);
+  return !finite || std::max({n.x, n.y, n.z}) < std::numeric_limits<float>::min();
 }
 
 float largest_coordinate(const Scene& scene) {

@@ -100,6 +100,11 @@ inline constexpr float kMaxRadiance = 1e30f;
 // The largest |coordinate| of the vertices of the scene's triangles.
 float largest_coordinate(const Scene& scene);
 
+// Whether a triangle has no area as the tracer sees it, in float: a cross product of
+// its edges below the smallest normal float (which a GPU flushes to zero) or not
+// finite. Loading drops such triangles.
+bool zero_area(const glm::vec3& a, const glm::vec3& b, const glm::vec3& c);
+
 // Throws InputError "NAME: problem" when the scene's largest |vertex coordinate| (over
 // its triangles) lies outside [kMinSceneMagnitude, kMaxCoordinate], or its camera's
 // position beyond kMaxCoordinate; else returns the largest coordinate. Every loader's

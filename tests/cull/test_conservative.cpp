@@ -9,6 +9,7 @@
 
 #include "cull/culling.h"
 #include "cull/object_masks.h"
+#include "scene/scene.h"
 #include "trace/traversal.h"
 #include "trace/triangle_test.h"
 
@@ -130,6 +131,9 @@ void run_trials(int res, std::uint64_t trials, Tally& tally) {
 
   for (std::uint64_t n = 0; n < trials; ++n) {
     const Trial t = gen.next();
+    // Loading drops triangles of no area, which the triangle test may still report hit
+    // (the float shear can part collinear vertices): the traversal never meets them.
+    if (zero_area(t.v[0], t.v[1], t.v[2])) continue;
     const WatertightRay wray(t.ray.origin, t.ray.dir);
     float th, u, v;
     if (!intersect_triangle(wray, t.v[0], t.v[1], t.v[2], t.ray.tmin, t.ray.tmax, th, u, v))
