@@ -202,19 +202,26 @@ class SupersetFinder {
   std::vector<Set> holding_;  // [voxel]
 };
 
-// Duplicates and all-set removed, ordered by `before`, padded with all-set to 255
-// entries, all-set appended at 255.
-template <typename Before>
-std::vector<VoxelMask> finalize(std::vector<VoxelMask> patterns, int res, Before before) {
+// Duplicates and all-set removed, ordered by key(pattern) ascending (ties in the order
+// of their words), padded with all-set to 255 entries, all-set appended at 255. Each
+// key is computed once: the frequency table's voxel counts, taken per comparison,
+// were most of its time.
+template <typename Key>
+std::vector<VoxelMask> finalize(std::vector<VoxelMask> patterns, int res, Key key) {
   const VoxelMask full = VoxelMask::all_set(res);
   std::erase(patterns, full);
   std::sort(patterns.begin(), patterns.end(), [](const VoxelMask& a, const VoxelMask& b) { return a.words < b.words; });
   patterns.erase(std::unique(patterns.begin(), patterns.end()), patterns.end());
-  std::stable_sort(patterns.begin(), patterns.end(), before);
-  if (patterns.size() > kCodebookSize - 1) patterns.resize(kCodebookSize - 1);
-  patterns.resize(kCodebookSize - 1, full);
-  patterns.push_back(full);
-  return patterns;
+  std::vector<std::pair<double, std::size_t>> keyed(patterns.size());  // by key, then by position: stable
+  for (std::size_t k = 0; k < patterns.size(); ++k) keyed[k] = {double(key(patterns[k])), k};
+  std::sort(keyed.begin(), keyed.end());
+  std::vector<VoxelMask> table;
+  table.reserve(kCodebookSize);
+  for (std::size_t k = 0; k < keyed.size() && table.size() < kCodebookSize - 1; ++k)
+    table.push_back(patterns[keyed[k].second]);
+  table.resize(kCodebookSize - 1, full);
+  table.push_back(full);
+  return table;
 }
 
 std::vector<VoxelMask> frequency_table(const std::vector<Item>& items, int res) {
@@ -233,9 +240,7 @@ std::vector<VoxelMask> frequency_table(const std::vector<Item>& items, int res) 
   std::vector<VoxelMask> patterns;
   for (auto k = order.begin(); k != leaders && patterns.size() < kCodebookSize - 1; ++k)
     if (!(items[*k].mask == full)) patterns.push_back(items[*k].mask);
-  return finalize(std::move(patterns), res, [](const VoxelMask& a, const VoxelMask& b) {
-    return a.count() < b.count();
-  });
+  return finalize(std::move(patterns), res, [](const VoxelMask& p) { return p.count(); });
 }
 
 std::vector<VoxelMask> optimized_table(std::vector<Item> items, int res, const RowSets& rows,
@@ -368,14 +373,12 @@ std::vector<VoxelMask> optimized_table(std::vector<Item> items, int res, const R
     if (refined == patterns) break;
     patterns = std::move(refined);
   }
-  // Keep the value order (finalize's sort is stable and the key keeps it).
+  // Keep the value order, highest first.
   std::vector<double> v(patterns.size());
   for (std::size_t k = 0; k < patterns.size(); ++k) v[k] = value(patterns[k]);
   std::unordered_map<VoxelMask, double, VoxelMaskHash> value_of;
   for (std::size_t k = 0; k < patterns.size(); ++k) value_of[patterns[k]] = v[k];
-  return finalize(std::move(patterns), res, [&](const VoxelMask& a, const VoxelMask& b) {
-    return value_of[a] > value_of[b];
-  });
+  return finalize(std::move(patterns), res, [&](const VoxelMask& p) { return -value_of[p]; });
 }
 
 }  // namespace
