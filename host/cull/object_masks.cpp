@@ -82,41 +82,20 @@ namespace {
 // vector crosses a function boundary: GCC's note that passing them would change the
 // ABI (-Wpsabi) does not apply.
 #pragma GCC diagnostic ignored "-Wpsabi"
+template <typename T, int kLanes>
+struct SimdLanes {
+  using Word = std::conditional_t<sizeof(T) == 8, std::int64_t, std::int32_t>;  // T's width
+  typedef T Real __attribute__((vector_size(sizeof(T) * kLanes)));
+  typedef Word Mask __attribute__((vector_size(sizeof(T) * kLanes)));  // a comparison: 0 or -1 per lane
+  typedef std::make_unsigned_t<Word> Bits __attribute__((vector_size(sizeof(T) * kLanes)));
+  typedef std::int32_t Int __attribute__((vector_size(4 * kLanes)));
+};
 template <int kLanes>
-struct RowLanes;
-template <>
-struct RowLanes<2> {
-  typedef double Real __attribute__((vector_size(16)));
-  typedef std::int64_t Mask __attribute__((vector_size(16)));  // a comparison: 0 or -1 per lane
-  typedef std::uint64_t Bits __attribute__((vector_size(16)));
-  typedef std::int32_t Int __attribute__((vector_size(8)));
-};
-template <>
-struct RowLanes<4> {
-  typedef double Real __attribute__((vector_size(32)));
-  typedef std::int64_t Mask __attribute__((vector_size(32)));
-  typedef std::uint64_t Bits __attribute__((vector_size(32)));
-  typedef std::int32_t Int __attribute__((vector_size(16)));
-};
-
+using RowLanes = SimdLanes<double, kLanes>;
 // Lanes of float, for the voxelizer across triangles (voxelize_across_lanes()): twice as
 // many per vector as of double. A grid of one word has at most 4 bits per row.
 template <int kLanes>
-struct FloatLanes;
-template <>
-struct FloatLanes<4> {
-  typedef float Real __attribute__((vector_size(16)));
-  typedef std::int32_t Mask __attribute__((vector_size(16)));
-  typedef std::uint32_t Bits __attribute__((vector_size(16)));
-  typedef std::int32_t Int __attribute__((vector_size(16)));
-};
-template <>
-struct FloatLanes<8> {
-  typedef float Real __attribute__((vector_size(32)));
-  typedef std::int32_t Mask __attribute__((vector_size(32)));
-  typedef std::uint32_t Bits __attribute__((vector_size(32)));
-  typedef std::int32_t Int __attribute__((vector_size(32)));
-};
+using FloatLanes = SimdLanes<float, kLanes>;
 
 // cells_between() in every lane: the cells x of its row (0..res-1) with from <= x <= to,
 // as a bit set, with the same arithmetic. (The scalar one stays: taking one lane of
