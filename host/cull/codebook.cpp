@@ -225,21 +225,25 @@ std::vector<VoxelMask> finalize(std::vector<VoxelMask> patterns, int res, Key ke
 }
 
 std::vector<VoxelMask> frequency_table(const std::vector<Item>& items, int res) {
-  // Only the leaders' order matters: at most one item is all set (the items are
-  // distinct), so the first 256 of the sort hold the 255 patterns. The order is total,
-  // so they are the full sort's first 256. Sorted as indices: moving the items was
-  // most of this builder's time, and sorting all of them more.
+  // The 255 most frequent masks other than all set (ties by words; the order is total).
+  // At most one item is all set (the items are distinct), so they are among the first
+  // 256 of the order, and only which masks they are matters (finalize() orders them):
+  // a selection, not a sort, of indices (moving the items was most of this builder's
+  // time, and sorting them more).
   std::vector<std::uint32_t> order(items.size());
   for (std::size_t k = 0; k < order.size(); ++k) order[k] = std::uint32_t(k);
-  const auto leaders = order.begin() + std::ptrdiff_t(std::min<std::size_t>(order.size(), kCodebookSize));
-  std::partial_sort(order.begin(), leaders, order.end(), [&](std::uint32_t a, std::uint32_t b) {
-    const Item &x = items[a], &y = items[b];
-    return x.count != y.count ? x.count > y.count : x.mask.words < y.mask.words;
-  });
+  const std::size_t leaders = std::min<std::size_t>(order.size(), kCodebookSize);
+  if (order.size() >= kCodebookSize)  // the 256th in place, the 255 before it ahead of it
+    std::nth_element(order.begin(), order.begin() + (kCodebookSize - 1), order.end(), [&](std::uint32_t a, std::uint32_t b) {
+      const Item &x = items[a], &y = items[b];
+      return x.count != y.count ? x.count > y.count : x.mask.words < y.mask.words;
+    });
   const VoxelMask full = VoxelMask::all_set(res);
   std::vector<VoxelMask> patterns;
-  for (auto k = order.begin(); k != leaders && patterns.size() < kCodebookSize - 1; ++k)
-    if (!(items[*k].mask == full)) patterns.push_back(items[*k].mask);
+  for (std::size_t k = 0; k < leaders; ++k)
+    if (!(items[order[k]].mask == full)) patterns.push_back(items[order[k]].mask);
+  // Without all set among them, the 256th is not one of the 255.
+  if (patterns.size() == kCodebookSize) patterns.erase(patterns.begin() + (kCodebookSize - 1));
   return finalize(std::move(patterns), res, [](const VoxelMask& p) { return p.count(); });
 }
 

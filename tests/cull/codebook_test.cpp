@@ -2,7 +2,9 @@
 // and the encoding's contract (the first superset of the mask in its table, all-set at
 // 255) for both builders on random masks.
 #include <algorithm>
+#include <array>
 #include <atomic>
+#include <map>
 #include <random>
 
 #include <gtest/gtest.h>
@@ -182,6 +184,60 @@ TEST(Codebook, TheOneWordSearchFindsTheFirstPatternThatHoldsTheMask) {
       ASSERT_EQ(first_holding_word(patterns, mask), expected) << "size " << size << " trial " << trial;
       ASSERT_EQ(first_holding_word(patterns, mask, true), expected) << "size " << size << " trial " << trial;
     }
+}
+
+// The paper's codebook, derived here by counting: per context the 255 most frequent
+// masks other than all set (ties by their words), ordered by voxel count (ties by
+// words), padded with all set, all set at 255. Contexts with more distinct masks than
+// that (ties at the cut), exactly 256 with and without all set among them, and fewer.
+TEST(Codebook, TheFrequencyTablesHoldTheMostFrequentMasks) {
+  std::mt19937 rng(5);
+  const int res = 4;
+  const VoxelMask full = VoxelMask::all_set(res);
+  const std::array<int, kMaskContexts> distinct_in = {1500, 256, 256, 255, 40, 1, 700, 300, 257, 256, 3, 0};
+  std::vector<VoxelMask> masks;
+  std::vector<std::uint8_t> context;
+  for (int c = 0; c < kMaskContexts; ++c) {
+    std::vector<VoxelMask> pool;
+    while (int(pool.size()) < distinct_in[c]) {
+      const VoxelMask m = random_mask(rng, res, 0.1 + 0.8 * double(pool.size() % 7) / 7.0);
+      if (std::find(pool.begin(), pool.end(), m) == pool.end() && !(m == full)) pool.push_back(m);
+    }
+    if (c == 2 || c == 8) pool.back() = full;  // all set among them
+    for (std::size_t k = 0; k < pool.size(); ++k)
+      for (std::uint32_t n = 1 + std::uint32_t(rng() % 4); n-- > 0;)  // counts of 1..4: many ties
+        masks.push_back(pool[k]), context.push_back(std::uint8_t(c));
+  }
+  std::vector<std::size_t> shuffle(masks.size());
+  for (std::size_t i = 0; i < shuffle.size(); ++i) shuffle[i] = i;
+  std::shuffle(shuffle.begin(), shuffle.end(), rng);
+  std::vector<VoxelMask> shuffled_masks;
+  std::vector<std::uint8_t> shuffled_context;
+  for (std::size_t i : shuffle) shuffled_masks.push_back(masks[i]), shuffled_context.push_back(context[i]);
+  const CodebookInput input{shuffled_masks, {}, shuffled_context, {}, {}, 0};
+  const Codebook book = build_codebook(input, res, CodebookKind::frequency, 2);
+  for (int c = 0; c < kMaskContexts; ++c) {
+    std::map<std::array<std::uint64_t, kMaskWords>, std::uint64_t> count;
+    for (std::size_t i = 0; i < shuffled_masks.size(); ++i)
+      if (shuffled_context[i] == c) ++count[shuffled_masks[i].words];
+    std::vector<std::pair<std::uint64_t, VoxelMask>> by_count;
+    for (const auto& [words, n] : count) {
+      VoxelMask m;
+      m.words = words;
+      if (!(m == full)) by_count.push_back({n, m});
+    }
+    std::sort(by_count.begin(), by_count.end(), [](const auto& a, const auto& b) {
+      return a.first != b.first ? a.first > b.first : a.second.words < b.second.words;
+    });
+    std::vector<VoxelMask> expected;
+    for (std::size_t k = 0; k < by_count.size() && k < kCodebookSize - 1; ++k) expected.push_back(by_count[k].second);
+    std::sort(expected.begin(), expected.end(), [](const VoxelMask& a, const VoxelMask& b) {
+      return a.count() != b.count() ? a.count() < b.count() : a.words < b.words;
+    });
+    expected.resize(kCodebookSize - 1, full);
+    expected.push_back(full);
+    EXPECT_EQ(book.tables[c], expected) << "context " << c << ", " << distinct_in[c] << " distinct masks";
+  }
 }
 
 TEST(Codebook, SampledRowCountsAddUpToTheSamples) {
