@@ -84,10 +84,11 @@ namespace {
 #pragma GCC diagnostic ignored "-Wpsabi"
 template <typename T, int kLanes>
 struct SimdLanes {
-  using Word = std::conditional_t<sizeof(T) == 8, std::int64_t, std::int32_t>;  // T's width
+  using Scalar = T;
+  using Word = std::conditional_t<sizeof(T) == 8, std::uint64_t, std::uint32_t>;  // T's width
   typedef T Real __attribute__((vector_size(sizeof(T) * kLanes)));
-  typedef Word Mask __attribute__((vector_size(sizeof(T) * kLanes)));  // a comparison: 0 or -1 per lane
-  typedef std::make_unsigned_t<Word> Bits __attribute__((vector_size(sizeof(T) * kLanes)));
+  typedef std::make_signed_t<Word> Mask __attribute__((vector_size(sizeof(T) * kLanes)));  // a comparison: 0 or -1 per lane
+  typedef Word Bits __attribute__((vector_size(sizeof(T) * kLanes)));
   typedef std::int32_t Int __attribute__((vector_size(4 * kLanes)));
 };
 template <int kLanes>
@@ -106,7 +107,7 @@ template <typename Lanes>
                                                                  const typename Lanes::Real& to_bound, int res) {
   using Real = typename Lanes::Real;
   using Int = typename Lanes::Int;
-  using T = std::remove_cvref_t<decltype(from_bound[0])>;
+  using T = typename Lanes::Scalar;
   constexpr T kOffset = 16;  // > kMaxGridRes + 2
   const T top = T(res) + 2, bottom = -2;
   Real from = from_bound > bottom ? from_bound : Real{} + bottom;  // NaN -> -2
@@ -339,8 +340,7 @@ void voxelize_triangle(VoxelMask& mask, const GridFrame& grid, int res, double g
 template <typename Lanes>
 [[gnu::always_inline]] inline typename Lanes::Real abs_lanes(const typename Lanes::Real& x) {
   using Bits = typename Lanes::Bits;
-  using Word = std::remove_cvref_t<decltype(Bits{}[0])>;
-  return (typename Lanes::Real)((Bits)x & (Bits{} + (~Word(0) >> 1)));
+  return (typename Lanes::Real)((Bits)x & (Bits{} + (~typename Lanes::Word(0) >> 1)));
 }
 
 // AxisTest in lanes: built from the same values, narrowing with both of its branches
@@ -349,7 +349,7 @@ template <typename Lanes>
 struct AxisTestLanes {
   using Real = typename Lanes::Real;
   using Mask = typename Lanes::Mask;
-  using T = std::remove_cvref_t<decltype(Real{}[0])>;
+  using T = typename Lanes::Scalar;
   static constexpr T kInf = std::numeric_limits<T>::infinity();
   Real inv, from_bound, to_bound, lo, hi;
   Mask across;
@@ -383,7 +383,7 @@ template <typename Lanes>
 [[gnu::always_inline]] inline AxisTestLanes<Lanes> edge_test(int k, int run_axis, int row_axis,
                                                              const typename Lanes::Real (&p)[3][3],
                                                              const typename Lanes::Real (&e)[3][3],
-                                                             std::remove_cvref_t<decltype(typename Lanes::Real{}[0])> half,
+                                                             typename Lanes::Scalar half,
                                                              const typename Lanes::Mask& use) {
   using Real = typename Lanes::Real;
   const Real n_along = -e[k][row_axis], n_other = e[k][run_axis];
