@@ -17,19 +17,23 @@ namespace subcull {
 
 namespace {
 
-struct Item {
+// A distinct mask of a context, with what its children add up to.
+struct Distinct {
   VoxelMask mask;
   double weight = 0.0;  // summed over the children with this mask
   std::uint64_t count = 0;
-  double value = 0.0;   // optimized: cull probability of the mask itself
-  double empty_worth = 0.0;  // optimized: weight times empty voxels, the preselection key
+};
+// What the optimized builder keeps of each: that, and its worth.
+struct Item : Distinct {
+  double value = 0.0;   // cull probability of the mask itself
+  double empty_worth = 0.0;  // weight times empty voxels, the preselection key
 };
 
 // The distinct masks of each context, in order of first appearance (the children are
 // sorted by context once, then the contexts run in parallel, each over its children in
 // order), and for each child the index of its mask among its context's.
 struct DistinctMasks {
-  std::array<std::vector<Item>, kMaskContexts> items;
+  std::array<std::vector<Distinct>, kMaskContexts> items;
   std::vector<std::uint32_t> item_of_child;
 };
 DistinctMasks distinct_masks(const CodebookInput& in, std::uint32_t threads) {
@@ -40,16 +44,26 @@ DistinctMasks distinct_masks(const CodebookInput& in, std::uint32_t threads) {
   }
   DistinctMasks distinct;
   distinct.item_of_child.resize(in.masks.size());
-  parallel_for(kMaskContexts, 1, threads, [&](std::size_t b, std::size_t e, std::uint32_t) {
-    for (std::size_t c = b; c < e; ++c) {
-      std::vector<Item>& items = distinct.items[c];
+  // Largest context first, so that each thread's table of slots, kept from context to
+  // context, is allocated (and its pages touched) once.
+  std::array<std::size_t, kMaskContexts> order;
+  for (std::size_t c = 0; c < order.size(); ++c) order[c] = c;
+  std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
+    return children[a].size() > children[b].size();
+  });
+  std::vector<std::vector<std::uint32_t>> slots_of(resolve_threads(threads));
+  parallel_for(kMaskContexts, 1, threads, [&](std::size_t b, std::size_t e, std::uint32_t thread) {
+    for (std::size_t next = b; next < e; ++next) {
+      const std::size_t c = order[next];
+      std::vector<Distinct>& items = distinct.items[c];
       // Room for every child's mask: only the pages of the items made are touched, and
       // no growth copies them (the copies and their new pages were a sixth of this step).
       items.reserve(children[c].size());
       // Open addressing with linear probing over the items' indices: no allocation per
       // mask (a node-based map's allocations were most of this step's time).
       constexpr std::uint32_t kEmpty = ~0u;
-      std::vector<std::uint32_t> slots(std::bit_ceil(2 * children[c].size() + 1), kEmpty);
+      std::vector<std::uint32_t>& slots = slots_of[thread];
+      slots.assign(std::bit_ceil(2 * children[c].size() + 1), kEmpty);
       const std::size_t wrap = slots.size() - 1;
       const std::vector<std::uint32_t>& list = children[c];
       for (std::size_t k = 0; k < list.size(); ++k) {
@@ -65,7 +79,7 @@ DistinctMasks distinct_masks(const CodebookInput& in, std::uint32_t threads) {
           slots[s] = std::uint32_t(items.size());
           items.push_back({.mask = mask});
         }
-        Item& item = items[slots[s]];
+        Distinct& item = items[slots[s]];
         if (!in.weights.empty()) item.weight += double(in.weights[i]);
         item.count += 1;
         distinct.item_of_child[i] = slots[s];
@@ -224,7 +238,7 @@ std::vector<VoxelMask> finalize(std::vector<VoxelMask> patterns, int res, Key ke
   return table;
 }
 
-std::vector<VoxelMask> frequency_table(const std::vector<Item>& items, int res) {
+std::vector<VoxelMask> frequency_table(const std::vector<Distinct>& items, int res) {
   // The 255 most frequent masks other than all set (ties by words; the order is total).
   // At most one item is all set (the items are distinct), so they are among the first
   // 256 of the order, and only which masks they are matters (finalize() orders them):
@@ -235,7 +249,7 @@ std::vector<VoxelMask> frequency_table(const std::vector<Item>& items, int res) 
   const std::size_t leaders = std::min<std::size_t>(order.size(), kCodebookSize);
   if (order.size() >= kCodebookSize)  // the 256th in place, the 255 before it ahead of it
     std::nth_element(order.begin(), order.begin() + (kCodebookSize - 1), order.end(), [&](std::uint32_t a, std::uint32_t b) {
-      const Item &x = items[a], &y = items[b];
+      const Distinct &x = items[a], &y = items[b];
       return x.count != y.count ? x.count > y.count : x.mask.words < y.mask.words;
     });
   const VoxelMask full = VoxelMask::all_set(res);
@@ -247,8 +261,10 @@ std::vector<VoxelMask> frequency_table(const std::vector<Item>& items, int res) 
   return finalize(std::move(patterns), res, [](const VoxelMask& p) { return p.count(); });
 }
 
-std::vector<VoxelMask> optimized_table(std::vector<Item> items, int res, const RowSets& rows,
+std::vector<VoxelMask> optimized_table(const std::vector<Distinct>& distinct, int res, const RowSets& rows,
                                        std::uint32_t threads, const std::atomic<bool>* cancel) {
+  std::vector<Item> items(distinct.size());
+  for (std::size_t k = 0; k < items.size(); ++k) static_cast<Distinct&>(items[k]) = distinct[k];
   // Values are memoized: patterns recur from round to round.
   std::unordered_map<VoxelMask, double, VoxelMaskHash> memo;
   auto value = [&](const VoxelMask& p) {
@@ -496,7 +512,7 @@ void check_input(const CodebookInput& input, CodebookKind kind) {
 
 // The tables from the distinct masks of each context, which stay as they are (the
 // optimized builder works on a copy).
-Codebook build_tables(const std::array<std::vector<Item>, kMaskContexts>& items, const CodebookInput& input, int res,
+Codebook build_tables(const std::array<std::vector<Distinct>, kMaskContexts>& items, const CodebookInput& input, int res,
                       CodebookKind kind, std::uint32_t threads, const std::atomic<bool>* cancel) {
   Codebook book;
   book.res = res;
