@@ -29,6 +29,23 @@ struct Item : Distinct {
   double empty_worth = 0.0;  // weight times empty voxels, the preselection key
 };
 
+// The contexts in order of their lists' sizes, largest first (ties by context).
+template <typename List>
+std::array<std::size_t, kMaskContexts> largest_first(const std::array<List, kMaskContexts>& lists) {
+  std::array<std::size_t, kMaskContexts> order;
+  for (std::size_t c = 0; c < order.size(); ++c) order[c] = c;
+  std::stable_sort(order.begin(), order.end(),
+                   [&](std::size_t a, std::size_t b) { return lists[a].size() > lists[b].size(); });
+  return order;
+}
+
+// Whether a mask's bits all lie in its first word (every mask up to R = 4).
+bool one_word(const VoxelMask& m) {
+  for (int w = 1; w < kMaskWords; ++w)
+    if (m.words[std::size_t(w)]) return false;
+  return true;
+}
+
 // The distinct masks of each context, in order of first appearance (the children are
 // sorted by context once, then the contexts run in parallel, each over its children in
 // order), and for each child the index of its mask among its context's.
@@ -46,11 +63,7 @@ DistinctMasks distinct_masks(const CodebookInput& in, std::uint32_t threads) {
   distinct.item_of_child.resize(in.masks.size());
   // Largest context first, so that each thread's table of slots, kept from context to
   // context, is allocated (and its pages touched) once.
-  std::array<std::size_t, kMaskContexts> order;
-  for (std::size_t c = 0; c < order.size(); ++c) order[c] = c;
-  std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
-    return children[a].size() > children[b].size();
-  });
+  const std::array<std::size_t, kMaskContexts> order = largest_first(children);
   std::vector<std::vector<std::uint32_t>> slots_of(resolve_threads(threads));
   parallel_for(kMaskContexts, 1, threads, [&](std::size_t b, std::size_t e, std::uint32_t thread) {
     for (std::size_t next = b; next < e; ++next) {
@@ -162,9 +175,7 @@ class SupersetFinder {
  public:
   explicit SupersetFinder(std::span<const VoxelMask> table) : size_(table.size()) {
     assert(table.size() <= std::size_t(kCodebookSize));
-    one_word_ = std::all_of(table.begin(), table.end(), [](const VoxelMask& p) {
-      return (p.words[1] | p.words[2] | p.words[3]) == 0;
-    });
+    one_word_ = std::all_of(table.begin(), table.end(), one_word);
     if (one_word_) {
       for (const VoxelMask& p : table) words_.push_back(p.words[0]);
       // A pattern holds a mask only with at least as many voxels: the scan for a mask
@@ -189,7 +200,7 @@ class SupersetFinder {
   int first(const VoxelMask& mask) const {
     if (one_word_) {
       // R <= 4: a scan of the patterns in order beats intersecting the voxels' sets.
-      if (mask.words[1] | mask.words[2] | mask.words[3]) return int(size_);
+      if (!one_word(mask)) return int(size_);
       const std::size_t start = start_[std::size_t(std::popcount(mask.words[0]))];
       return int(start) + first_holding_word(std::span(words_).subspan(start), mask.words[0]);
     }
@@ -529,13 +540,11 @@ Codebook build_tables(const std::array<std::vector<Distinct>, kMaskContexts>& it
   // the rounds' bookkeeping): the threads take whole tables, largest first, rather
   // than sharing the loops of one (only threads beyond one per table share those).
   // Each table is the same either way.
-  std::array<int, kMaskContexts> order;
-  for (int context = 0; context < kMaskContexts; ++context) order[context] = context;
-  std::stable_sort(order.begin(), order.end(), [&](int a, int b) { return items[a].size() > items[b].size(); });
+  const std::array<std::size_t, kMaskContexts> order = largest_first(items);
   const std::uint32_t per_table = std::max(1u, resolve_threads(threads) / kMaskContexts);
   parallel_for(kMaskContexts, 1, threads, [&](std::size_t b, std::size_t e, std::uint32_t) {
     for (std::size_t k = b; k < e; ++k) {
-      const int context = order[k];
+      const std::size_t context = order[k];
       book.tables[context] = optimized_table(items[context], res, rows, per_table, cancel);
     }
   });

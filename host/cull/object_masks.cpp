@@ -506,6 +506,12 @@ template <int kLanes, int kRes>
   }
 }
 
+// One triangle alone in its grid, in double (the rows kernel).
+void voxelize_alone(const GridTriangle& t, int res, double grow, MaskCode code, VoxelMask& out) {
+  out = VoxelMask{};
+  voxelize_triangle(out, GridFrame(t.lo, t.hi, res), res, grow, t.v0, t.v1, t.v2, code);
+}
+
 // The groups of triangles in float lanes; the far ones again in double, one by one.
 template <int kLanes, int kRes>
 [[gnu::always_inline]] inline void voxelize_groups(std::span<const GridTriangle> triangles, double grow,
@@ -514,10 +520,8 @@ template <int kLanes, int kRes>
     std::uint32_t far = 0;
     voxelize_across_lanes<kLanes, kRes>(&triangles[b], triangles.size() - b, grow, &out[b], far);
     for (; far; far &= far - 1) {
-      const GridTriangle& t = triangles[b + std::size_t(std::countr_zero(far))];
-      VoxelMask& mask = out[b + std::size_t(std::countr_zero(far))];
-      mask = VoxelMask{};
-      voxelize_triangle(mask, GridFrame(t.lo, t.hi, kRes), kRes, grow, t.v0, t.v1, t.v2, code);
+      const std::size_t i = b + std::size_t(std::countr_zero(far));
+      voxelize_alone(triangles[i], kRes, grow, code, out[i]);
     }
   }
 }
@@ -542,15 +546,11 @@ void add_triangle(VoxelMask& mask, const glm::vec3& lo, const glm::vec3& hi, int
 void voxelize_triangles(std::span<const GridTriangle> triangles, int res, double tolerance, std::span<VoxelMask> out,
                         MaskCode code) {
   if (out.size() < triangles.size()) throw InputError("voxelize_triangles: fewer masks than triangles");
+  const double grow = tolerance + kRounding;
   if (res > kMaxLaneGridRes) {
-    for (std::size_t i = 0; i < triangles.size(); ++i) {
-      const GridTriangle& t = triangles[i];
-      out[i] = VoxelMask{};
-      add_triangle(out[i], t.lo, t.hi, res, tolerance, t.v0, t.v1, t.v2, code);
-    }
+    for (std::size_t i = 0; i < triangles.size(); ++i) voxelize_alone(triangles[i], res, grow, code, out[i]);
     return;
   }
-  const double grow = tolerance + kRounding;
   run_in_widest_lanes(code, [&]<int kLanes>() __attribute__((always_inline)) {
     voxelize_groups<2 * kLanes>(triangles, res, grow, out, code);  // twice the lanes in float
   });
@@ -701,11 +701,20 @@ VoxelMask exact_mask(const WideBvh& bvh, const gpu::BvhChild& child, int res, do
 
 // The triangles of the leaf records among [begin, end) whose grids can carry a mask
 // (maskable()), each with its leaf's grid box, its index in bvh.triangles and its
-// leaf's record: what voxelize_triangles() takes for the leaves' masks and for the
-// triangles' own. on_leaf(record, maskable) is called for every leaf record.
+// leaf's record, and their masks in those grids (voxelize_triangles()): for the
+// leaves' masks and for the triangles' own. on_leaf(record, maskable) is called for
+// every leaf record.
 struct LeafTriangles {
   std::vector<GridTriangle> triangles;
   std::vector<std::uint32_t> index, record;
+  std::vector<VoxelMask> masks;  // per triangle
+
+  template <typename OnLeaf>
+  void voxelize(const WideBvh& bvh, std::size_t begin, std::size_t end, int res, double tolerance, OnLeaf&& on_leaf) {
+    gather(bvh, begin, end, on_leaf);
+    masks.resize(triangles.size());
+    voxelize_triangles(triangles, res, tolerance, masks);
+  }
 
   template <typename OnLeaf>
   void gather(const WideBvh& bvh, std::size_t begin, std::size_t end, OnLeaf&& on_leaf) {
@@ -730,8 +739,8 @@ struct LeafTriangles {
 
 // The exact masks of the leaf records among records [begin, end), the others left as
 // they are. Up to R = 4 every triangle of these leaves is voxelized side by side
-// (voxelize_triangles()): the same masks as exact_mask(), which stops at a leaf's
-// first all-set mask, itself the union of its triangles' masks.
+// (voxelize_triangles(): exact_mask()'s voxels, and perhaps some within kLaneMargin
+// more); above, exact_mask() stops at a leaf's first all-set mask.
 void build_leaf_masks(const WideBvh& bvh, int res, double tolerance, std::size_t begin, std::size_t end,
                       std::vector<VoxelMask>& masks) {
   if (res > kMaxLaneGridRes) {
@@ -740,13 +749,10 @@ void build_leaf_masks(const WideBvh& bvh, int res, double tolerance, std::size_t
     return;
   }
   thread_local LeafTriangles leaf;
-  thread_local std::vector<VoxelMask> triangle_masks;
-  leaf.gather(bvh, begin, end, [&](std::size_t i, bool has_grid) {
+  leaf.voxelize(bvh, begin, end, res, tolerance, [&](std::size_t i, bool has_grid) {
     masks[i] = has_grid ? VoxelMask{} : VoxelMask::all_set(res);
   });
-  triangle_masks.resize(leaf.triangles.size());
-  voxelize_triangles(leaf.triangles, res, tolerance, triangle_masks);
-  for (std::size_t k = 0; k < leaf.triangles.size(); ++k) masks[leaf.record[k]] |= triangle_masks[k];
+  for (std::size_t k = 0; k < leaf.triangles.size(); ++k) masks[leaf.record[k]] |= leaf.masks[k];
 }
 
 // Post-order over the tree: a record's descendants are final before it is. The
@@ -809,16 +815,14 @@ std::vector<VoxelMask> build_triangle_masks(const WideBvh& bvh, const ObjectMask
   // The chunk's triangles are voxelized side by side (voxelize_triangles()).
   parallel_for(bvh.children.size(), 256, options.threads, [&](std::size_t b, std::size_t e, std::uint32_t) {
     check_cancel(options.cancel);
-    LeafTriangles leaf;
-    leaf.gather(bvh, b, e, [&](std::size_t i, bool) {
+    thread_local LeafTriangles leaf;
+    leaf.voxelize(bvh, b, e, options.res, options.tolerance, [&](std::size_t i, bool) {
       if (!leaf_record) return;
       const std::uint32_t first = gpu::leaf_first(bvh.children[i].ref);
       for (std::uint32_t t = first; t < first + gpu::leaf_count(bvh.children[i].ref); ++t)
         (*leaf_record)[t] = std::uint32_t(i);
     });
-    std::vector<VoxelMask> triangle_masks(leaf.triangles.size());
-    voxelize_triangles(leaf.triangles, options.res, options.tolerance, triangle_masks);
-    for (std::size_t k = 0; k < leaf.triangles.size(); ++k) masks[leaf.index[k]] = triangle_masks[k];
+    for (std::size_t k = 0; k < leaf.triangles.size(); ++k) masks[leaf.index[k]] = leaf.masks[k];
   });
   return masks;
 }

@@ -243,8 +243,7 @@ Scene load_scene(const std::filesystem::path& path, const LoadOptions& options) 
 
 bool zero_area(const glm::vec3& a, const glm::vec3& b, const glm::vec3& c) {
   const glm::vec3 n = glm::abs(glm::cross(b - a, c - a));
-  const bool finite = std::isfinite(n.x) && std::isfinite(n.y) && std::isfinite(n.z);
-  return !finite || std::max({n.x, n.y, n.z}) < std::numeric_limits<float>::min();
+  return !scene_detail::finite(n) || std::max({n.x, n.y, n.z}) < std::numeric_limits<float>::min();
 }
 
 float largest_coordinate(const Scene& scene) {
