@@ -21,17 +21,16 @@
 #include <atomic>
 #include <bit>
 #include <cassert>
-#include <condition_variable>
 #include <functional>
 #include <limits>
 #include <memory>
-#include <mutex>
 #include <optional>
 #include <span>
 #include <thread>
 
 #include "bvh/bvh.h"
 #include "common/parallel.h"
+#include "common/thread_team.h"
 
 namespace subcull {
 namespace {
@@ -155,77 +154,6 @@ Range part(std::uint32_t first, std::uint32_t count, std::uint32_t t, std::uint3
   const auto end = static_cast<std::uint32_t>(std::uint64_t{count} * (t + 1) / parts);
   return {first + begin, end - begin};
 }
-
-// A fixed team of threads that runs one job at a time: run(job) calls job(t) for
-// every t < size(), t = 0 on the calling thread, and returns when all are done. The
-// first exception of any job(t) is rethrown by run() once all of them have returned.
-class ThreadTeam {
- public:
-  explicit ThreadTeam(std::uint32_t size) : threads_(size) {
-    // A thread the system cannot give makes the team smaller, not the build fail.
-    for (std::uint32_t t = 1; t < size && threads_.start([this, t] { work(t); }); ++t) {
-    }
-  }
-  ~ThreadTeam() {
-    {
-      std::lock_guard lock(mutex_);
-      stop_ = true;
-    }
-    wake_.notify_all();
-    threads_.join();
-  }
-  ThreadTeam(const ThreadTeam&) = delete;
-  ThreadTeam& operator=(const ThreadTeam&) = delete;
-
-  std::uint32_t size() const { return static_cast<std::uint32_t>(threads_.size()) + 1; }
-
-  void run(const std::function<void(std::uint32_t)>& job) {
-    FirstError error;
-    {
-      std::lock_guard lock(mutex_);
-      job_ = &job;
-      error_ = &error;
-      pending_ = static_cast<std::uint32_t>(threads_.size());
-      ++generation_;
-    }
-    wake_.notify_all();
-    error.run([&] { job(0); });
-    {
-      std::unique_lock lock(mutex_);
-      done_.wait(lock, [this] { return pending_ == 0; });
-    }
-    error.rethrow();
-  }
-
- private:
-  void work(std::uint32_t t) {
-    std::uint64_t seen = 0;
-    for (;;) {
-      const std::function<void(std::uint32_t)>* job;
-      FirstError* error;
-      {
-        std::unique_lock lock(mutex_);
-        wake_.wait(lock, [&] { return stop_ || generation_ != seen; });
-        if (stop_) return;
-        seen = generation_;
-        job = job_;
-        error = error_;
-      }
-      error->run([&] { (*job)(t); });
-      std::lock_guard lock(mutex_);
-      if (--pending_ == 0) done_.notify_one();
-    }
-  }
-
-  std::mutex mutex_;
-  std::condition_variable wake_, done_;
-  const std::function<void(std::uint32_t)>* job_ = nullptr;
-  FirstError* error_ = nullptr;
-  std::uint64_t generation_ = 0;
-  std::uint32_t pending_ = 0;
-  bool stop_ = false;
-  ThreadGroup threads_;  // last: joined before the members above are destroyed
-};
 
 // Nodes at least this large are binned and partitioned by the whole team.
 constexpr std::uint32_t kTeamNodeMin = 4096;

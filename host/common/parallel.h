@@ -14,6 +14,8 @@
 #include <utility>
 #include <vector>
 
+#include "common/thread_team.h"
+
 namespace subcull {
 
 inline std::uint32_t resolve_threads(std::uint32_t threads) {
@@ -83,8 +85,8 @@ class ThreadGroup {
 
 // Calls body(begin, end, thread_index) on chunks of [0, count); chunks are handed out
 // dynamically so uneven work balances. thread_index < resolve_threads(threads). The
-// first exception of any call is rethrown once every thread has stopped; the threads
-// take no new chunk after it.
+// threads are the shared workers (thread_team.h). The first exception of any call is
+// rethrown once every thread has stopped; the threads take no new chunk after it.
 template <typename Body>
 void parallel_for(std::size_t count, std::size_t chunk, std::uint32_t threads, Body&& body) {
   chunk = std::max<std::size_t>(chunk, 1);
@@ -95,20 +97,17 @@ void parallel_for(std::size_t count, std::size_t chunk, std::uint32_t threads, B
     return;
   }
   std::atomic<std::size_t> next{0};
-  FirstError error;
-  auto worker = [&](std::uint32_t t) {
-    error.run([&] {
-      for (std::size_t begin; !error.failed() && (begin = next.fetch_add(chunk)) < count;)
+  std::atomic<bool> failed{false};
+  ThreadTeam team(n);
+  team.run([&](std::uint32_t t) {
+    try {
+      for (std::size_t begin; !failed.load(std::memory_order_relaxed) && (begin = next.fetch_add(chunk)) < count;)
         body(begin, std::min(count, begin + chunk), t);
-    });
-  };
-  {
-    ThreadGroup pool(n - 1);
-    for (std::uint32_t t = 1; t < n && pool.start([&worker, t] { worker(t); }); ++t) {
+    } catch (...) {
+      failed.store(true, std::memory_order_relaxed);
+      throw;
     }
-    worker(0);
-  }
-  error.rethrow();
+  });
 }
 
 }  // namespace subcull
