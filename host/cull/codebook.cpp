@@ -83,9 +83,9 @@ DistinctMasks distinct_masks(const CodebookInput& in, std::uint32_t threads) {
         // Each context's children are spread over all the masks: ask for the mask 32
         // children ahead (the loads of the masks were most of this loop's time; 8
         // ahead gained less).
-        if (k + 32 < list.size()) __builtin_prefetch(&in.masks[list[k + 32]]);
+        if (k + 32 < list.size()) __builtin_prefetch(in.masks.address(list[k + 32]));
         const std::uint32_t i = list[k];
-        const VoxelMask& mask = in.masks[i];
+        const VoxelMask mask = in.masks[i];
         std::size_t s = VoxelMaskHash{}(mask) & wrap;
         while (slots[s] != kEmpty && !(items[slots[s]].mask == mask)) s = (s + 1) & wrap;
         if (slots[s] == kEmpty) {

@@ -58,7 +58,7 @@ struct Codebook {
 };
 
 struct CodebookInput {
-  std::span<const VoxelMask> masks;       // one per child record
+  MaskView masks;                         // one per child record
   std::span<const float> weights;         // one per child record (e.g. surface area); none for the frequency builder
   std::span<const std::uint8_t> context;  // one per child record: mask_context()
   // For the optimized builder: ray masks and how often random rays look each up

@@ -94,13 +94,13 @@ std::size_t CullData::triangle_mask_bytes() const {
 
 void CullData::release_encoded_masks() {
   if (!config.compressed) return;
-  std::vector<VoxelMask>().swap(masks);
-  std::vector<VoxelMask>().swap(triangle_masks);
+  masks = MaskArray();
+  triangle_masks = MaskArray();
 }
 
 void CullData::drop_triangle_masks() {
   config.triangle_masks = false;
-  std::vector<VoxelMask>().swap(triangle_masks);
+  triangle_masks = MaskArray();
   std::vector<std::uint8_t>().swap(triangle_context);
   std::vector<std::uint8_t>().swap(triangle_codes);
   triangle_codebook = Codebook{};
@@ -180,14 +180,15 @@ std::string error_name(const WideBvh& bvh) { return bvh.source.empty() ? "cullin
 CullData build_cull_data(const WideBvh& bvh, const CullConfig& config, std::uint32_t threads,
                          const std::atomic<bool>* cancel) {
   if (config.ray_mask == RayMaskMode::none) return build(bvh, config, threads, cancel);
-  // Every child's raw mask, kept beside its code, and as much again while they are
-  // built and encoded (measured: 75 bytes per child at R = 4 on ponytail-7m, 115 at
-  // R = 6 on the mansion). Triangle masks likewise, per triangle.
+  // Every child's raw mask, kept beside its code, and about a whole VoxelMask more
+  // while they are built and encoded (measured before the masks were stored in their
+  // own words: 75 bytes per child at R = 4 on ponytail-7m, 115 at R = 6 on the
+  // mansion). Triangle masks likewise, per triangle.
   const std::string name = error_name(bvh);
   const std::size_t masks = bvh.children.size() + (config.triangle_masks ? bvh.triangles.size() : 0);
   check_host_memory(name, "building the object masks of " + std::to_string(bvh.children.size()) + " child boxes" +
                               (config.triangle_masks ? " and " + std::to_string(bvh.triangles.size()) + " triangles" : ""),
-                    masks * 2 * sizeof(VoxelMask));
+                    masks * (mask_row_bytes(config.res) + sizeof(VoxelMask)));
   return naming_out_of_memory(name, "while building the object masks",
                               [&] { return build(bvh, config, threads, cancel); });
 }
@@ -198,7 +199,7 @@ CullData add_triangle_masks(CullData cull, const WideBvh& bvh, std::uint32_t thr
   cull.config.triangle_masks = true;
   const std::string name = error_name(bvh);
   check_host_memory(name, "building the masks of " + std::to_string(bvh.triangles.size()) + " triangles",
-                    bvh.triangles.size() * 2 * sizeof(VoxelMask));
+                    bvh.triangles.size() * (mask_row_bytes(cull.config.res) + sizeof(VoxelMask)));
   naming_out_of_memory(name, "while building the triangle masks", [&] {
     build_triangle_cull(cull, bvh, threads, cancel);
   });

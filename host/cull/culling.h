@@ -40,14 +40,14 @@ struct CullConfig {
 
 struct CullData {
   CullConfig config;
-  std::vector<VoxelMask> masks;     // object mask per child record (uncompressed)
+  MaskArray masks;                  // object mask per child record (uncompressed)
   Codebook codebook;                // when compressed
   std::vector<std::uint8_t> codes;  // codebook index per child record
   RayMaskLut lut;                   // when ray_mask == lut
   double mask_seconds = 0.0, codebook_seconds = 0.0, lut_seconds = 0.0;
 
   // The mask the traversal sees: the codebook pattern when compressed.
-  const VoxelMask& child_mask(std::uint32_t record, const gpu::BvhChild& child) const {
+  VoxelMask child_mask(std::uint32_t record, const gpu::BvhChild& child) const {
     return config.compressed ? codebook.pattern(codes[record], mask_context(child)) : masks[record];
   }
   bool child_all_set(std::uint32_t record) const {
@@ -59,20 +59,20 @@ struct CullData {
   // leaf's grid (build_triangle_masks()), and when compressed its leaf's context and
   // its code into triangle_codebook (a table per leaf context, built like the
   // children's from the triangles' masks, each weighted by its leaf's area).
-  std::vector<VoxelMask> triangle_masks;
+  MaskArray triangle_masks;
   std::vector<std::uint8_t> triangle_context;
   Codebook triangle_codebook;
   std::vector<std::uint8_t> triangle_codes;
   double triangle_seconds = 0.0;  // triangle masks and their codebook
-  const VoxelMask& triangle_mask(std::uint32_t triangle) const {
+  VoxelMask triangle_mask(std::uint32_t triangle) const {
     return config.compressed ? triangle_codebook.pattern(triangle_codes[triangle], triangle_context[triangle])
                              : triangle_masks[triangle];
   }
   // Bytes the triangle masks add: 1 code per triangle plus the leaf contexts' tables, or the
   // raw masks (each mask_row_bytes()); 0 without them.
   std::size_t triangle_mask_bytes() const;
-  // With a codebook, frees the raw masks its codes encode (32 bytes per child and
-  // triangle): culling reads codes and patterns only (child_mask(), triangle_mask()),
+  // With a codebook, frees the raw masks its codes encode (mask_row_bytes() per child
+  // and triangle): culling reads codes and patterns only (child_mask(), triangle_mask()),
   // on the CPU and the GPU. Nothing without a codebook, whose masks are the data.
   void release_encoded_masks();
   // The same culling without the triangle-mask extension (config.triangle_masks off,
@@ -110,7 +110,7 @@ struct CodebookData {
   std::vector<std::uint8_t> context;
   WeightedRows rows;
 
-  CodebookInput input(std::span<const VoxelMask> masks) const {
+  CodebookInput input(MaskView masks) const {
     return {masks, weights, context, rows.rows, rows.counts, rows.samples};
   }
 };

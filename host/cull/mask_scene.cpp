@@ -185,7 +185,7 @@ Scene mask_scene(const WideBvh& bvh, const CullData& cull, const MaskSceneOption
     const gpu::BvhChild& child = bvh.children[record];
     const Aabb grid = mask_grid_box(child);
     if (!maskable(grid)) continue;
-    const VoxelMask& own = cull.masks[record];
+    const VoxelMask own = cull.masks[record];
     add_voxels(scene, grid, cull.config.res, options.gap, cull.child_mask(record, child),
                [&](int v) { return own.test(v) ? kMaskVoxelMaterial : kStoredVoxelMaterial; });
     if (options.triangles) s.triangles += add_subtree_triangles(scene, bvh, child.ref);

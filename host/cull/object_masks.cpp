@@ -742,17 +742,17 @@ struct LeafTriangles {
 // (voxelize_triangles(): exact_mask()'s voxels, and perhaps some within kLaneMargin
 // more); above, exact_mask() stops at a leaf's first all-set mask.
 void build_leaf_masks(const WideBvh& bvh, int res, double tolerance, std::size_t begin, std::size_t end,
-                      std::vector<VoxelMask>& masks) {
+                      MaskArray& masks) {
   if (res > kMaxLaneGridRes) {
     for (std::size_t i = begin; i < end; ++i)
-      if (gpu::is_leaf(bvh.children[i].ref)) masks[i] = exact_mask(bvh, bvh.children[i], res, tolerance);
+      if (gpu::is_leaf(bvh.children[i].ref)) masks.set(i, exact_mask(bvh, bvh.children[i], res, tolerance));
     return;
   }
   thread_local LeafTriangles leaf;
   leaf.voxelize(bvh, begin, end, res, tolerance, [&](std::size_t i, bool has_grid) {
-    masks[i] = has_grid ? VoxelMask{} : VoxelMask::all_set(res);
+    masks.set(i, has_grid ? VoxelMask{} : VoxelMask::all_set(res));
   });
-  for (std::size_t k = 0; k < leaf.triangles.size(); ++k) masks[leaf.record[k]] |= leaf.masks[k];
+  for (std::size_t k = 0; k < leaf.triangles.size(); ++k) masks.merge(leaf.record[k], leaf.masks[k]);
 }
 
 // Post-order over the tree: a record's descendants are final before it is. The
@@ -761,7 +761,7 @@ struct ApproxBuilder {
   const WideBvh& bvh;
   int res, depth;
   double tolerance;
-  std::vector<VoxelMask>& masks;
+  MaskArray& masks;
 
   // ORs into `mask` (in `grid`) the masks `levels` node levels below `ref`.
   void gather(VoxelMask& mask, const GridFrame& grid, std::uint32_t ref, int levels) {
@@ -790,12 +790,12 @@ struct ApproxBuilder {
     const gpu::BvhChild& child = bvh.children[record];
     const Aabb g = mask_grid_box(child);
     if (!maskable(g)) {
-      masks[record] = VoxelMask::all_set(res);
+      masks.set(record, VoxelMask::all_set(res));
       return;
     }
     VoxelMask mask;
     gather(mask, GridFrame(g.lo, g.hi, res), child.ref, depth);
-    masks[record] = mask;
+    masks.set(record, mask);
   }
 };
 
@@ -806,10 +806,10 @@ void check_resolution(int res) {
 
 }  // namespace
 
-std::vector<VoxelMask> build_triangle_masks(const WideBvh& bvh, const ObjectMaskOptions& options,
-                                            std::vector<std::uint32_t>* leaf_record) {
+MaskArray build_triangle_masks(const WideBvh& bvh, const ObjectMaskOptions& options,
+                               std::vector<std::uint32_t>* leaf_record) {
   check_resolution(options.res);
-  std::vector<VoxelMask> masks(bvh.triangles.size(), VoxelMask::all_set(options.res));
+  MaskArray masks(bvh.triangles.size(), options.res, VoxelMask::all_set(options.res));
   if (leaf_record) leaf_record->assign(bvh.triangles.size(), kNoRecord);
   // A leaf reference names one contiguous run of triangles, and every triangle is in one leaf.
   // The chunk's triangles are voxelized side by side (voxelize_triangles()).
@@ -822,22 +822,22 @@ std::vector<VoxelMask> build_triangle_masks(const WideBvh& bvh, const ObjectMask
       for (std::uint32_t t = first; t < first + gpu::leaf_count(bvh.children[i].ref); ++t)
         (*leaf_record)[t] = std::uint32_t(i);
     });
-    for (std::size_t k = 0; k < leaf.triangles.size(); ++k) masks[leaf.index[k]] = leaf.masks[k];
+    for (std::size_t k = 0; k < leaf.triangles.size(); ++k) masks.set(leaf.index[k], leaf.masks[k]);
   });
   return masks;
 }
 
-std::vector<VoxelMask> build_object_masks(const WideBvh& bvh, const ObjectMaskOptions& options) {
+MaskArray build_object_masks(const WideBvh& bvh, const ObjectMaskOptions& options) {
   check_resolution(options.res);
   if (options.build == MaskBuild::approx && options.approx_depth < 1)
     throw InputError("approximation depth must be at least 1");
-  std::vector<VoxelMask> masks(bvh.children.size());
+  MaskArray masks(bvh.children.size(), options.res);
   if (options.build == MaskBuild::exact) {
     parallel_for(masks.size(), 256, options.threads, [&](std::size_t b, std::size_t e, std::uint32_t) {
       check_cancel(options.cancel);
       build_leaf_masks(bvh, options.res, options.tolerance, b, e, masks);
       for (std::size_t i = b; i < e; ++i)
-        if (!gpu::is_leaf(bvh.children[i].ref)) masks[i] = exact_mask(bvh, bvh.children[i], options.res, options.tolerance);
+        if (!gpu::is_leaf(bvh.children[i].ref)) masks.set(i, exact_mask(bvh, bvh.children[i], options.res, options.tolerance));
     });
     return masks;
   }

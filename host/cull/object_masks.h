@@ -83,7 +83,7 @@ inline bool has_grown_grid(const gpu::BvhChild& child) {
 bool maskable(const Aabb& grid);
 
 // One mask per child record: result[i] belongs to bvh.children[i].
-std::vector<VoxelMask> build_object_masks(const WideBvh& bvh, const ObjectMaskOptions& options);
+MaskArray build_object_masks(const WideBvh& bvh, const ObjectMaskOptions& options);
 
 // An extension of the paper (CullConfig::triangle_masks): one mask per triangle, in
 // the mask grid of its leaf (bvh.triangles order), the voxels that triangle alone
@@ -91,8 +91,8 @@ std::vector<VoxelMask> build_object_masks(const WideBvh& bvh, const ObjectMaskOp
 // leaf's triangle masks is its exact mask. `leaf_record` (when given) gets the child
 // record of each triangle's leaf (kNoRecord, bvh.h, under a root that is a leaf). A
 // triangle whose leaf has no grid (maskable()), or no record, gets the all-set mask.
-std::vector<VoxelMask> build_triangle_masks(const WideBvh& bvh, const ObjectMaskOptions& options,
-                                            std::vector<std::uint32_t>* leaf_record = nullptr);
+MaskArray build_triangle_masks(const WideBvh& bvh, const ObjectMaskOptions& options,
+                               std::vector<std::uint32_t>* leaf_record = nullptr);
 
 // The machine code of the voxelizer and the mapping: AVX2 where the CPU has it (the
 // fastest), else SSE2, which every x86-64 has. Both give the same masks; the tests run

@@ -2,10 +2,13 @@
 //
 // Voxel (x, y, z) is bit x + R * (y + R * z). Bits at and above R^3 are always zero.
 #pragma once
+#include <algorithm>
 #include <array>
 #include <bit>
 #include <cstddef>
 #include <cstdint>
+#include <span>
+#include <vector>
 
 namespace subcull {
 
@@ -59,9 +62,96 @@ inline int voxel_index(int res, int x, int y, int z) { return x + res * (y + res
 // Bytes of one stored mask (a codebook pattern, a raw child mask or a LUT row): R^3
 // bits in whole 64-bit words, as the device holds and reads them (RG32UI texels). R = 6
 // takes 32 bytes, not the 27 its bits need.
-inline constexpr std::size_t mask_row_bytes(int res) {
-  return (static_cast<std::size_t>(res) * res * res + 63) / 64 * 8;
+inline constexpr int mask_words(int res) { return (res * res * res + 63) / 64; }  // 1 up to R = 4
+inline constexpr std::size_t mask_row_bytes(int res) { return std::size_t(mask_words(res)) * 8; }
+
+// A mask from its first `stride` words (1, 2 or 4; the others zero). Unrolled: a copy
+// of a run-time count of words is a call to memmove.
+inline VoxelMask load_mask(const std::uint64_t* w, int stride) {
+  VoxelMask m;
+  m.words[0] = w[0];
+  if (stride == 1) return m;
+  m.words[1] = w[1];
+  if (stride == 2) return m;
+  m.words[2] = w[2], m.words[3] = w[3];
+  return m;
 }
+
+// The masks of one resolution side by side, mask_words(res) words each (the words
+// of a VoxelMask that can hold bits), as the device stores them. At R <= 4 they take a
+// quarter of a std::vector<VoxelMask>'s memory: a build pays a page fault for every
+// page it first touches, as much time as a phase of the masks' build
+// (docs/benchmarks.md, "Session 22").
+class MaskArray {
+ public:
+  MaskArray() = default;
+  // `count` empty masks, or `count` copies of `fill`.
+  MaskArray(std::size_t count, int res) : stride_(mask_words(res)), words_(count * std::size_t(stride_)) {}
+  MaskArray(std::size_t count, int res, const VoxelMask& fill) : MaskArray(count, res) {
+    for (std::size_t i = 0; i < count; ++i) set(i, fill);
+  }
+  // `masks`, each of which has no bit at or above res^3.
+  MaskArray(std::span<const VoxelMask> masks, int res) : MaskArray(masks.size(), res) {
+    for (std::size_t i = 0; i < masks.size(); ++i) set(i, masks[i]);
+  }
+
+  std::size_t size() const { return stride_ == 0 ? 0 : words_.size() / std::size_t(stride_); }
+  bool empty() const { return words_.empty(); }
+  int stride() const { return stride_; }
+  std::span<const std::uint64_t> words() const { return words_; }
+
+  VoxelMask operator[](std::size_t i) const { return load_mask(words_.data() + i * std::size_t(stride_), stride_); }
+  void set(std::size_t i, const VoxelMask& m) {
+    std::uint64_t* w = words_.data() + i * std::size_t(stride_);
+    w[0] = m.words[0];
+    if (stride_ == 1) return;
+    w[1] = m.words[1];
+    if (stride_ == 2) return;
+    w[2] = m.words[2], w[3] = m.words[3];
+  }
+  void merge(std::size_t i, const VoxelMask& m) {
+    std::uint64_t* w = words_.data() + i * std::size_t(stride_);
+    w[0] |= m.words[0];
+    if (stride_ == 1) return;
+    w[1] |= m.words[1];
+    if (stride_ == 2) return;
+    w[2] |= m.words[2], w[3] |= m.words[3];
+  }
+  const void* address(std::size_t i) const { return words_.data() + i * std::size_t(stride_); }
+  std::vector<VoxelMask> to_vector() const {
+    std::vector<VoxelMask> out(size());
+    for (std::size_t i = 0; i < out.size(); ++i) out[i] = (*this)[i];
+    return out;
+  }
+  bool operator==(const MaskArray&) const = default;
+
+ private:
+  int stride_ = 0;
+  std::vector<std::uint64_t> words_;
+};
+
+// Masks to read, held either way: a MaskArray or VoxelMasks.
+class MaskView {
+ public:
+  MaskView() = default;
+  MaskView(const MaskArray& masks) : words_(masks.words()), stride_(masks.stride()), size_(masks.size()) {}
+  MaskView(std::span<const VoxelMask> masks) : masks_(masks), size_(masks.size()) {}
+  MaskView(const std::vector<VoxelMask>& masks) : MaskView(std::span<const VoxelMask>(masks)) {}
+
+  std::size_t size() const { return size_; }
+  VoxelMask operator[](std::size_t i) const {
+    return stride_ == 0 ? masks_[i] : load_mask(words_.data() + i * std::size_t(stride_), stride_);
+  }
+  const void* address(std::size_t i) const {
+    return stride_ == 0 ? static_cast<const void*>(&masks_[i]) : words_.data() + i * std::size_t(stride_);
+  }
+
+ private:
+  std::span<const VoxelMask> masks_;
+  std::span<const std::uint64_t> words_;
+  int stride_ = 0;  // 0: masks_
+  std::size_t size_ = 0;
+};
 
 struct VoxelMaskHash {
   std::size_t operator()(const VoxelMask& m) const {

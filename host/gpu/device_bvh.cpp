@@ -107,7 +107,7 @@ DeviceBvh::DeviceBvh(VulkanContext& ctx, const WideBvh& bvh, const CullData* cul
         for (const VoxelMask& m : table) pack_mask(m, words, codebook_words);
     } else {
       codebook_words.reserve(cull->masks.size() * words);
-      for (const VoxelMask& m : cull->masks) pack_mask(m, words, codebook_words);
+      for (std::size_t i = 0; i < cull->masks.size(); ++i) pack_mask(cull->masks[i], words, codebook_words);
     }
     if (c.triangle_masks) {
       // The extension on the device (triangle_pattern() in cull_lut.glsl): codes in the
@@ -129,7 +129,8 @@ DeviceBvh::DeviceBvh(VulkanContext& ctx, const WideBvh& bvh, const CullData* cul
         for (int context = kFirstLeafContext; context < kMaskContexts; ++context)
           for (const VoxelMask& m : cull->triangle_codebook.tables[std::size_t(context)]) pack_mask(m, words, codebook_words);
       } else {
-        for (const VoxelMask& m : cull->triangle_masks) pack_mask(m, words, codebook_words);
+        for (std::size_t i = 0; i < cull->triangle_masks.size(); ++i)
+          pack_mask(cull->triangle_masks[i], words, codebook_words);
       }
       triangle_masks_ = true;
     }

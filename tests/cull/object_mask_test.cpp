@@ -259,7 +259,7 @@ TEST(ObjectMask, TreeMasksEqualTheirTrianglesVoxelizedOneByOne) {
       EXPECT_EQ(grown, bvh.children.size()) << "every box of a plane is flat";
     }
     for (int res : {4, 6}) {
-      const std::vector<VoxelMask> masks = build_object_masks(bvh, {.res = res});
+      const MaskArray masks = build_object_masks(bvh, {.res = res});
       ASSERT_EQ(masks.size(), bvh.children.size());
       std::size_t sparse = 0, differing = 0;
       for (std::size_t i = 0; i < masks.size(); ++i) {
@@ -299,9 +299,9 @@ TEST(TriangleMasks, EachIsItsTriangleInItsLeafsGridAndTogetherTheLeafsMask) {
   for (const Scene& scene : {make_hair_scene(HairStyle::curly), test::flat_grid(40, 5)}) {
     const WideBvh bvh = build_wide_bvh(scene);
     for (int res : {4, 6}) {
-      const std::vector<VoxelMask> leaf_masks = build_object_masks(bvh, {.res = res});
+      const MaskArray leaf_masks = build_object_masks(bvh, {.res = res});
       std::vector<std::uint32_t> leaf_of;
-      const std::vector<VoxelMask> masks = build_triangle_masks(bvh, {.res = res, .threads = 3}, &leaf_of);
+      const MaskArray masks = build_triangle_masks(bvh, {.res = res, .threads = 3}, &leaf_of);
       ASSERT_EQ(masks.size(), bvh.triangles.size());
       EXPECT_EQ(build_triangle_masks(bvh, {.res = res, .threads = 1}), masks) << "thread count";
       std::size_t leaves = 0, partial = 0;
@@ -337,7 +337,7 @@ TEST(ObjectMask, MasksDoNotDependOnTheThreadCount) {
   for (const auto& [build, depth] : {std::pair{MaskBuild::exact, 1}, std::pair{MaskBuild::approx, 1},
                                      std::pair{MaskBuild::approx, 3}}) {
     const ObjectMaskOptions one{.res = 4, .build = build, .approx_depth = depth, .threads = 1};
-    const std::vector<VoxelMask> reference = build_object_masks(bvh, one);
+    const MaskArray reference = build_object_masks(bvh, one);
     for (std::uint32_t threads : {2u, 3u, 8u}) {
       ObjectMaskOptions options = one;
       options.threads = threads;
@@ -357,7 +357,7 @@ TEST(ObjectMask, ACancelFlagStopsTheBuildsAndAClearOneChangesNothing) {
     EXPECT_THROW(build_object_masks(bvh, options), BuildCancelled) << mask_build_name(build, depth);
     EXPECT_THROW(build_triangle_masks(bvh, options), BuildCancelled) << mask_build_name(build, depth);
     cancel = false;
-    const std::vector<VoxelMask> masks = build_object_masks(bvh, options);
+    const MaskArray masks = build_object_masks(bvh, options);
     options.cancel = nullptr;
     EXPECT_EQ(masks, build_object_masks(bvh, options)) << mask_build_name(build, depth);
     cancel = true;

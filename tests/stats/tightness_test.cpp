@@ -24,7 +24,8 @@ TEST(Tightness, VoxelsSetFollowTheMasksAndOnlyGrowWhenLoosened) {
 
     // The exact raw figure, counted here from the masks themselves.
     std::uint64_t set = 0;
-    for (const VoxelMask& m : build_object_masks(bvh, {.res = res})) set += std::uint64_t(m.count());
+    const MaskArray masks = build_object_masks(bvh, {.res = res});
+    for (std::size_t i = 0; i < masks.size(); ++i) set += std::uint64_t(masks[i].count());
     const double exact = double(set) / (double(bvh.children.size()) * double(res * res * res));
     ASSERT_GT(exact, 0.0);
     ASSERT_LT(exact, 1.0);

@@ -59,10 +59,10 @@ int main(int argc, char** argv) {
       std::function<void()> run;
       std::vector<double> seconds;
     };
-    std::vector<VoxelMask> first_masks[3];
+    MaskArray first_masks[3];
     auto mask_build = [&](int k, ObjectMaskOptions options) {
       return [&, k, options] {
-        std::vector<VoxelMask> masks = build_object_masks(bvh, options);
+        MaskArray masks = build_object_masks(bvh, options);
         if (first_masks[k].empty()) first_masks[k] = std::move(masks);
         else if (masks != first_masks[k]) throw RuntimeError("a repeated mask build gave other masks");
       };
