@@ -17,15 +17,19 @@ namespace subcull {
 
 namespace {
 
-// A distinct mask of a context, with what its children add up to.
+// A distinct mask of a context: the first child record that has it (the mask is that
+// child's, CodebookInput::masks) and how many children do. 8 bytes, not the mask's 32:
+// a first build pays a page fault per new page, and the items' pages were half of the
+// frequency codebook's time (docs/benchmarks.md, "Session 22").
 struct Distinct {
-  VoxelMask mask;
-  double weight = 0.0;  // summed over the children with this mask
-  std::uint64_t count = 0;
+  std::uint32_t child = 0;
+  std::uint32_t count = 0;
 };
-// What the optimized builder keeps of each: that, and its worth.
-struct Item : Distinct {
-  double value = 0.0;   // cull probability of the mask itself
+// What the optimized builder keeps of each distinct mask.
+struct Item {
+  VoxelMask mask;
+  double weight = 0.0;       // summed over the children with this mask
+  double value = 0.0;        // cull probability of the mask itself
   double empty_worth = 0.0;  // weight times empty voxels, the preselection key
 };
 
@@ -51,6 +55,7 @@ bool one_word(const VoxelMask& m) {
 // order), and for each child the index of its mask among its context's.
 struct DistinctMasks {
   std::array<std::vector<Distinct>, kMaskContexts> items;
+  std::array<std::vector<double>, kMaskContexts> weights;  // per item, its children's; none without input weights
   std::vector<std::uint32_t> item_of_child;
 };
 DistinctMasks distinct_masks(const CodebookInput& in, std::uint32_t threads) {
@@ -69,9 +74,12 @@ DistinctMasks distinct_masks(const CodebookInput& in, std::uint32_t threads) {
     for (std::size_t next = b; next < e; ++next) {
       const std::size_t c = order[next];
       std::vector<Distinct>& items = distinct.items[c];
+      std::vector<double>& weights = distinct.weights[c];
+      const bool weighted = !in.weights.empty();
       // Room for every child's mask: only the pages of the items made are touched, and
       // no growth copies them (the copies and their new pages were a sixth of this step).
       items.reserve(children[c].size());
+      if (weighted) weights.reserve(children[c].size());
       // Open addressing with linear probing over the items' indices: no allocation per
       // mask (a node-based map's allocations were most of this step's time).
       constexpr std::uint32_t kEmpty = ~0u;
@@ -87,14 +95,14 @@ DistinctMasks distinct_masks(const CodebookInput& in, std::uint32_t threads) {
         const std::uint32_t i = list[k];
         const VoxelMask mask = in.masks[i];
         std::size_t s = VoxelMaskHash{}(mask) & wrap;
-        while (slots[s] != kEmpty && !(items[slots[s]].mask == mask)) s = (s + 1) & wrap;
+        while (slots[s] != kEmpty && !(in.masks[items[slots[s]].child] == mask)) s = (s + 1) & wrap;
         if (slots[s] == kEmpty) {
           slots[s] = std::uint32_t(items.size());
-          items.push_back({.mask = mask});
+          items.push_back({.child = i});
+          if (weighted) weights.push_back(0.0);
         }
-        Distinct& item = items[slots[s]];
-        if (!in.weights.empty()) item.weight += double(in.weights[i]);
-        item.count += 1;
+        items[slots[s]].count += 1;
+        if (weighted) weights[slots[s]] += double(in.weights[i]);
         distinct.item_of_child[i] = slots[s];
       }
     }
@@ -249,7 +257,7 @@ std::vector<VoxelMask> finalize(std::vector<VoxelMask> patterns, int res, Key ke
   return table;
 }
 
-std::vector<VoxelMask> frequency_table(const std::vector<Distinct>& items, int res) {
+std::vector<VoxelMask> frequency_table(const std::vector<Distinct>& items, MaskView masks, int res) {
   // The 255 most frequent masks other than all set (ties by words; the order is total).
   // At most one item is all set (the items are distinct), so they are among the first
   // 256 of the order, and only which masks they are matters (finalize() orders them):
@@ -261,21 +269,23 @@ std::vector<VoxelMask> frequency_table(const std::vector<Distinct>& items, int r
   if (order.size() >= kCodebookSize)  // the 256th in place, the 255 before it ahead of it
     std::nth_element(order.begin(), order.begin() + (kCodebookSize - 1), order.end(), [&](std::uint32_t a, std::uint32_t b) {
       const Distinct &x = items[a], &y = items[b];
-      return x.count != y.count ? x.count > y.count : x.mask.words < y.mask.words;
+      return x.count != y.count ? x.count > y.count : masks[x.child].words < masks[y.child].words;
     });
   const VoxelMask full = VoxelMask::all_set(res);
   std::vector<VoxelMask> patterns;
   for (std::size_t k = 0; k < leaders; ++k)
-    if (!(items[order[k]].mask == full)) patterns.push_back(items[order[k]].mask);
+    if (const VoxelMask m = masks[items[order[k]].child]; !(m == full)) patterns.push_back(m);
   // Without all set among them, the 256th is not one of the 255.
   if (patterns.size() == kCodebookSize) patterns.erase(patterns.begin() + (kCodebookSize - 1));
   return finalize(std::move(patterns), res, [](const VoxelMask& p) { return p.count(); });
 }
 
-std::vector<VoxelMask> optimized_table(const std::vector<Distinct>& distinct, int res, const RowSets& rows,
-                                       std::uint32_t threads, const std::atomic<bool>* cancel) {
+std::vector<VoxelMask> optimized_table(const std::vector<Distinct>& distinct, std::span<const double> weights,
+                                       MaskView child_masks, int res, const RowSets& rows, std::uint32_t threads,
+                                       const std::atomic<bool>* cancel) {
   std::vector<Item> items(distinct.size());
-  for (std::size_t k = 0; k < items.size(); ++k) static_cast<Distinct&>(items[k]) = distinct[k];
+  for (std::size_t k = 0; k < items.size(); ++k)
+    items[k].mask = child_masks[distinct[k].child], items[k].weight = weights[k];
   // Values are memoized: patterns recur from round to round.
   std::unordered_map<VoxelMask, double, VoxelMaskHash> memo;
   auto value = [&](const VoxelMask& p) {
@@ -523,15 +533,16 @@ void check_input(const CodebookInput& input, CodebookKind kind) {
 
 // The tables from the distinct masks of each context, which stay as they are (the
 // optimized builder works on a copy).
-Codebook build_tables(const std::array<std::vector<Distinct>, kMaskContexts>& items, const CodebookInput& input, int res,
-                      CodebookKind kind, std::uint32_t threads, const std::atomic<bool>* cancel) {
+Codebook build_tables(const DistinctMasks& distinct, const CodebookInput& input, int res, CodebookKind kind,
+                      std::uint32_t threads, const std::atomic<bool>* cancel) {
+  const std::array<std::vector<Distinct>, kMaskContexts>& items = distinct.items;
   Codebook book;
   book.res = res;
   check_cancel(cancel);
   if (kind == CodebookKind::frequency) {
     parallel_for(kMaskContexts, 1, threads, [&](std::size_t b, std::size_t e, std::uint32_t) {
       for (std::size_t context = b; context < e; ++context)
-        book.tables[context] = frequency_table(items[context], res);
+        book.tables[context] = frequency_table(items[context], input.masks, res);
     });
     return book;
   }
@@ -545,7 +556,8 @@ Codebook build_tables(const std::array<std::vector<Distinct>, kMaskContexts>& it
   parallel_for(kMaskContexts, 1, threads, [&](std::size_t b, std::size_t e, std::uint32_t) {
     for (std::size_t k = b; k < e; ++k) {
       const std::size_t context = order[k];
-      book.tables[context] = optimized_table(items[context], res, rows, per_table, cancel);
+      book.tables[context] = optimized_table(items[context], distinct.weights[context], input.masks, res, rows,
+                                             per_table, cancel);
     }
   });
   return book;
@@ -564,7 +576,7 @@ std::vector<SupersetFinder> finders_of(const Codebook& codebook) {
 Codebook build_codebook(const CodebookInput& input, int res, CodebookKind kind,
                         std::uint32_t threads, const std::atomic<bool>* cancel) {
   check_input(input, kind);
-  return build_tables(distinct_masks(input, threads).items, input, res, kind, threads, cancel);
+  return build_tables(distinct_masks(input, threads), input, res, kind, threads, cancel);
 }
 
 CodedMasks build_coded_masks(const CodebookInput& input, int res, CodebookKind kind, std::uint32_t threads,
@@ -576,7 +588,7 @@ CodedMasks build_coded_masks(const CodebookInput& input, int res, CodebookKind k
   std::array<std::size_t, kMaskContexts + 1> first{};  // each context's offset among all distinct masks
   for (int c = 0; c < kMaskContexts; ++c) first[c + 1] = first[c] + distinct.items[c].size();
   CodedMasks coded;
-  coded.codebook = build_tables(distinct.items, input, res, kind, threads, cancel);
+  coded.codebook = build_tables(distinct, input, res, kind, threads, cancel);
   const std::vector<SupersetFinder> finders = finders_of(coded.codebook);
   std::vector<std::uint8_t> code_of_distinct(first.back());
   parallel_for(first.back(), 1024, threads, [&](std::size_t b, std::size_t e, std::uint32_t) {
@@ -584,7 +596,8 @@ CodedMasks build_coded_masks(const CodebookInput& input, int res, CodebookKind k
     int c = int(std::upper_bound(first.begin(), first.end(), b) - first.begin()) - 1;
     for (std::size_t i = b; i < e; ++i) {
       while (i >= first[std::size_t(c) + 1]) ++c;
-      code_of_distinct[i] = std::uint8_t(finders[std::size_t(c)].first(distinct.items[std::size_t(c)][i - first[std::size_t(c)]].mask));
+      const Distinct& item = distinct.items[std::size_t(c)][i - first[std::size_t(c)]];
+      code_of_distinct[i] = std::uint8_t(finders[std::size_t(c)].first(input.masks[item.child]));
     }
   });
   coded.codes.resize(input.masks.size());
