@@ -2,7 +2,6 @@
 //
 // Voxel (x, y, z) is bit x + R * (y + R * z). Bits at and above R^3 are always zero.
 #pragma once
-#include <algorithm>
 #include <array>
 #include <bit>
 #include <cstddef>
@@ -110,12 +109,9 @@ class MaskArray {
     w[2] = m.words[2], w[3] = m.words[3];
   }
   void merge(std::size_t i, const VoxelMask& m) {
-    std::uint64_t* w = words_.data() + i * std::size_t(stride_);
-    w[0] |= m.words[0];
-    if (stride_ == 1) return;
-    w[1] |= m.words[1];
-    if (stride_ == 2) return;
-    w[2] |= m.words[2], w[3] |= m.words[3];
+    VoxelMask both = (*this)[i];
+    both |= m;
+    set(i, both);
   }
   const void* address(std::size_t i) const { return words_.data() + i * std::size_t(stride_); }
   std::vector<VoxelMask> to_vector() const {
