@@ -1,12 +1,12 @@
 // thread_team.h: the process's worker threads, started once and shared by every
 // parallel loop (parallel_for, the BVH build's team).
 //
-// On the virtual machines this project runs on, a thread started on an idle CPU, or
-// woken there, begins 1-3 ms late once that CPU has slept for a few milliseconds
-// (docs/benchmarks.md, "Session 22"), which is as long as a whole phase of the masks'
-// build. So the workers are kept, and after each job they poll for the next one for a
-// few milliseconds before they sleep: the phases of a build, which follow each other
-// within microseconds, find them awake.
+// On the virtual machines this project runs on, a new thread often begins 1-3 ms late
+// when the process has been idle for a few milliseconds, and a sleeping one wakes in
+// about 0.1 ms (docs/benchmarks.md, "Session 22"); a phase of the masks' build takes
+// about 1 ms. So the workers are started once, and after each job they poll for the
+// next one for a few milliseconds before they sleep: the phases of a build, which
+// follow each other within microseconds, find them awake.
 #pragma once
 #include <cstdint>
 #include <functional>
