@@ -32,7 +32,7 @@ class ThreadTeam {
   std::uint32_t size() const { return size_; }
   void run(const std::function<void(std::uint32_t)>& job);
   // Whether this team runs on the shared workers (for the tests).
-  bool shared() const { return own_ == nullptr; }
+  bool shared() const { return workers_ != nullptr && own_ == nullptr; }
 
  private:
   Workers* workers_ = nullptr;    // the shared workers, or own_

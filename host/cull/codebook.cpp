@@ -414,12 +414,8 @@ std::vector<VoxelMask> optimized_table(const std::vector<Distinct>& distinct, st
     if (refined == patterns) break;
     patterns = std::move(refined);
   }
-  // Keep the value order, highest first.
-  std::vector<double> v(patterns.size());
-  for (std::size_t k = 0; k < patterns.size(); ++k) v[k] = value(patterns[k]);
-  std::unordered_map<VoxelMask, double, VoxelMaskHash> value_of;
-  for (std::size_t k = 0; k < patterns.size(); ++k) value_of[patterns[k]] = v[k];
-  return finalize(std::move(patterns), res, [&](const VoxelMask& p) { return -value_of[p]; });
+  // Keep the value order, highest first (value() is memoized).
+  return finalize(std::move(patterns), res, [&](const VoxelMask& p) { return -value(p); });
 }
 
 }  // namespace

@@ -20,13 +20,22 @@ static_assert(kMaskContexts - 1 <= SC_META_CONTEXT_MASK, "mask contexts must fit
 static_assert(2 * SC_LEAF_CONTEXT_FIRST == SC_MASK_CONTEXTS,
               "the kernel's triangle tables follow the children's, one per leaf context (mask_context())");
 
-// 32-bit words per packed mask: R^3 bits in whole 64-bit words (mask_row_bytes();
-// MASK_WORDS of traverse.glsl), so the kernels can read rows 64 bits at a time.
-std::uint32_t mask_words(std::uint32_t res) { return static_cast<std::uint32_t>(mask_row_bytes(int(res)) / 4); }
+// 32-bit words per packed mask: R^3 bits in whole 64-bit words (mask_words() of
+// voxel_mask.h; MASK_WORDS of traverse.glsl), so the kernels can read rows 64 bits at
+// a time.
+std::uint32_t packed_words(std::uint32_t res) { return 2u * static_cast<std::uint32_t>(mask_words(int(res))); }
 
 void pack_mask(const VoxelMask& mask, std::uint32_t words, std::vector<std::uint32_t>& out) {
   for (std::uint32_t k = 0; k < words; ++k)
     out.push_back(static_cast<std::uint32_t>(mask.words[k >> 1] >> (32u * (k & 1u))));
+}
+
+// A MaskArray holds its masks in the packed layout already, 64 bits at a time.
+void pack_masks(const MaskArray& masks, std::vector<std::uint32_t>& out) {
+  for (const std::uint64_t w : masks.words()) {
+    out.push_back(static_cast<std::uint32_t>(w));
+    out.push_back(static_cast<std::uint32_t>(w >> 32));
+  }
 }
 
 // The stack entries the kernel reserves: BvhStats::max_stack rounded up to a power of
@@ -90,7 +99,7 @@ DeviceBvh::DeviceBvh(VulkanContext& ctx, const WideBvh& bvh, const CullData* cul
     res_ = static_cast<std::uint32_t>(c.res);
     face_res_ = static_cast<std::uint32_t>(lut.face_res);
     tolerance_ = tolerance_threshold(c.tolerance);
-    const std::uint32_t words = mask_words(res_);
+    const std::uint32_t words = packed_words(res_);
     // The codebook index and its table (the mask context) go into meta, so the
     // kernel does not recompute the context from the box. Raw masks: the "codebook"
     // holds each record's own mask, and the code only marks the all-set ones (the
@@ -107,7 +116,7 @@ DeviceBvh::DeviceBvh(VulkanContext& ctx, const WideBvh& bvh, const CullData* cul
         for (const VoxelMask& m : table) pack_mask(m, words, codebook_words);
     } else {
       codebook_words.reserve(cull->masks.size() * words);
-      for (std::size_t i = 0; i < cull->masks.size(); ++i) pack_mask(cull->masks[i], words, codebook_words);
+      pack_masks(cull->masks, codebook_words);
     }
     if (c.triangle_masks) {
       // The extension on the device (triangle_pattern() in cull_lut.glsl): codes in the
@@ -129,8 +138,7 @@ DeviceBvh::DeviceBvh(VulkanContext& ctx, const WideBvh& bvh, const CullData* cul
         for (int context = kFirstLeafContext; context < kMaskContexts; ++context)
           for (const VoxelMask& m : cull->triangle_codebook.tables[std::size_t(context)]) pack_mask(m, words, codebook_words);
       } else {
-        for (std::size_t i = 0; i < cull->triangle_masks.size(); ++i)
-          pack_mask(cull->triangle_masks[i], words, codebook_words);
+        pack_masks(cull->triangle_masks, codebook_words);
       }
       triangle_masks_ = true;
     }
