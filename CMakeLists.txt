@@ -34,6 +34,11 @@ if(CMAKE_CXX_FLAGS MATCHES "-fsanitize")
   list(APPEND SUBCULL_WARNINGS -Wno-error=maybe-uninitialized)
 endif()
 
+# The C++ twins of the kernels (traversal, masks' float lanes, the integrator) round
+# as the GPU code does only if no multiply and add are fused behind their back: GCC
+# fuses by default wherever the target has FMA (say, with -march=native).
+add_compile_options(-ffp-contract=off)
+
 # host/: the library, one static library per stage (host/<stage>/*.cpp), in data-flow
 # order; each stage links the stages it reads from. subcull_host is all of them.
 set(SUBCULL_STAGES common scene bvh trace cull gpu io render stats view bench)

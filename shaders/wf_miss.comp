@@ -13,5 +13,6 @@ void main() {
   const uint path = UintRef(SCENE.miss_queue).v[index];
   Vec4Ref radiance = Vec4Ref(SCENE.radiance);
   const vec3 beta = Vec4Ref(SCENE.throughput).v[path].xyz;
-  radiance.v[path] = vec4(radiance.v[path].xyz + beta * SCENE.environment, 0.0);
+  precise vec3 sum = radiance.v[path].xyz + beta * SCENE.environment;  // as render_cpu() rounds it
+  radiance.v[path] = vec4(sum, 0.0);
 }

@@ -4,7 +4,9 @@
 //
 // host/render/cpu_render.cpp runs these functions one path at a time; the wavefront
 // kernels (shaders/wf_*.comp) run them one stage at a time. Both draw the same random
-// numbers, so a pixel's paths are the same on both up to floating-point rounding.
+// numbers and round alike where the device's float operations are IEEE (lavapipe), so
+// the two images are the same bit for bit there (render.RenderGpuTest.*GpuAndCpu*,
+// DefaultSceneGpuAgreesWithCpu); on other devices, up to their rounding.
 //
 // The model:
 // - Random numbers depend only on (seed, pixel, sample, bounce, dimension)
@@ -22,7 +24,11 @@
 //
 // Language rules of this file: literals carry the f suffix, no out/inout parameters
 // (structs are returned), no arrays, no ternaries between structs, the same function
-// names in both (glm mirrors GLSL's).
+// names in both (glm mirrors GLSL's). So that both round alike: every float local is
+// SC_PRECISE (GLSL's precise: no fused or reassociated operations; a return computes
+// into such a local first), and no builtin whose rounding a driver chooses (sin, cos,
+// dot, normalize, reflect, pow: cos_sin_turns(), dot3(), normalize3() and reflect3()
+// instead).
 #ifndef SUBCULL_PATH_SHADING_H
 #define SUBCULL_PATH_SHADING_H
 
@@ -33,21 +39,20 @@
 namespace subcull::gpu::shading {
 using glm::abs;
 using glm::clamp;
-using glm::cos;
 using glm::cross;
-using glm::dot;
+using glm::floor;
 using glm::floatBitsToUint;
 using glm::uintBitsToFloat;
+using glm::vec2;
 using glm::max;
 using glm::min;
-using glm::normalize;
-using glm::reflect;
-using glm::sin;
 using glm::sqrt;
 #define SC_FN inline
+#define SC_PRECISE
 #define SC_SH_CONST inline constexpr
 #else
 #define SC_FN
+#define SC_PRECISE precise
 #define SC_SH_CONST const
 #endif
 
@@ -84,18 +89,36 @@ SC_FN uint path_key(uint seed, uint pixel, uint sample_index) {
 
 // A uniform float in [0, 1) for (path, bounce, dimension).
 SC_FN float path_random(uint key, uint bounce, uint dim) {
-  return float(sc_hash(key ^ sc_hash(bounce * SC_RNG_DIMS + dim)) >> 8u) * (1.0f / 16777216.0f);
+  SC_PRECISE float u = float(sc_hash(key ^ sc_hash(bounce * SC_RNG_DIMS + dim)) >> 8u) * (1.0f / 16777216.0f);
+  return u;
 }
 
 SC_FN float max3(vec3 v) { return max(v.x, max(v.y, v.z)); }
+
+// dot() and normalize() spelled out, so that both languages add the products in one
+// order (a driver's dot may sum them in another).
+SC_FN float dot3(vec3 a, vec3 b) {
+  SC_PRECISE float d = a.x * b.x + a.y * b.y + a.z * b.z;
+  return d;
+}
+// reflect(i, n) of a unit n, spelled out for the same reason.
+SC_FN vec3 reflect3(vec3 i, vec3 n) {
+  SC_PRECISE vec3 r = i - (2.0f * dot3(n, i)) * n;
+  return r;
+}
+SC_FN vec3 normalize3(vec3 v) {
+  SC_PRECISE vec3 n = v * (1.0f / sqrt(dot3(v, v)));
+  return n;
+}
 
 // ---- Camera --------------------------------------------------------------------------
 // The direction through image position (px, py) in pixels, (0, 0) the top-left corner,
 // for a CameraFrame (right and up scaled by the field of view).
 SC_FN vec3 camera_ray_direction(vec3 forward, vec3 right, vec3 up, float px, float py, uint width, uint height) {
-  float sx = 2.0f * px / float(width) - 1.0f;
-  float sy = 1.0f - 2.0f * py / float(height);
-  return normalize(forward + sx * right + sy * up);
+  SC_PRECISE float sx = 2.0f * px / float(width) - 1.0f;
+  SC_PRECISE float sy = 1.0f - 2.0f * py / float(height);
+  SC_PRECISE vec3 d = forward + sx * right + sy * up;
+  return normalize3(d);
 }
 
 // ---- Geometry ------------------------------------------------------------------------
@@ -104,15 +127,16 @@ SC_FN vec3 camera_ray_direction(vec3 forward, vec3 right, vec3 up, float px, flo
 // overflows (edges beyond about 1e9) nor underflows to zero (edges below about 1e-10),
 // either of which left a zero or NaN normal.
 SC_FN vec3 triangle_normal(vec3 v0, vec3 v1, vec3 v2) {
-  vec3 c = cross(v1 - v0, v2 - v0);
-  return normalize(c / max3(abs(c)));
+  SC_PRECISE vec3 c = cross(v1 - v0, v2 - v0);
+  SC_PRECISE vec3 scaled = c / max3(abs(c));
+  return normalize3(scaled);
 }
 
 // The magnitude of a triangle's coordinates as a power of two: the largest |coordinate|
 // of its vertices with the mantissa cleared. It scales offset_origin()'s absolute
 // offset, so scaling a scene by a power of two scales every ray origin by it exactly.
 SC_FN float coordinate_scale(vec3 v0, vec3 v1, vec3 v2) {
-  float m = max3(max(abs(v0), max(abs(v1), abs(v2))));
+  SC_PRECISE float m = max3(max(abs(v0), max(abs(v1), abs(v2))));
   return uintBitsToFloat(floatBitsToUint(m) & 0x7F800000u);
 }
 
@@ -120,8 +144,10 @@ SC_FN float coordinate_scale(vec3 v0, vec3 v1, vec3 v2) {
 // of zero, 1/65536 of `scale`. The ulps are added as unsigned bits, which wrap alike in
 // C++ and GLSL (a coordinate of -0 would overflow a signed int; its result is not used).
 SC_FN float offset_coordinate(float p, float n, float scale) {
-  float p_i = uintBitsToFloat(floatBitsToUint(p) + uint(int(256.0f * (p < 0.0f ? -n : n))));
-  return abs(p) < scale * (1.0f / 32.0f) ? p + scale * (1.0f / 65536.0f) * n : p_i;
+  SC_PRECISE float p_i = uintBitsToFloat(floatBitsToUint(p) + uint(int(256.0f * (p < 0.0f ? -n : n))));
+  SC_PRECISE float near_zero = scale * (1.0f / 32.0f);
+  SC_PRECISE float p_z = p + scale * (1.0f / 65536.0f) * n;
+  return abs(p) < near_zero ? p_z : p_i;
 }
 
 // A point just off the surface along n (facing the side the ray continues on), robust
@@ -141,47 +167,68 @@ struct Basis {
 };
 
 SC_FN Basis make_basis(vec3 n) {
-  float sg = n.z >= 0.0f ? 1.0f : -1.0f;
-  float a = -1.0f / (sg + n.z);
-  float c = n.x * n.y * a;
-  Basis f;
+  SC_PRECISE float sg = n.z >= 0.0f ? 1.0f : -1.0f;
+  SC_PRECISE float a = -1.0f / (sg + n.z);
+  SC_PRECISE float c = n.x * n.y * a;
+  SC_PRECISE Basis f;
   f.t = vec3(1.0f + sg * n.x * n.x * a, sg * c, -sg * n.x);
   f.b = vec3(c, sg + n.y * n.y * a, -n.y);
   return f;
 }
 
+// (cos, sin) of 2 pi u, u in [0, 1), from additions and multiplications alone, so that
+// C++ and GLSL round alike (the drivers' sin and cos are not libm's): the nearest
+// quarter turn k, then Taylor polynomials on the rest, |x| <= pi / 4 (errors below
+// 2e-9), turned by k quarters.
+SC_FN vec2 cos_sin_turns(float u) {
+  SC_PRECISE float y = 4.0f * u;
+  SC_PRECISE float k = floor(y + 0.5f);
+  SC_PRECISE float x = (y - k) * (0.5f * SC_PI);
+  SC_PRECISE float x2 = x * x;
+  SC_PRECISE float s = x + x * x2 * (-1.0f / 6.0f + x2 * (1.0f / 120.0f + x2 * (-1.0f / 5040.0f + x2 * (1.0f / 362880.0f))));
+  SC_PRECISE float c = 1.0f + x2 * (-0.5f + x2 * (1.0f / 24.0f + x2 * (-1.0f / 720.0f + x2 * (1.0f / 40320.0f + x2 * (-1.0f / 3628800.0f)))));
+  int q = int(k) & 3;
+  return vec2(q == 0 ? c : (q == 1 ? -s : (q == 2 ? -c : s)), q == 0 ? s : (q == 1 ? c : (q == 2 ? -s : -c)));
+}
+
 SC_FN vec3 sample_cosine(vec3 n, float u1, float u2) {
-  float r = sqrt(u1);
-  float phi = 2.0f * SC_PI * u2;
-  Basis f = make_basis(n);
-  return normalize((r * cos(phi)) * f.t + (r * sin(phi)) * f.b + sqrt(max(0.0f, 1.0f - u1)) * n);
+  SC_PRECISE float r = sqrt(u1);
+  SC_PRECISE vec2 cs = cos_sin_turns(u2);
+  SC_PRECISE Basis f = make_basis(n);
+  SC_PRECISE vec3 d = (r * cs.x) * f.t + (r * cs.y) * f.b + sqrt(max(0.0f, 1.0f - u1)) * n;
+  return normalize3(d);
 }
 
 // A point uniformly by area on the triangle.
 SC_FN vec3 sample_triangle(vec3 v0, vec3 v1, vec3 v2, float u1, float u2) {
-  float su = sqrt(u1);
-  return (1.0f - su) * v0 + (su * (1.0f - u2)) * v1 + (su * u2) * v2;
+  SC_PRECISE float su = sqrt(u1);
+  SC_PRECISE vec3 q = (1.0f - su) * v0 + (su * (1.0f - u2)) * v1 + (su * u2) * v2;
+  return q;
 }
 
 // ---- BSDF ----------------------------------------------------------------------------
 SC_FN float ggx_alpha2(float roughness) {
-  float a = max(roughness * roughness, SC_MIN_ALPHA);
-  return a * a;
+  SC_PRECISE float a = max(roughness * roughness, SC_MIN_ALPHA);
+  SC_PRECISE float a2 = a * a;
+  return a2;
 }
 
 SC_FN float ggx_d(float noh, float a2) {
-  float d = noh * noh * (a2 - 1.0f) + 1.0f;
-  return a2 / (SC_PI * d * d);
+  SC_PRECISE float d = noh * noh * (a2 - 1.0f) + 1.0f;
+  SC_PRECISE float r = a2 / (SC_PI * d * d);
+  return r;
 }
 
 SC_FN float smith_g1(float nov, float a2) {
-  return 2.0f * nov / (nov + sqrt(a2 + (1.0f - a2) * nov * nov));
+  SC_PRECISE float g = 2.0f * nov / (nov + sqrt(a2 + (1.0f - a2) * nov * nov));
+  return g;
 }
 
 SC_FN vec3 fresnel_schlick(vec3 f0, float voh) {
-  float m = clamp(1.0f - voh, 0.0f, 1.0f);
-  float m2 = m * m;
-  return f0 + (vec3(1.0f) - f0) * (m2 * m2 * m);
+  SC_PRECISE float m = clamp(1.0f - voh, 0.0f, 1.0f);
+  SC_PRECISE float m2 = m * m;
+  SC_PRECISE vec3 f = f0 + (vec3(1.0f) - f0) * (m2 * m2 * m);
+  return f;
 }
 
 // f(wo, wi) * cos(n, wi) and the pdf (solid angle) of bsdf_sample() choosing wi; both
@@ -192,24 +239,24 @@ struct BsdfEval {
 };
 
 SC_FN BsdfEval bsdf_evaluate(GpuMaterial m, vec3 n, vec3 wo, vec3 wi) {
-  BsdfEval e;
+  SC_PRECISE BsdfEval e;
   e.f_cos = vec3(0.0f);
   e.pdf = 0.0f;
-  float nowi = dot(n, wi);
-  float nowo = dot(n, wo);
+  SC_PRECISE float nowi = dot3(n, wi);
+  SC_PRECISE float nowo = dot3(n, wo);
   if (!(nowi > 0.0f) || !(nowo > 0.0f)) return e;
   if (m.metallic < 1.0f) {
-    float diffuse = 1.0f - m.metallic;
+    SC_PRECISE float diffuse = 1.0f - m.metallic;
     e.f_cos = m.base_color * (diffuse * nowi / SC_PI);
     e.pdf = diffuse * nowi / SC_PI;
   }
   if (m.metallic > 0.0f) {
-    vec3 h = normalize(wo + wi);
-    float noh = max(dot(n, h), 0.0f);
-    float voh = max(dot(wo, h), 1e-6f);
-    float a2 = ggx_alpha2(m.roughness);
-    float d = ggx_d(noh, a2);
-    float g = smith_g1(nowo, a2) * smith_g1(nowi, a2);
+    SC_PRECISE vec3 h = normalize3(wo + wi);
+    SC_PRECISE float noh = max(dot3(n, h), 0.0f);
+    SC_PRECISE float voh = max(dot3(wo, h), 1e-6f);
+    SC_PRECISE float a2 = ggx_alpha2(m.roughness);
+    SC_PRECISE float d = ggx_d(noh, a2);
+    SC_PRECISE float g = smith_g1(nowo, a2) * smith_g1(nowi, a2);
     e.f_cos = e.f_cos + fresnel_schlick(m.base_color, voh) * (m.metallic * d * g / (4.0f * nowo));
     e.pdf = e.pdf + m.metallic * d * noh / (4.0f * voh);
   }
@@ -225,21 +272,21 @@ struct BsdfSample {
 };
 
 SC_FN BsdfSample bsdf_sample(GpuMaterial m, vec3 n, vec3 wo, float u_lobe, float u1, float u2) {
-  vec3 wi;
+  SC_PRECISE vec3 wi;
   if (u_lobe < m.metallic) {
-    float a2 = ggx_alpha2(m.roughness);
-    float cos2 = (1.0f - u1) / (1.0f + (a2 - 1.0f) * u1);
-    float cos_h = sqrt(cos2);
-    float sin_h = sqrt(max(0.0f, 1.0f - cos2));
-    float phi = 2.0f * SC_PI * u2;
-    Basis f = make_basis(n);
-    vec3 h = (sin_h * cos(phi)) * f.t + (sin_h * sin(phi)) * f.b + cos_h * n;
-    wi = reflect(-wo, h);
+    SC_PRECISE float a2 = ggx_alpha2(m.roughness);
+    SC_PRECISE float cos2 = (1.0f - u1) / (1.0f + (a2 - 1.0f) * u1);
+    SC_PRECISE float cos_h = sqrt(cos2);
+    SC_PRECISE float sin_h = sqrt(max(0.0f, 1.0f - cos2));
+    SC_PRECISE vec2 cs = cos_sin_turns(u2);
+    SC_PRECISE Basis f = make_basis(n);
+    SC_PRECISE vec3 h = (sin_h * cs.x) * f.t + (sin_h * cs.y) * f.b + cos_h * n;
+    wi = reflect3(-wo, h);
   } else {
     wi = sample_cosine(n, u1, u2);
   }
-  BsdfEval e = bsdf_evaluate(m, n, wo, wi);
-  BsdfSample s;
+  SC_PRECISE BsdfEval e = bsdf_evaluate(m, n, wo, wi);
+  SC_PRECISE BsdfSample s;
   s.wi = wi;
   s.pdf = e.pdf;
   s.weight = vec3(0.0f);
@@ -251,8 +298,9 @@ SC_FN BsdfSample bsdf_sample(GpuMaterial m, vec3 n, vec3 wo, float u_lobe, float
 // The power heuristic weight of a strategy with pdf a against one with pdf b (a > 0),
 // written to survive huge pdfs.
 SC_FN float power_heuristic(float a, float b) {
-  float r = b / a;
-  return 1.0f / (1.0f + r * r);
+  SC_PRECISE float r = b / a;
+  SC_PRECISE float w = 1.0f / (1.0f + r * r);
+  return w;
 }
 
 // Next-event estimation from p toward a point of `light`: the shadow ray (origin,
@@ -267,27 +315,27 @@ struct LightConnection {
 
 SC_FN LightConnection connect_light(GpuMaterial m, vec3 p, vec3 n, float p_scale, vec3 wo, EmissiveTriangle light,
                                     float u1, float u2) {
-  LightConnection c;
+  SC_PRECISE LightConnection c;
   c.origin = p;
   c.dir = vec3(0.0f);
   c.weight = vec3(0.0f);
   c.valid = false;
-  vec3 q = sample_triangle(light.v0, light.v1, light.v2, u1, u2);
-  vec3 nl = triangle_normal(light.v0, light.v1, light.v2);
-  vec3 d = q - p;
-  float dist2 = dot(d, d);
+  SC_PRECISE vec3 q = sample_triangle(light.v0, light.v1, light.v2, u1, u2);
+  SC_PRECISE vec3 nl = triangle_normal(light.v0, light.v1, light.v2);
+  SC_PRECISE vec3 d = q - p;
+  SC_PRECISE float dist2 = dot3(d, d);
   if (!(dist2 > 0.0f)) return c;
-  vec3 wi = d / sqrt(dist2);
-  float cos_l = abs(dot(nl, wi));
+  SC_PRECISE vec3 wi = d / sqrt(dist2);
+  SC_PRECISE float cos_l = abs(dot3(nl, wi));
   if (!(cos_l > SC_MIN_LIGHT_COSINE)) return c;
-  BsdfEval e = bsdf_evaluate(m, n, wo, wi);
+  SC_PRECISE BsdfEval e = bsdf_evaluate(m, n, wo, wi);
   if (!(e.pdf > 0.0f)) return c;
-  float pdf_light = light.select_pdf / light.area * dist2 / cos_l;
+  SC_PRECISE float pdf_light = light.select_pdf / light.area * dist2 / cos_l;
   if (!(pdf_light > 0.0f)) return c;
   c.weight = e.f_cos * light.emission * (power_heuristic(pdf_light, e.pdf) / pdf_light);
   if (!(max3(c.weight) > 0.0f)) return c;
   c.origin = offset_origin(p, n, p_scale);
-  vec3 target = offset_origin(q, dot(nl, wi) > 0.0f ? -nl : nl, coordinate_scale(light.v0, light.v1, light.v2));
+  SC_PRECISE vec3 target = offset_origin(q, dot3(nl, wi) > 0.0f ? -nl : nl, coordinate_scale(light.v0, light.v1, light.v2));
   c.dir = target - c.origin;
   c.valid = true;
   return c;
@@ -297,7 +345,7 @@ SC_FN LightConnection connect_light(GpuMaterial m, vec3 p, vec3 n, float p_scale
 // at distance t on `light`, seen at cosine cos_l.
 SC_FN float emission_weight(float prev_pdf, EmissiveTriangle light, float t, float cos_l) {
   if (!(prev_pdf > 0.0f) || !(cos_l > SC_MIN_LIGHT_COSINE)) return 1.0f;
-  float pdf_light = light.select_pdf / light.area * (t * t) / cos_l;
+  SC_PRECISE float pdf_light = light.select_pdf / light.area * (t * t) / cos_l;
   if (!(pdf_light > 0.0f)) return 1.0f;
   return power_heuristic(prev_pdf, pdf_light);
 }
@@ -325,7 +373,7 @@ struct ShadeResult {
 SC_FN ShadeResult shade_hit(GpuMaterial m, vec3 v0, vec3 v1, vec3 v2, Hit hit, vec3 ray_dir, vec4 throughput,
                             bool has_hit_light, EmissiveTriangle hit_light, bool has_nee_light,
                             EmissiveTriangle nee_light, uint key, uint bounce, uint max_depth) {
-  ShadeResult r;
+  SC_PRECISE ShadeResult r;
   r.emitted = vec3(0.0f);
   r.shadow = false;
   r.shadow_origin = vec3(0.0f);
@@ -337,22 +385,22 @@ SC_FN ShadeResult shade_hit(GpuMaterial m, vec3 v0, vec3 v1, vec3 v2, Hit hit, v
   r.next_throughput = vec3(0.0f);
   r.next_pdf = 0.0f;
 
-  vec3 ng = triangle_normal(v0, v1, v2);
-  if (dot(ng, ray_dir) > 0.0f) ng = -ng;
-  vec3 beta = vec3(throughput);
+  SC_PRECISE vec3 ng = triangle_normal(v0, v1, v2);
+  if (dot3(ng, ray_dir) > 0.0f) ng = -ng;
+  SC_PRECISE vec3 beta = vec3(throughput);
   if (max3(m.emission) > 0.0f) {
-    float w = 1.0f;
-    if (has_hit_light) w = emission_weight(throughput.w, hit_light, hit.t, abs(dot(ng, ray_dir)));
+    SC_PRECISE float w = 1.0f;
+    if (has_hit_light) w = emission_weight(throughput.w, hit_light, hit.t, abs(dot3(ng, ray_dir)));
     r.emitted = beta * m.emission * w;
   }
   if (bounce >= max_depth) return r;
 
   // Barycentric position is more accurate than origin + t * dir.
-  vec3 p = (1.0f - hit.u - hit.v) * v0 + hit.u * v1 + hit.v * v2;
-  float p_scale = coordinate_scale(v0, v1, v2);
-  vec3 wo = -ray_dir;
+  SC_PRECISE vec3 p = (1.0f - hit.u - hit.v) * v0 + hit.u * v1 + hit.v * v2;
+  SC_PRECISE float p_scale = coordinate_scale(v0, v1, v2);
+  SC_PRECISE vec3 wo = -ray_dir;
   if (has_nee_light) {
-    LightConnection c = connect_light(m, p, ng, p_scale, wo, nee_light, path_random(key, bounce, SC_DIM_LIGHT_U),
+    SC_PRECISE LightConnection c = connect_light(m, p, ng, p_scale, wo, nee_light, path_random(key, bounce, SC_DIM_LIGHT_U),
                                       path_random(key, bounce, SC_DIM_LIGHT_V));
     if (c.valid) {
       r.shadow = true;
@@ -361,14 +409,14 @@ SC_FN ShadeResult shade_hit(GpuMaterial m, vec3 v0, vec3 v1, vec3 v2, Hit hit, v
       r.shadow_weight = beta * c.weight;
     }
   }
-  BsdfSample s = bsdf_sample(m, ng, wo, path_random(key, bounce, SC_DIM_LOBE), path_random(key, bounce, SC_DIM_BSDF_U),
+  SC_PRECISE BsdfSample s = bsdf_sample(m, ng, wo, path_random(key, bounce, SC_DIM_LOBE), path_random(key, bounce, SC_DIM_BSDF_U),
                              path_random(key, bounce, SC_DIM_BSDF_V));
   if (!(s.pdf > 0.0f)) return r;
-  vec3 next = beta * s.weight;
-  float q_max = max3(next);
+  SC_PRECISE vec3 next = beta * s.weight;
+  SC_PRECISE float q_max = max3(next);
   if (!(q_max > 0.0f)) return r;
   if (bounce >= SC_RR_START) {
-    float q = min(0.95f, q_max);
+    SC_PRECISE float q = min(0.95f, q_max);
     if (path_random(key, bounce, SC_DIM_ROULETTE) >= q) return r;
     next = next / q;
   }
@@ -384,6 +432,7 @@ SC_FN ShadeResult shade_hit(GpuMaterial m, vec3 v0, vec3 v1, vec3 v2, Hit hit, v
 }  // namespace subcull::gpu::shading
 #endif
 #undef SC_FN
+#undef SC_PRECISE
 #undef SC_SH_CONST
 
 #endif  // SUBCULL_PATH_SHADING_H

@@ -1,9 +1,10 @@
 // gpu_render_test.cpp: the wavefront renderer (render/gpu_render.h) on lavapipe with
 // validation: bit-identical images with culling on and off (and for any batch size),
 // fewer intersections with culling, analytic furnace scenes on both renderers, and the
-// GPU image against the CPU's.
+// GPU render against the CPU's (bit for bit on lavapipe).
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <vector>
 
 #include <gtest/gtest.h>
@@ -422,32 +423,74 @@ TEST_F(RenderGpuTest, GlossyMetalSphereInTheFurnace) {
   }
 }
 
-// The two renderers run the same integrator with the same random numbers: the means
-// agree within the noise (5 standard errors of the difference of two independent
-// images: a bound, the images being nearly the same), and the rays too.
+// Whether two renders are the same bit for bit: the image, the cost buffer and every
+// ray kind's counters; prints the first differing pixel.
+void expect_same_render(const std::string& name, const RenderResult& a, const RenderResult& b) {
+  EXPECT_TRUE(test::bit_identical(a.image, b.image)) << name << ": the images differ";
+  std::size_t differ = 0;
+  for (std::size_t i = 0; i < a.image.pixels.size() && i < b.image.pixels.size(); ++i) {
+    const glm::vec4 p = a.image.pixels[i], q = b.image.pixels[i];
+    if (std::memcmp(&p, &q, sizeof p) == 0) continue;
+    if (differ++ == 0)
+      std::printf("  %s: pixel %zu differs: (%.9g %.9g %.9g) against (%.9g %.9g %.9g)\n", name.c_str(), i, p.x, p.y,
+                  p.z, q.x, q.y, q.z);
+  }
+  EXPECT_EQ(differ, 0u) << name << ": pixels that differ";
+  EXPECT_TRUE(a.cost == b.cost) << name << ": the cost buffers differ";
+  for (std::uint32_t k = 0; k < gpu::SC_RAY_KIND_COUNT; ++k)
+    EXPECT_TRUE(a.counters[k] == b.counters[k]) << name << ": the counters of ray kind " << k << " differ";
+}
+
+// The two renderers run the same integrator (shaders/shared/path_shading.h) with the
+// same random numbers. On lavapipe, whose float operations round as the host's do
+// (IEEE, no fused multiply-add; path_shading.h spells out what a driver might do
+// otherwise: sin and cos, the order of a dot product's sums, the inexact rewrites that
+// `precise` forbids), the images are the same bit for bit, with the same counters and
+// cost buffers. Elsewhere (a GPU's division and square root may round differently) the
+// means agree within the noise (5 standard errors of the difference of two
+// independent images: a bound, the images being nearly the same).
 TEST_F(RenderGpuTest, DefaultSceneGpuAgreesWithCpu) {
   const RenderSettings st = small_settings(80, 45, 2, 4);
   const RenderResult g = render_gpu(ctx(), default_scene(), default_bvh(), st);
   const RenderResult c = render_cpu(default_scene(), default_bvh(), st);
+  expect_cost_adds_up_to_the_counters("gpu", g, st.spp);
+  expect_cost_adds_up_to_the_counters("cpu", c, st.spp);
+  EXPECT_GT(g.counters[kShadow].rays, 0u);
+  EXPECT_GT(g.counters[kSecondary].rays, 0u);
+  if (on_lavapipe()) {
+    expect_same_render("default scene", g, c);
+    return;
+  }
   const test::ChannelStats sg = test::channel_stats(g.image), sc = test::channel_stats(c.image);
-  std::size_t close = 0;
-  for (std::size_t i = 0; i < g.image.pixels.size(); ++i)
-    close += glm::all(glm::lessThanEqual(glm::abs(g.image.pixels[i] - c.image.pixels[i]),
-                                         glm::vec4(1e-3f) * (glm::abs(c.image.pixels[i]) + 1e-3f)));
-  std::printf("  %zu of %zu pixels within 0.1%%\n", close, g.image.pixels.size());
   for (int k = 0; k < 3; ++k) {
     const double se = std::sqrt((sg.stddev[k] * sg.stddev[k] + sc.stddev[k] * sc.stddev[k]) / double(sg.count));
     std::printf("  channel %d: GPU %.5f CPU %.5f (standard error %.5f)\n", k, sg.mean[k], sc.mean[k], se);
     EXPECT_NEAR(sg.mean[k], sc.mean[k], 5.0 * se);
   }
-  EXPECT_GT(close, g.image.pixels.size() / 2) << "the same paths should mostly give the same pixels";
   for (std::uint32_t k = 0; k < gpu::SC_RAY_KIND_COUNT; ++k) {
     const double a = double(g.counters[k].rays), b = double(c.counters[k].rays);
     EXPECT_NEAR(a, b, 0.01 * b) << "ray kind " << k;
   }
   EXPECT_EQ(g.counters[kPrimary].rays, c.counters[kPrimary].rays);
-  expect_cost_adds_up_to_the_counters("gpu", g, st.spp);
-  expect_cost_adds_up_to_the_counters("cpu", c, st.spp);
+}
+
+// The culled twins, in whole renders: the GPU's culling kernel (LUT, codebook,
+// triangle masks) and the CPU's RayCuller give the same image, and cull the same
+// children, on lavapipe bit for bit; and the glossy metal path (GGX sampling and
+// evaluation) is the same on both.
+TEST_F(RenderGpuTest, CulledAndGlossyRendersAreTheSameOnGpuAndCpu) {
+  if (!on_lavapipe()) GTEST_SKIP() << "bit-for-bit agreement is asserted on lavapipe only";
+  const RenderSettings st = small_settings(64, 36, 2, 4);
+  for (const bool triangle_masks : {false, true}) {
+    const CullData cull = cull_data(default_bvh(), RayMaskMode::lut, 4, CodebookKind::optimized, true, triangle_masks);
+    const RenderResult g = render_gpu(ctx(), default_scene(), default_bvh(), st, {}, &cull);
+    const RenderResult c = render_cpu(default_scene(), default_bvh(), st, {}, &cull);
+    EXPECT_GT(g.counters[kSecondary].children_culled, 0u);
+    expect_same_render(triangle_masks ? "culled, triangle masks" : "culled", g, c);
+  }
+  const Scene metal = furnace_scene(1.0f, 0.3f);
+  const WideBvh bvh = build_wide_bvh(metal);
+  expect_same_render("metal sphere", render_gpu(ctx(), metal, bvh, st), render_cpu(metal, bvh, st));
 }
 
 }  // namespace
