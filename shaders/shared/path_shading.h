@@ -185,8 +185,11 @@ SC_FN vec2 cos_sin_turns(float u) {
   SC_PRECISE float k = floor(y + 0.5f);
   SC_PRECISE float x = (y - k) * (0.5f * SC_PI);
   SC_PRECISE float x2 = x * x;
-  SC_PRECISE float s = x + x * x2 * (-1.0f / 6.0f + x2 * (1.0f / 120.0f + x2 * (-1.0f / 5040.0f + x2 * (1.0f / 362880.0f))));
-  SC_PRECISE float c = 1.0f + x2 * (-0.5f + x2 * (1.0f / 24.0f + x2 * (-1.0f / 720.0f + x2 * (1.0f / 40320.0f + x2 * (-1.0f / 3628800.0f)))));
+  // Horner's scheme, the highest terms first.
+  SC_PRECISE float s_high = -1.0f / 5040.0f + x2 * (1.0f / 362880.0f);
+  SC_PRECISE float s = x + x * x2 * (-1.0f / 6.0f + x2 * (1.0f / 120.0f + x2 * s_high));
+  SC_PRECISE float c_high = 1.0f / 40320.0f + x2 * (-1.0f / 3628800.0f);
+  SC_PRECISE float c = 1.0f + x2 * (-0.5f + x2 * (1.0f / 24.0f + x2 * (-1.0f / 720.0f + x2 * c_high)));
   int q = int(k) & 3;
   return vec2(q == 0 ? c : (q == 1 ? -s : (q == 2 ? -c : s)), q == 0 ? s : (q == 1 ? c : (q == 2 ? -s : -c)));
 }
@@ -335,7 +338,8 @@ SC_FN LightConnection connect_light(GpuMaterial m, vec3 p, vec3 n, float p_scale
   c.weight = e.f_cos * light.emission * (power_heuristic(pdf_light, e.pdf) / pdf_light);
   if (!(max3(c.weight) > 0.0f)) return c;
   c.origin = offset_origin(p, n, p_scale);
-  SC_PRECISE vec3 target = offset_origin(q, dot3(nl, wi) > 0.0f ? -nl : nl, coordinate_scale(light.v0, light.v1, light.v2));
+  SC_PRECISE vec3 target =
+      offset_origin(q, dot3(nl, wi) > 0.0f ? -nl : nl, coordinate_scale(light.v0, light.v1, light.v2));
   c.dir = target - c.origin;
   c.valid = true;
   return c;
@@ -400,8 +404,9 @@ SC_FN ShadeResult shade_hit(GpuMaterial m, vec3 v0, vec3 v1, vec3 v2, Hit hit, v
   SC_PRECISE float p_scale = coordinate_scale(v0, v1, v2);
   SC_PRECISE vec3 wo = -ray_dir;
   if (has_nee_light) {
-    SC_PRECISE LightConnection c = connect_light(m, p, ng, p_scale, wo, nee_light, path_random(key, bounce, SC_DIM_LIGHT_U),
-                                      path_random(key, bounce, SC_DIM_LIGHT_V));
+    SC_PRECISE LightConnection c = connect_light(m, p, ng, p_scale, wo, nee_light,
+                                                 path_random(key, bounce, SC_DIM_LIGHT_U),
+                                                 path_random(key, bounce, SC_DIM_LIGHT_V));
     if (c.valid) {
       r.shadow = true;
       r.shadow_origin = c.origin;
@@ -409,8 +414,9 @@ SC_FN ShadeResult shade_hit(GpuMaterial m, vec3 v0, vec3 v1, vec3 v2, Hit hit, v
       r.shadow_weight = beta * c.weight;
     }
   }
-  SC_PRECISE BsdfSample s = bsdf_sample(m, ng, wo, path_random(key, bounce, SC_DIM_LOBE), path_random(key, bounce, SC_DIM_BSDF_U),
-                             path_random(key, bounce, SC_DIM_BSDF_V));
+  SC_PRECISE BsdfSample s =
+      bsdf_sample(m, ng, wo, path_random(key, bounce, SC_DIM_LOBE), path_random(key, bounce, SC_DIM_BSDF_U),
+                  path_random(key, bounce, SC_DIM_BSDF_V));
   if (!(s.pdf > 0.0f)) return r;
   SC_PRECISE vec3 next = beta * s.weight;
   SC_PRECISE float q_max = max3(next);

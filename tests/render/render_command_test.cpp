@@ -125,6 +125,13 @@ TEST(RenderCommand, CullingNoneAndCpuGiveTheSameImage) {
   EXPECT_EQ(jc.at("counters").at("primary").at("rays"), 64 * 36 * 2);
   EXPECT_GT(jc.at("counters").at("primary").at("children_culled").get<std::uint64_t>(), 0u);
   EXPECT_GT(jc.at("counters").at("shadow").at("rays").get<std::uint64_t>(), 0u);
+  // On lavapipe the two renderers round alike (RenderGpuTest.DefaultSceneGpuAgreesWithCpu): the
+  // same file, whatever the culling; elsewhere the same brightness within the noise.
+  if (jl.at("device").get<std::string>().find("llvmpipe") != std::string::npos) {
+    EXPECT_TRUE(read_text_file(dir / "lut.exr") == read_text_file(dir / "cpu.exr"))
+        << "the CPU renderer wrote another EXR than the GPU's";
+    return;
+  }
   const Image g = read_exr(dir / "lut.exr"), c = read_exr(dir / "cpu.exr");
   ASSERT_EQ(g.pixels.size(), c.pixels.size());
   double sum_g = 0, sum_c = 0;
