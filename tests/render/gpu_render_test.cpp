@@ -82,6 +82,24 @@ void expect_culling_keeps_the_image(const std::string& name, const RenderResult&
   }
 }
 
+// Whether two renders are the same bit for bit: the image, the cost buffer and every
+// ray kind's counters; prints the first differing pixel.
+void expect_same_render(const std::string& name, const RenderResult& a, const RenderResult& b) {
+  EXPECT_TRUE(test::bit_identical(a.image, b.image)) << name << ": the images differ";
+  std::size_t differ = 0;
+  for (std::size_t i = 0; i < a.image.pixels.size() && i < b.image.pixels.size(); ++i) {
+    const glm::vec4 p = a.image.pixels[i], q = b.image.pixels[i];
+    if (std::memcmp(&p, &q, sizeof p) == 0) continue;
+    if (differ++ == 0)
+      std::printf("  %s: pixel %zu differs: (%.9g %.9g %.9g) against (%.9g %.9g %.9g)\n", name.c_str(), i, p.x, p.y,
+                  p.z, q.x, q.y, q.z);
+  }
+  EXPECT_EQ(differ, 0u) << name << ": pixels that differ";
+  EXPECT_TRUE(a.cost == b.cost) << name << ": the cost buffers differ";
+  for (std::uint32_t k = 0; k < gpu::SC_RAY_KIND_COUNT; ++k)
+    EXPECT_TRUE(a.counters[k] == b.counters[k]) << name << ": the counters of ray kind " << k << " differ";
+}
+
 RenderSettings small_settings(std::uint32_t w, std::uint32_t h, std::uint32_t spp, std::uint32_t depth) {
   RenderSettings st;
   st.width = w;
@@ -138,6 +156,8 @@ TEST_F(RenderGpuTest, DefaultSceneCullingOnAndOffAreBitIdentical) {
   EXPECT_GT(s.mean[0], 0.05) << "a dark image";
 }
 
+// The shared testhair1: culling on and off give the same image, and on lavapipe so does
+// the CPU renderer with the same culling.
 TEST_F(RenderGpuTest, HairSceneCullingOnAndOffAreBitIdentical) {
   SUBCULL_REQUIRE_SHARED_SCENE(path, "hair_tressfx_testhair1/testhair1_ribbons.glb");
   const Scene scene = load_scene(path);
@@ -153,6 +173,7 @@ TEST_F(RenderGpuTest, HairSceneCullingOnAndOffAreBitIdentical) {
   EXPECT_GT(off.counters[kPrimary].tri_hits, 0u);
   EXPECT_GT(off.counters[kSecondary].rays, 0u);
   expect_culling_keeps_the_image("hair_r4", off, on, st.spp);
+  if (on_lavapipe()) expect_same_render("hair, CPU renderer", on, render_cpu(scene, bvh, st, {}, &r4));
 }
 
 TEST_F(RenderGpuTest, BatchSizeAndRepeatsDoNotChangeTheImage) {
@@ -421,24 +442,6 @@ TEST_F(RenderGpuTest, GlossyMetalSphereInTheFurnace) {
     EXPECT_LT(sg.mean[k], L + 5.0 * se);
     EXPECT_NEAR(sg.mean[k], sc.mean[k], 5.0 * se * std::sqrt(2.0) + 1e-6);
   }
-}
-
-// Whether two renders are the same bit for bit: the image, the cost buffer and every
-// ray kind's counters; prints the first differing pixel.
-void expect_same_render(const std::string& name, const RenderResult& a, const RenderResult& b) {
-  EXPECT_TRUE(test::bit_identical(a.image, b.image)) << name << ": the images differ";
-  std::size_t differ = 0;
-  for (std::size_t i = 0; i < a.image.pixels.size() && i < b.image.pixels.size(); ++i) {
-    const glm::vec4 p = a.image.pixels[i], q = b.image.pixels[i];
-    if (std::memcmp(&p, &q, sizeof p) == 0) continue;
-    if (differ++ == 0)
-      std::printf("  %s: pixel %zu differs: (%.9g %.9g %.9g) against (%.9g %.9g %.9g)\n", name.c_str(), i, p.x, p.y,
-                  p.z, q.x, q.y, q.z);
-  }
-  EXPECT_EQ(differ, 0u) << name << ": pixels that differ";
-  EXPECT_TRUE(a.cost == b.cost) << name << ": the cost buffers differ";
-  for (std::uint32_t k = 0; k < gpu::SC_RAY_KIND_COUNT; ++k)
-    EXPECT_TRUE(a.counters[k] == b.counters[k]) << name << ": the counters of ray kind " << k << " differ";
 }
 
 // The two renderers run the same integrator (shaders/shared/path_shading.h) with the
