@@ -176,10 +176,10 @@ SC_FN Basis make_basis(vec3 n) {
   return f;
 }
 
-// (cos, sin) of 2 pi u, u in [0, 1), from additions and multiplications alone, so that
-// C++ and GLSL round alike (the drivers' sin and cos are not libm's): the nearest
-// quarter turn k, then Taylor polynomials on the rest, |x| <= pi / 4 (errors below
-// 2e-9), turned by k quarters.
+// (cos, sin) of 2 pi u, u in [0, 1), from a floor, additions and multiplications alone,
+// so that C++ and GLSL round alike (the drivers' sin and cos are not libm's): the
+// nearest quarter turn k, then Taylor polynomials on the rest, |x| <= pi / 4 (their
+// truncation below 2e-9; in float, off by at most about 1e-7), turned by k quarters.
 SC_FN vec2 cos_sin_turns(float u) {
   SC_PRECISE float y = 4.0f * u;
   SC_PRECISE float k = floor(y + 0.5f);
