@@ -113,7 +113,6 @@ class MaskArray {
     both |= m;
     set(i, both);
   }
-  const void* address(std::size_t i) const { return words_.data() + i * std::size_t(stride_); }
   std::vector<VoxelMask> to_vector() const {
     std::vector<VoxelMask> out(size());
     for (std::size_t i = 0; i < out.size(); ++i) out[i] = (*this)[i];

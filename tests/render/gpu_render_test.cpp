@@ -2,6 +2,7 @@
 // validation: bit-identical images with culling on and off (and for any batch size),
 // fewer intersections with culling, analytic furnace scenes on both renderers, and the
 // GPU render against the CPU's (bit for bit on lavapipe).
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
@@ -82,19 +83,17 @@ void expect_culling_keeps_the_image(const std::string& name, const RenderResult&
   }
 }
 
-// Whether two renders are the same bit for bit: the image, the cost buffer and every
-// ray kind's counters; prints the first differing pixel.
+// Whether two renders are the same bit for bit: the image (naming its first differing
+// pixel), the cost buffer and every ray kind's counters.
 void expect_same_render(const std::string& name, const RenderResult& a, const RenderResult& b) {
-  EXPECT_TRUE(test::bit_identical(a.image, b.image)) << name << ": the images differ";
-  std::size_t differ = 0;
-  for (std::size_t i = 0; i < a.image.pixels.size() && i < b.image.pixels.size(); ++i) {
-    const glm::vec4 p = a.image.pixels[i], q = b.image.pixels[i];
-    if (std::memcmp(&p, &q, sizeof p) == 0) continue;
-    if (differ++ == 0)
-      std::printf("  %s: pixel %zu differs: (%.9g %.9g %.9g) against (%.9g %.9g %.9g)\n", name.c_str(), i, p.x, p.y,
-                  p.z, q.x, q.y, q.z);
+  if (!test::bit_identical(a.image, b.image)) {
+    std::size_t i = 0;
+    const std::size_t n = std::min(a.image.pixels.size(), b.image.pixels.size());
+    while (i < n && std::memcmp(&a.image.pixels[i], &b.image.pixels[i], sizeof(glm::vec4)) == 0) ++i;
+    const glm::vec4 p = i < n ? a.image.pixels[i] : glm::vec4(0.0f), q = i < n ? b.image.pixels[i] : glm::vec4(0.0f);
+    ADD_FAILURE() << name << ": the images differ, first at pixel " << i << ": (" << p.x << " " << p.y << " " << p.z
+                  << ") against (" << q.x << " " << q.y << " " << q.z << ")";
   }
-  EXPECT_EQ(differ, 0u) << name << ": pixels that differ";
   EXPECT_TRUE(a.cost == b.cost) << name << ": the cost buffers differ";
   for (std::uint32_t k = 0; k < gpu::SC_RAY_KIND_COUNT; ++k)
     EXPECT_TRUE(a.counters[k] == b.counters[k]) << name << ": the counters of ray kind " << k << " differ";
