@@ -6,7 +6,7 @@
 #include <memory>
 #include <optional>
 
-#include "bench/process_memory.h"
+#include "bench/process_usage.h"
 #include "common/error.h"
 #include "common/parallel.h"
 #include "render/gpu_render.h"
@@ -124,28 +124,38 @@ double time_stats_rays(const WideBvh& bvh, const CullData& cull, const StatsRays
   return seconds_since(start);
 }
 
-// `reps` pairs of (baseline, config) runs, alternating which goes first.
+// The median over pairs of config / baseline (pairs with a positive baseline).
+double median_ratio(const std::vector<double>& baseline, const std::vector<double>& config) {
+  std::vector<double> ratios;
+  for (std::size_t i = 0; i < baseline.size(); ++i)
+    if (baseline[i] > 0.0) ratios.push_back(config[i] / baseline[i]);
+  return median(ratios);
+}
+
+// `reps` pairs of (baseline, config) runs, alternating which goes first. Each run
+// returns its seconds (device time for a render); the process's CPU time around it is
+// kept beside.
 template <typename RunBaseline, typename RunConfig>
 PairTiming time_pairs(std::uint32_t reps, RunBaseline&& run_baseline, RunConfig&& run_config) {
   PairTiming t;
+  auto timed = [](auto&& run, std::vector<double>& seconds, std::vector<double>& cpu_seconds) {
+    const double cpu_start = process_cpu_seconds();
+    seconds.push_back(run());
+    cpu_seconds.push_back(process_cpu_seconds() - cpu_start);
+  };
   for (std::uint32_t r = 0; r < reps; ++r) {
-    double b = 0.0, c = 0.0;
     if (r % 2 == 0) {
-      b = run_baseline();
-      c = run_config();
+      timed(run_baseline, t.baseline_seconds, t.baseline_cpu_seconds);
+      timed(run_config, t.config_seconds, t.config_cpu_seconds);
     } else {
-      c = run_config();
-      b = run_baseline();
+      timed(run_config, t.config_seconds, t.config_cpu_seconds);
+      timed(run_baseline, t.baseline_seconds, t.baseline_cpu_seconds);
     }
-    t.baseline_seconds.push_back(b);
-    t.config_seconds.push_back(c);
   }
-  std::vector<double> ratios;
-  for (std::size_t i = 0; i < t.baseline_seconds.size(); ++i)
-    if (t.baseline_seconds[i] > 0.0) ratios.push_back(t.config_seconds[i] / t.baseline_seconds[i]);
   t.baseline_median = median(t.baseline_seconds);
   t.config_median = median(t.config_seconds);
-  t.relative = median(ratios);
+  t.relative = median_ratio(t.baseline_seconds, t.config_seconds);
+  t.relative_cpu = median_ratio(t.baseline_cpu_seconds, t.config_cpu_seconds);
   return t;
 }
 
@@ -328,6 +338,7 @@ SceneBench bench_scene(const Scene& scene, const std::string& name, const BenchS
   } else {
     b.gpu_ran = true;
     b.device = ctx->device_info().name;
+    b.device_is_cpu = ctx->device_info().type == VK_PHYSICAL_DEVICE_TYPE_CPU;
     b.spp = settings.spp;
     b.max_depth = settings.max_depth;
     RenderSettings rs;
@@ -352,9 +363,13 @@ SceneBench bench_scene(const Scene& scene, const std::string& name, const BenchS
       auto run_base = [&] { return render_seconds(base_renderer.render(rs)); };
       row.time = time_pairs(settings.reps, run_base, run_config);
       row.image_identical = row.differing_pixels == 0;
-      b.gpu_baseline.time.baseline_seconds.insert(b.gpu_baseline.time.baseline_seconds.end(),
-                                                  row.time.baseline_seconds.begin(), row.time.baseline_seconds.end());
-      log("GPU " + short_label(cull.config) + ": relative time " + std::to_string(row.time.relative));
+      PairTiming& base_time = b.gpu_baseline.time;
+      base_time.baseline_seconds.insert(base_time.baseline_seconds.end(), row.time.baseline_seconds.begin(),
+                                        row.time.baseline_seconds.end());
+      base_time.baseline_cpu_seconds.insert(base_time.baseline_cpu_seconds.end(),
+                                            row.time.baseline_cpu_seconds.begin(), row.time.baseline_cpu_seconds.end());
+      log("GPU " + short_label(cull.config) + ": relative time " + std::to_string(row.time.relative) +
+          ", by CPU time " + std::to_string(row.time.relative_cpu));
       b.gpu.push_back(row);
     }
     b.gpu_baseline.time.baseline_median = median(b.gpu_baseline.time.baseline_seconds);

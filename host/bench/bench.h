@@ -69,6 +69,10 @@ struct PairTiming {
   std::vector<double> baseline_seconds, config_seconds;  // per pair
   double baseline_median = 0.0, config_median = 0.0;
   double relative = 0.0;  // median over pairs of config / baseline
+  // The same runs by this process's CPU time (process_cpu_seconds()): on a CPU driver
+  // the device's work, steadier than its clock on a machine shared with others.
+  std::vector<double> baseline_cpu_seconds, config_cpu_seconds;  // per pair
+  double relative_cpu = 0.0;  // median over pairs of config / baseline
 };
 
 struct CpuResult {
@@ -136,6 +140,7 @@ struct SceneBench {
   bool gpu_ran = false;
   std::string gpu_note;  // why not, when not
   std::string device;
+  bool device_is_cpu = false;  // a CPU driver (lavapipe): its work is this process's CPU time
   std::uint32_t spp = 0, max_depth = 0;
   GpuResult gpu_baseline;
   std::vector<GpuResult> gpu;

@@ -219,6 +219,28 @@ std::string times_markdown(const BenchRun& run) {
       out << md_row(cells);
     }
     out << "\n";
+    // On a CPU driver the device's clock runs on a machine shared with other work; the
+    // process's CPU time counts the device's work alone.
+    const bool any_cpu_device =
+        std::any_of(run.scenes.begin(), run.scenes.end(), [](const SceneBench& s) { return s.gpu_ran && s.device_is_cpu; });
+    if (any_cpu_device) {
+      out << "The same renders by the process's CPU time (the device is a CPU driver, whose work runs on this "
+             "process's threads; CPU time leaves out the time the machine gave to other work), culling over the "
+             "baseline, the median of the same pairs.\n\n";
+      out << "| scene | device | baseline CPU ms |";
+      for (const std::string& c : gcols) out << " " << c << " |";
+      out << "\n" << md_rule(gcols.size() + 3);
+      for (const SceneBench& s : run.scenes) {
+        if (!s.gpu_ran || !s.device_is_cpu) continue;
+        std::vector<std::string> cells = {s.name, s.device, fixed(median(s.gpu_baseline.time.baseline_cpu_seconds) * 1e3, 1)};
+        for (const std::string& c : gcols) {
+          const GpuResult* r = find_row(s.gpu, c);
+          cells.push_back(r ? fixed(r->time.relative_cpu, 2) : "-");
+        }
+        out << md_row(cells);
+      }
+      out << "\n";
+    }
   }
   std::vector<std::string> cols;
   for (int res : run.settings.resolutions)
@@ -243,7 +265,8 @@ std::string times_markdown(const BenchRun& run) {
 
 std::string times_csv(const BenchRun& run) {
   std::string out = csv_row({"scene", "device", "configuration", "pairs", "baseline_median_s", "config_median_s",
-                             "relative_time", "baseline_s", "config_s"});
+                             "relative_time", "baseline_s", "config_s", "relative_cpu_time", "baseline_cpu_s",
+                             "config_cpu_s"});
   auto join = [](const std::vector<double>& v) {
     std::string s;
     for (std::size_t i = 0; i < v.size(); ++i) s += (i ? " " : "") + exact(v[i]);
@@ -251,7 +274,8 @@ std::string times_csv(const BenchRun& run) {
   };
   auto row = [&](const SceneBench& s, const char* device, const std::string& name, const PairTiming& t) {
     out += csv_row({s.name, device, name, std::to_string(t.config_seconds.size()), exact(t.baseline_median),
-                    exact(t.config_median), exact(t.relative), join(t.baseline_seconds), join(t.config_seconds)});
+                    exact(t.config_median), exact(t.relative), join(t.baseline_seconds), join(t.config_seconds),
+                    exact(t.relative_cpu), join(t.baseline_cpu_seconds), join(t.config_cpu_seconds)});
   };
   for (const SceneBench& s : run.scenes) {
     for (const CpuResult& r : s.cpu) row(s, "cpu", r.name, r.time);
@@ -349,7 +373,10 @@ nlohmann::json config_json(const CullConfig& c, const std::string& name) {
 nlohmann::json timing_json(const PairTiming& t) {
   return {{"baseline_seconds", t.baseline_seconds}, {"config_seconds", t.config_seconds},
           {"baseline_median", t.baseline_median},   {"config_median", t.config_median},
-          {"relative", t.relative}};
+          {"relative", t.relative},
+          {"baseline_cpu_seconds", t.baseline_cpu_seconds},
+          {"config_cpu_seconds", t.config_cpu_seconds},
+          {"relative_cpu", t.relative_cpu}};
 }
 
 nlohmann::json cpu_json(const CpuResult& r) {
@@ -426,7 +453,7 @@ nlohmann::json to_json(const BenchRun& run) {
     sj["cpu"]["configurations"] = nlohmann::json::array();
     for (const CpuResult& r : s.cpu) sj["cpu"]["configurations"].push_back(cpu_json(r));
     if (s.gpu_ran) {
-      sj["gpu"] = {{"device", s.device}, {"spp", s.spp}, {"max_depth", s.max_depth},
+      sj["gpu"] = {{"device", s.device}, {"device_is_cpu", s.device_is_cpu}, {"spp", s.spp}, {"max_depth", s.max_depth},
                    {"baseline", gpu_json(s.gpu_baseline)}};
       sj["gpu"]["configurations"] = nlohmann::json::array();
       for (const GpuResult& g : s.gpu) sj["gpu"]["configurations"].push_back(gpu_json(g));

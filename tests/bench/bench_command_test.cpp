@@ -192,29 +192,42 @@ TEST(BenchQuick, TablesParseEveryRowHasItsBaselineAndPeersAgree) {
   }
 
   // times.csv: every configuration timed in pairs with its baseline; the relative
-  // time is the median of the pairs' ratios.
+  // time is the median of the pairs' ratios, by the run's clock and by the process's
+  // CPU time.
   const auto times = csv_records(slurp(out / "times.csv"));
   ASSERT_EQ(times.size(), quick.size() * (kCpuConfigs.size() + (gpu ? kGpuConfigs.size() : 0)));
-  std::map<std::string, double> relative_time;
+  std::map<std::string, double> relative_time, relative_cpu_time;
   for (const auto& r : times) {
-    const std::vector<double> b = numbers(r.at("baseline_s")), c = numbers(r.at("config_s"));
-    ASSERT_EQ(b.size(), c.size());
-    ASSERT_EQ(b.size(), std::size_t(number(r.at("pairs"))));
-    ASSERT_GE(b.size(), 1u);
-    std::vector<double> ratios;
-    for (std::size_t i = 0; i < b.size(); ++i) {
-      ASSERT_GT(b[i], 0.0);
-      ASSERT_GT(c[i], 0.0);
-      ratios.push_back(c[i] / b[i]);
-    }
-    EXPECT_NEAR(number(r.at("relative_time")), median_of(ratios), 1e-6 * median_of(ratios));
+    const std::size_t pairs = std::size_t(number(r.at("pairs")));
+    ASSERT_GE(pairs, 1u);
+    auto check_ratios = [&](const char* baseline_column, const char* config_column, const char* relative_column) {
+      const std::vector<double> b = numbers(r.at(baseline_column)), c = numbers(r.at(config_column));
+      ASSERT_EQ(b.size(), pairs) << baseline_column;
+      ASSERT_EQ(c.size(), pairs) << config_column;
+      std::vector<double> ratios;
+      for (std::size_t i = 0; i < b.size(); ++i) {
+        ASSERT_GT(b[i], 0.0) << baseline_column;
+        ASSERT_GT(c[i], 0.0) << config_column;
+        ratios.push_back(c[i] / b[i]);
+      }
+      EXPECT_NEAR(number(r.at(relative_column)), median_of(ratios), 1e-6 * median_of(ratios)) << relative_column;
+    };
+    check_ratios("baseline_s", "config_s", "relative_time");
+    check_ratios("baseline_cpu_s", "config_cpu_s", "relative_cpu_time");
+    const std::vector<double> b = numbers(r.at("baseline_s"));
     EXPECT_NEAR(number(r.at("baseline_median_s")), median_of(b), 1e-6 * median_of(b));
-    relative_time[r.at("device") + "/" + r.at("scene") + "/" + r.at("configuration")] = number(r.at("relative_time"));
+    const std::string key = r.at("device") + "/" + r.at("scene") + "/" + r.at("configuration");
+    relative_time[key] = number(r.at("relative_time"));
+    relative_cpu_time[key] = number(r.at("relative_cpu_time"));
   }
+  // times.md: the GPU table (by device time), on a CPU driver the same renders by CPU
+  // time, then the CPU table; every cell is its CSV figure.
+  const bool cpu_device = gpu && j["scenes"][0]["gpu"]["device_is_cpu"].get<bool>();
   const std::vector<MdTable> tmd = parse_markdown_tables(slurp(out / "times.md"));
-  ASSERT_EQ(tmd.size(), gpu ? 2u : 1u);
+  ASSERT_EQ(tmd.size(), std::size_t(1 + (gpu ? 1 : 0) + (cpu_device ? 1 : 0)));
   for (std::size_t t = 0; t < tmd.size(); ++t) {
     const bool gpu_table = gpu && t == 0;
+    const bool gpu_cpu_time_table = cpu_device && t == 1;
     for (const auto& cells : tmd[t].rows) {
       ASSERT_EQ(cells.size(), tmd[t].header.size());
       const std::size_t first = 3, last = gpu_table ? cells.size() - 1 : cells.size();
@@ -223,10 +236,11 @@ TEST(BenchQuick, TablesParseEveryRowHasItsBaselineAndPeersAgree) {
       }
       for (std::size_t c = first; c < last; ++c) {
         const std::string label = tmd[t].header[c];
-        const std::string key = std::string(gpu_table ? "gpu/" : "cpu/") + cells[0] + "/" + label.substr(0, 3) +
-                                "exact " + label.substr(3);
-        ASSERT_EQ(relative_time.count(key), 1u) << key;
-        EXPECT_NEAR(number(cells[c]), relative_time[key], 0.0051) << key;
+        const std::string key = std::string(gpu_table || gpu_cpu_time_table ? "gpu/" : "cpu/") + cells[0] + "/" +
+                                label.substr(0, 3) + "exact " + label.substr(3);
+        const std::map<std::string, double>& figures = gpu_cpu_time_table ? relative_cpu_time : relative_time;
+        ASSERT_EQ(figures.count(key), 1u) << key;
+        EXPECT_NEAR(number(cells[c]), figures.at(key), 0.0051) << key;
       }
     }
   }

@@ -9,7 +9,7 @@
 
 #include "bench/bench.h"
 #include "bench/embree_peer.h"
-#include "bench/process_memory.h"
+#include "bench/process_usage.h"
 #include "bench/report.h"
 #include "bench_test_support.h"
 #include "bvh/bvh.h"
@@ -144,6 +144,14 @@ TEST(BenchScene, CpuPartCountersCostsAndPairedTimes) {
     const double r0 = r.time.config_seconds[0] / r.time.baseline_seconds[0];
     const double r1 = r.time.config_seconds[1] / r.time.baseline_seconds[1];
     EXPECT_NEAR(r.time.relative, 0.5 * (r0 + r1), 1e-12) << r.name;
+    // The same pairs by CPU time: every run took some.
+    ASSERT_EQ(r.time.config_cpu_seconds.size(), 2u);
+    ASSERT_EQ(r.time.baseline_cpu_seconds.size(), 2u);
+    EXPECT_GT(r.time.config_cpu_seconds[0], 0.0);
+    EXPECT_GT(r.time.baseline_cpu_seconds[1], 0.0);
+    const double c0 = r.time.config_cpu_seconds[0] / r.time.baseline_cpu_seconds[0];
+    const double c1 = r.time.config_cpu_seconds[1] / r.time.baseline_cpu_seconds[1];
+    EXPECT_NEAR(r.time.relative_cpu, 0.5 * (c0 + c1), 1e-12) << r.name;
     if (short_label(r.config) == "R4 cb-opt lut") heat = &r;
   }
   // Raw masks with the exact ray mask cull something on fur.

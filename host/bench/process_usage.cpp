@@ -1,7 +1,8 @@
-#include "bench/process_memory.h"
+#include "bench/process_usage.h"
 
 #include <malloc.h>
 #include <sys/resource.h>
+#include <time.h>
 
 #include <fstream>
 
@@ -25,6 +26,12 @@ std::uint64_t peak_rss_bytes() {
   rusage usage{};
   getrusage(RUSAGE_SELF, &usage);
   return std::uint64_t(usage.ru_maxrss) * 1024;  // KiB on Linux
+}
+
+double process_cpu_seconds() {
+  timespec t{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
+  return double(t.tv_sec) + 1e-9 * double(t.tv_nsec);
 }
 
 }  // namespace subcull

@@ -1,4 +1,5 @@
-// process_memory.h: the host's peak resident set size, resettable per scene.
+// process_usage.h: what this process uses of the host: its peak resident set size
+// (resettable per scene) and its CPU time.
 #pragma once
 #include <cstdint>
 
@@ -11,5 +12,10 @@ namespace subcull {
 bool reset_peak_rss();
 // VmHWM of /proc/self/status, else getrusage's ru_maxrss; bytes.
 std::uint64_t peak_rss_bytes();
+
+// CPU seconds of every thread of this process so far (user + system). On a CPU
+// Vulkan driver such as lavapipe the device's work runs on this process's threads, so
+// this counts that work and not the time the machine gave to other processes.
+double process_cpu_seconds();
 
 }  // namespace subcull
