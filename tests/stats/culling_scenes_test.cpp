@@ -111,6 +111,55 @@ TEST(CullingScenes, HairCodebooksKeepLessInnerCullingThanRawMasks) {
   EXPECT_LT(opt, raw);
 }
 
+// Ray by ray, a codebook never saves work that the raw masks do not: each pattern
+// holds its child's raw mask and the ray's row is the same, so a child that the
+// pattern keeps and the raw mask culls holds no hit; visiting it leaves tmax, and every
+// later decision, as it was, and only adds box and triangle tests. So the raw masks
+// bound what any 1-byte codebook can reach on a ray set (docs/benchmarks.md, "The
+// targets at a glance"). (The voxel walk against the table has no such order ray by
+// ray: float rounding can move a segment's end across a cell boundary, and on this
+// ray set 2 of 10,000 rays take fewer tests with the table at R = 4.)
+TEST(CullingScenes, ACodebookNeverCostsARayFewerTestsThanItsRawMasks) {
+  SUBCULL_REQUIRE_SHARED_SCENE(path, "hair_tressfx_ponytail/ponytail_ribbons.glb");
+  const Prepared p = prepare(path, 96);
+  std::vector<gpu::Ray> rays = p.rays.primary;
+  rays.insert(rays.end(), p.rays.diffuse.begin(), p.rays.diffuse.end());
+  auto per_ray = [&](const CullConfig& config) {
+    const CullData cull = build_cull_data(p.bvh, config, 2);
+    std::vector<TraceCounters> counts(rays.size());
+    for (std::size_t i = 0; i < rays.size(); ++i)
+      closest_hit_filtered(p.bvh, rays[i], counts[i], RayCuller(p.bvh, cull, rays[i]));
+    return counts;
+  };
+  // Every ray of `loose` takes at least the box and triangle tests of `tight`, and some
+  // take more (else the comparison would show nothing).
+  auto expect_no_fewer = [&](const std::vector<TraceCounters>& loose, const std::vector<TraceCounters>& tight,
+                             const std::string& what) {
+    std::size_t fewer = 0, more = 0, first_fewer = rays.size();
+    for (std::size_t i = 0; i < rays.size(); ++i) {
+      if (loose[i].box_tests < tight[i].box_tests || loose[i].tri_tests < tight[i].tri_tests) {
+        if (fewer++ == 0) first_fewer = i;
+      }
+      if (loose[i].intersections() > tight[i].intersections()) ++more;
+    }
+    EXPECT_EQ(fewer, 0u) << what << ": first at ray " << first_fewer;
+    EXPECT_GT(more, 0u) << what;
+  };
+  for (int res : {4, 6}) {
+    CullConfig raw;
+    raw.res = res;
+    raw.compressed = false;
+    CullConfig opt = raw;
+    opt.compressed = true;
+    opt.codebook = CodebookKind::optimized;
+    CullConfig freq = opt;
+    freq.codebook = CodebookKind::frequency;
+    const std::vector<TraceCounters> raw_counts = per_ray(raw);
+    expect_no_fewer(per_ray(opt), raw_counts, opt.name() + " against " + raw.name());
+    expect_no_fewer(per_ray(freq), raw_counts, freq.name() + " against " + raw.name());
+  }
+}
+
 TEST(CullingScenes, FoliageKeepsEveryHit) {
   SUBCULL_REQUIRE_SHARED_SCENE(path, "tree_sketchfab_smallpine/scene.gltf");
   expect_same_hits_everywhere(path, true);
