@@ -203,43 +203,35 @@ std::string times_markdown(const BenchRun& run) {
         << run.settings.height << ", " << run.settings.spp << " spp, max depth " << run.settings.max_depth
         << "), culling over the baseline, the median of " << run.settings.reps
         << " back-to-back pairs in the same run; \"images\": every culling render bit-identical to the baseline's.\n\n";
-    out << "| scene | device | baseline ms |";
-    for (const std::string& c : gcols) out << " " << c << " |";
-    out << " images |\n" << md_rule(gcols.size() + 4);
+    // Each scene's row by the device's clock and, on a CPU driver, by the process's CPU
+    // time: there the clock runs on a machine shared with other work, and the CPU time
+    // counts the device's work alone.
+    std::string clock_rows, cpu_rows;
     for (const SceneBench& s : run.scenes) {
       if (!s.gpu_ran) continue;
-      std::vector<std::string> cells = {s.name, s.device, fixed(s.gpu_baseline.time.baseline_median * 1e3, 1)};
+      std::vector<std::string> clock = {s.name, s.device, fixed(s.gpu_baseline.time.baseline_median * 1e3, 1)};
+      std::vector<std::string> cpu = {s.name, s.device, fixed(median(s.gpu_baseline.time.baseline_cpu_seconds) * 1e3, 1)};
       bool identical = true;
       for (const std::string& c : gcols) {
         const GpuResult* r = find_row(s.gpu, c);
-        cells.push_back(r ? fixed(r->time.relative, 2) : "-");
+        clock.push_back(r ? fixed(r->time.relative, 2) : "-");
+        cpu.push_back(r ? fixed(r->time.relative_cpu, 2) : "-");
         if (r && !r->image_identical) identical = false;
       }
-      cells.push_back(identical ? "identical" : "**DIFFER**");
-      out << md_row(cells);
+      clock.push_back(identical ? "identical" : "**DIFFER**");
+      clock_rows += md_row(clock);
+      if (s.device_is_cpu) cpu_rows += md_row(cpu);
     }
-    out << "\n";
-    // On a CPU driver the device's clock runs on a machine shared with other work; the
-    // process's CPU time counts the device's work alone.
-    const bool any_cpu_device =
-        std::any_of(run.scenes.begin(), run.scenes.end(), [](const SceneBench& s) { return s.gpu_ran && s.device_is_cpu; });
-    if (any_cpu_device) {
+    out << "| scene | device | baseline ms |";
+    for (const std::string& c : gcols) out << " " << c << " |";
+    out << " images |\n" << md_rule(gcols.size() + 4) << clock_rows << "\n";
+    if (!cpu_rows.empty()) {
       out << "The same renders by the process's CPU time (the device is a CPU driver, whose work runs on this "
              "process's threads; CPU time leaves out the time the machine gave to other work), culling over the "
              "baseline, the median of the same pairs.\n\n";
       out << "| scene | device | baseline CPU ms |";
       for (const std::string& c : gcols) out << " " << c << " |";
-      out << "\n" << md_rule(gcols.size() + 3);
-      for (const SceneBench& s : run.scenes) {
-        if (!s.gpu_ran || !s.device_is_cpu) continue;
-        std::vector<std::string> cells = {s.name, s.device, fixed(median(s.gpu_baseline.time.baseline_cpu_seconds) * 1e3, 1)};
-        for (const std::string& c : gcols) {
-          const GpuResult* r = find_row(s.gpu, c);
-          cells.push_back(r ? fixed(r->time.relative_cpu, 2) : "-");
-        }
-        out << md_row(cells);
-      }
-      out << "\n";
+      out << "\n" << md_rule(gcols.size() + 3) << cpu_rows << "\n";
     }
   }
   std::vector<std::string> cols;
