@@ -3,7 +3,7 @@
 //
 // On the virtual machines this project runs on, a new thread often begins 1-3 ms late
 // when the process has been idle for a few milliseconds, and a sleeping one wakes in
-// about 0.1 ms (docs/benchmarks.md, "Session 22"); a phase of the masks' build takes
+// about 0.1 ms (docs/experiments.md, "Session 22"); a phase of the masks' build takes
 // about 1 ms. So the workers are started once, and after each job they poll for the
 // next one for a few milliseconds before they sleep: the phases of a build, which
 // follow each other within microseconds, find them awake.

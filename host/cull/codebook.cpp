@@ -20,7 +20,7 @@ namespace {
 // A distinct mask of a context: the first child record that has it (the mask is that
 // child's, CodebookInput::masks) and how many children do. 8 bytes, not the mask's 32:
 // a first build pays a page fault per new page, and the items' pages were half of the
-// frequency codebook's time (docs/benchmarks.md, "Session 22").
+// frequency codebook's time (docs/experiments.md, "Session 22").
 struct Distinct {
   std::uint32_t child = 0;
   std::uint32_t count = 0;

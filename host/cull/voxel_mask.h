@@ -80,7 +80,7 @@ inline VoxelMask load_mask(const std::uint64_t* w, int stride) {
 // of a VoxelMask that can hold bits), as the device stores them. At R <= 4 they take a
 // quarter of a std::vector<VoxelMask>'s memory: a build pays a page fault for every
 // page it first touches, as much time as a phase of the masks' build
-// (docs/benchmarks.md, "Session 22").
+// (docs/experiments.md, "Session 22").
 class MaskArray {
  public:
   MaskArray() = default;

@@ -5,7 +5,7 @@
 // (lavapipe) a load through an address is a scalar load per lane and per 32- or 64-bit
 // component, while a texel fetch gathers a whole 128-bit texel per lane; random 32-byte
 // records read about 4x faster as two RGBA32UI texels than as four 64-bit words
-// (docs/benchmarks.md, "Session 4: texel fetches"). The traversal's read-only data (children,
+// (docs/experiments.md, "Session 4: texel fetches"). The traversal's read-only data (children,
 // triangles, codebook, LUT) goes this way.
 #pragma once
 #include <cstdint>
